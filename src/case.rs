@@ -1,0 +1,809 @@
+//! Case and model files (TOML): parsing, `--set` overrides, model resolution
+//! and validation. Unknown keys are rejected; every error names the file, the
+//! key and what is allowed.
+//!
+//! A case names its system, particle species, pair interactions (a model from
+//! `models/` plus inline overrides), integrator and outputs. The key names are a
+//! contract (see the README); new keys may be added, none renamed.
+
+use crate::error::{Error, Result};
+use crate::noise::{COUNTER_FIELD_LIMIT, NoiseKind};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub system: SystemSpec,
+    pub particles: Vec<ParticleSpec>,
+    #[serde(default)]
+    pub pair: Vec<toml::Table>,
+    pub integrator: IntegratorSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+    #[serde(default)]
+    pub neighbour: NeighbourSpec,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    pub dimension: usize,
+    #[serde(rename = "box")]
+    pub box_: Vec<f64>,
+    #[serde(rename = "kT")]
+    pub kt: f64,
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    pub species: String,
+    #[serde(default = "one")]
+    pub mass: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub number_density: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum IntegratorKind {
+    /// Velocity-Verlet, dissipative force at the half-step velocity (λ = ½).
+    #[serde(rename = "vv")]
+    Vv,
+    /// Groot–Warren modified velocity-Verlet with λ.
+    #[serde(rename = "gw-vv")]
+    GwVv,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    pub kind: IntegratorKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    pub dt: f64,
+    pub steps: u64,
+    #[serde(default)]
+    pub equilibration: u64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    #[serde(default = "hundred")]
+    pub thermo_every: u64,
+    #[serde(default)]
+    pub trajectory_every: u64,
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn hundred() -> u64 {
+    100
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            thermo_every: 100,
+            trajectory_every: 0,
+            checkpoint_every: 0,
+        }
+    }
+}
+
+/// Neighbour-list settings (an extension of the core contract).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighbourSpec {
+    /// Verlet skin beyond the largest cutoff.
+    #[serde(default = "default_skin")]
+    pub skin: f64,
+}
+
+fn default_skin() -> f64 {
+    0.3
+}
+
+impl Default for NeighbourSpec {
+    fn default() -> Self {
+        NeighbourSpec {
+            skin: default_skin(),
+        }
+    }
+}
+
+/// The physics of one `[[pair]]` entry once its model is resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum PairPhysics {
+    /// Groot–Warren DPD: soft repulsion plus the DPD thermostat.
+    Dpd(DpdSpec),
+    /// DPD thermostat only (dissipative + random), as LAMMPS dpd/tstat.
+    DpdTstat(TstatSpec),
+    /// Lennard-Jones, truncated (and shifted when `shift`).
+    Lj(LjSpec),
+    /// Weeks–Chandler–Andersen: LJ cut at 2^{1/6} σ and shifted.
+    Wca(WcaSpec),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpdSpec {
+    pub a: f64,
+    pub gamma: f64,
+    pub cutoff: f64,
+    /// Weight exponent: w_D = w^s, w_R = w^{s/2} (2 = standard).
+    #[serde(default = "two")]
+    pub s: f64,
+    #[serde(default)]
+    pub noise: NoiseKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TstatSpec {
+    pub gamma: f64,
+    pub cutoff: f64,
+    #[serde(default = "two")]
+    pub s: f64,
+    #[serde(default)]
+    pub noise: NoiseKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LjSpec {
+    pub epsilon: f64,
+    pub sigma: f64,
+    pub cutoff: f64,
+    #[serde(default)]
+    pub shift: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WcaSpec {
+    pub epsilon: f64,
+    pub sigma: f64,
+}
+
+fn two() -> f64 {
+    2.0
+}
+
+impl PairPhysics {
+    /// Largest range at which this physics acts.
+    pub fn cutoff(&self) -> f64 {
+        match self {
+            PairPhysics::Dpd(p) => p.cutoff,
+            PairPhysics::DpdTstat(p) => p.cutoff,
+            PairPhysics::Lj(p) => p.cutoff,
+            PairPhysics::Wca(p) => 2f64.powf(1.0 / 6.0) * p.sigma,
+        }
+    }
+}
+
+/// Pair kinds that exist without a model file.
+pub const BUILTIN_KINDS: [&str; 4] = ["dpd", "dpd-tstat", "lj", "wca"];
+
+/// One resolved `[[pair]]`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResolvedPair {
+    pub between: [String; 2],
+    /// The model name as the case gave it.
+    pub model: String,
+    /// The model file it came from, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub model_file: Option<String>,
+    pub physics: PairPhysics,
+}
+
+/// A parsed, resolved and validated case.
+#[derive(Clone, Debug)]
+pub struct ResolvedCase {
+    /// Path of the case file as given.
+    pub file: String,
+    /// Case file stem (default output folder name).
+    pub name: String,
+    pub case: Case,
+    pub pairs: Vec<ResolvedPair>,
+}
+
+impl ResolvedCase {
+    pub fn species_index(&self, name: &str) -> Option<usize> {
+        self.case.particles.iter().position(|p| p.species == name)
+    }
+    pub fn max_cutoff(&self) -> f64 {
+        self.pairs
+            .iter()
+            .map(|p| p.physics.cutoff())
+            .fold(0.0, f64::max)
+    }
+    /// The resolved case as TOML: models expanded into their parameters.
+    pub fn to_toml(&self) -> String {
+        let mut v = toml::Table::try_from(&self.case).unwrap_or_default();
+        let pairs: Vec<toml::Value> = self
+            .pairs
+            .iter()
+            .map(|p| {
+                let mut t = toml::Table::try_from(&p.physics).unwrap_or_default();
+                t.insert(
+                    "between".into(),
+                    toml::Value::Array(
+                        p.between
+                            .iter()
+                            .map(|s| toml::Value::String(s.clone()))
+                            .collect(),
+                    ),
+                );
+                t.insert("model".into(), toml::Value::String(p.model.clone()));
+                toml::Value::Table(t)
+            })
+            .collect();
+        v.insert("pair".into(), toml::Value::Array(pairs));
+        toml::to_string(&v).unwrap_or_default()
+    }
+    /// Total particle count the case creates.
+    pub fn particle_count(&self) -> u64 {
+        let d = self.case.system.dimension;
+        let l = &self.case.system.box_;
+        let vol: f64 = l.iter().product();
+        self.case
+            .particles
+            .iter()
+            .map(|p| {
+                if let Some(c) = p.count {
+                    c
+                } else if let Some(rho) = p.number_density {
+                    (rho * vol).round() as u64
+                } else {
+                    let a = p.spacing.unwrap_or(1.0);
+                    (0..d).map(|k| (l[k] / a).round() as u64).product()
+                }
+            })
+            .sum()
+    }
+}
+
+/// Applies one `--set PATH=VALUE` to a TOML table. Path components that are
+/// integers index arrays (`pair.0.a`); VALUE is a TOML value (`0.02`, `[8,8,8]`,
+/// `"gw-vv"`), or a bare string if it does not parse as one.
+pub fn apply_set(table: &mut toml::Table, assignment: &str) -> Result<()> {
+    let bad = |m: &str| Error::input("--set", assignment, m);
+    let (path, value) = assignment
+        .split_once('=')
+        .ok_or_else(|| bad("expected PATH=VALUE, e.g. integrator.dt=0.02"))?;
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t
+            .remove("v")
+            .unwrap_or(toml::Value::String(value.to_string())),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let parts: Vec<&str> = path.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(bad("empty path component"));
+    }
+    let mut cur: &mut toml::Value = table
+        .entry(parts[0].to_string())
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    for (depth, part) in parts.iter().enumerate().skip(1) {
+        cur = match cur {
+            toml::Value::Table(t) => t
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new())),
+            toml::Value::Array(a) => {
+                let idx: usize = part.parse().map_err(|_| {
+                    bad(&format!(
+                        "`{}` is an array: index it with a number",
+                        parts[..depth].join(".")
+                    ))
+                })?;
+                let len = a.len();
+                a.get_mut(idx).ok_or_else(|| {
+                    bad(&format!(
+                        "index {idx} is out of range (`{}` has {len} entries)",
+                        parts[..depth].join(".")
+                    ))
+                })?
+            }
+            _ => {
+                return Err(bad(&format!(
+                    "`{}` is a value, not a table",
+                    parts[..depth].join(".")
+                )));
+            }
+        };
+    }
+    *cur = value;
+    Ok(())
+}
+
+/// Deserializes `value` into `T`, naming the failing key (`prefix.key`).
+fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix: &str) -> Result<T> {
+    serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
+        let inner = e.path().to_string();
+        let key = match (prefix.is_empty(), inner == ".") {
+            (true, _) => inner,
+            (false, true) => prefix.to_string(),
+            (false, false) => format!("{prefix}.{inner}"),
+        };
+        let mut message = e.into_inner().to_string();
+        if message.contains("missing field `seed`") {
+            message.push_str(" (the seed is required: fluctus has no hidden default seed)");
+        }
+        Error::input(file, key, message)
+    })
+}
+
+/// Reads and resolves a case file, applying `--set` overrides first.
+pub fn load(path: &Path, sets: &[String]) -> Result<ResolvedCase> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| {
+        Error::input(
+            &file,
+            "(syntax)",
+            format!("not valid TOML: {}", e.message()),
+        )
+    })?;
+    for s in sets {
+        apply_set(&mut table, s)?;
+    }
+    let case: Case = typed(toml::Value::Table(table), &file, "")?;
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    let model_dirs = model_search_path(path);
+    let mut pairs = Vec::new();
+    for (n, raw) in case.pair.iter().enumerate() {
+        pairs.push(resolve_pair(raw, n, &file, &model_dirs)?);
+    }
+    let rc = ResolvedCase {
+        file,
+        name,
+        case,
+        pairs,
+    };
+    validate(&rc)?;
+    Ok(rc)
+}
+
+/// Where model files are looked up: `$FLUCTUS_MODELS`, then `models/` beside
+/// and above the case file's folder, then `./models`.
+pub fn model_search_path(case_path: &Path) -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Ok(p) = std::env::var("FLUCTUS_MODELS") {
+        dirs.extend(std::env::split_paths(&p));
+    }
+    let parent = case_path.parent().unwrap_or(Path::new("."));
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    dirs.push(parent.join("models"));
+    dirs.push(parent.join("..").join("models"));
+    dirs.push(PathBuf::from("models"));
+    dirs
+}
+
+fn resolve_pair(
+    raw: &toml::Table,
+    n: usize,
+    file: &str,
+    model_dirs: &[PathBuf],
+) -> Result<ResolvedPair> {
+    let key = |k: &str| format!("pair.{n}.{k}");
+    let mut inline = raw.clone();
+    let between = match inline.remove("between") {
+        Some(v) => typed::<[String; 2]>(v, file, &key("between"))?,
+        None => {
+            return Err(Error::input(
+                file,
+                key("between"),
+                "missing: give the two species, e.g. between = [\"fluid\", \"fluid\"]",
+            ));
+        }
+    };
+    let model = match inline.remove("model") {
+        Some(toml::Value::String(s)) => s,
+        Some(_) => {
+            return Err(Error::input(
+                file,
+                key("model"),
+                "must be a string: a model in models/ or one of dpd, dpd-tstat, lj, wca",
+            ));
+        }
+        None => {
+            return Err(Error::input(
+                file,
+                key("model"),
+                "missing: a model in models/ or one of dpd, dpd-tstat, lj, wca",
+            ));
+        }
+    };
+    // Model file: `kind`, optional `description`/`reference`, then parameters.
+    let mut params = toml::Table::new();
+    let mut model_file = None;
+    let kind = match model_dirs
+        .iter()
+        .map(|d| d.join(format!("{model}.toml")))
+        .find(|p| p.is_file())
+    {
+        Some(mf) => {
+            let mname = mf.display().to_string();
+            let text = std::fs::read_to_string(&mf)
+                .map_err(|e| Error::input(&mname, "(file)", format!("cannot read: {e}")))?;
+            let mut t: toml::Table = toml::from_str(&text).map_err(|e| {
+                Error::input(
+                    &mname,
+                    "(syntax)",
+                    format!("not valid TOML: {}", e.message()),
+                )
+            })?;
+            t.remove("description");
+            t.remove("reference");
+            t.remove("number_density");
+            let kind = match t.remove("kind") {
+                Some(toml::Value::String(k)) => k,
+                _ => {
+                    return Err(Error::input(
+                        &mname,
+                        "kind",
+                        format!(
+                            "missing or not a string: one of {}",
+                            BUILTIN_KINDS.join(", ")
+                        ),
+                    ));
+                }
+            };
+            if !BUILTIN_KINDS.contains(&kind.as_str()) {
+                return Err(Error::input(
+                    &mname,
+                    "kind",
+                    format!(
+                        "unknown kind `{kind}`: allowed are {}",
+                        BUILTIN_KINDS.join(", ")
+                    ),
+                ));
+            }
+            // Check the model's own keys against its kind, naming the model file.
+            check_kind_keys(&kind, &t, &mname, "")?;
+            params = t;
+            model_file = Some(mname);
+            kind
+        }
+        None if BUILTIN_KINDS.contains(&model.as_str()) => model.clone(),
+        None => {
+            let looked: Vec<String> = model_dirs.iter().map(|d| d.display().to_string()).collect();
+            return Err(Error::input(
+                file,
+                key("model"),
+                format!(
+                    "unknown model `{model}`: no {model}.toml in {} and not a built-in kind ({})",
+                    looked.join(", "),
+                    BUILTIN_KINDS.join(", ")
+                ),
+            ));
+        }
+    };
+    check_kind_keys(&kind, &inline, file, &format!("pair.{n}"))?;
+    for (k, v) in inline {
+        params.insert(k, v);
+    }
+    let v = toml::Value::Table(params);
+    let prefix = format!("pair.{n}");
+    let physics = match kind.as_str() {
+        "dpd" => PairPhysics::Dpd(typed(v, file, &prefix)?),
+        "dpd-tstat" => PairPhysics::DpdTstat(typed(v, file, &prefix)?),
+        "lj" => PairPhysics::Lj(typed(v, file, &prefix)?),
+        _ => PairPhysics::Wca(typed(v, file, &prefix)?),
+    };
+    Ok(ResolvedPair {
+        between,
+        model,
+        model_file,
+        physics,
+    })
+}
+
+/// Rejects keys the kind does not know, before merging (so the error names the
+/// file the key came from).
+fn check_kind_keys(kind: &str, t: &toml::Table, file: &str, prefix: &str) -> Result<()> {
+    let allowed: &[&str] = match kind {
+        "dpd" => &["a", "gamma", "cutoff", "s", "noise"],
+        "dpd-tstat" => &["gamma", "cutoff", "s", "noise"],
+        "lj" => &["epsilon", "sigma", "cutoff", "shift"],
+        _ => &["epsilon", "sigma"],
+    };
+    for k in t.keys() {
+        if !allowed.contains(&k.as_str()) {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            return Err(Error::input(
+                file,
+                key,
+                format!(
+                    "unknown key for a `{kind}` pair: allowed are between, model, {}",
+                    allowed.join(", ")
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn validate(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    if s.dimension != 2 && s.dimension != 3 {
+        return err(
+            "system.dimension",
+            format!("must be 2 or 3 (got {})", s.dimension),
+        );
+    }
+    if s.box_.len() != s.dimension {
+        return err(
+            "system.box",
+            format!(
+                "must have {} edge lengths, one per dimension (got {})",
+                s.dimension,
+                s.box_.len()
+            ),
+        );
+    }
+    if let Some(l) = s.box_.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+        return err(
+            "system.box",
+            format!("edge lengths must be finite and > 0 (got {l})"),
+        );
+    }
+    if !(s.kt.is_finite() && s.kt >= 0.0) {
+        return err("system.kT", format!("must be ≥ 0 (got {})", s.kt));
+    }
+    if s.seed >= COUNTER_FIELD_LIMIT {
+        return err(
+            "system.seed",
+            format!("must be an integer 0 ≤ seed < 2^48 (got {})", s.seed),
+        );
+    }
+    if c.particles.is_empty() {
+        return err(
+            "particles",
+            "at least one [[particles]] species is required".into(),
+        );
+    }
+    for (n, p) in c.particles.iter().enumerate() {
+        let k = |x: &str| format!("particles.{n}.{x}");
+        if c.particles[..n].iter().any(|q| q.species == p.species) {
+            return err(
+                &k("species"),
+                format!("species `{}` is defined twice", p.species),
+            );
+        }
+        if !(p.mass.is_finite() && p.mass > 0.0) {
+            return err(&k("mass"), format!("must be > 0 (got {})", p.mass));
+        }
+        let ways =
+            p.number_density.is_some() as u8 + p.count.is_some() as u8 + p.lattice.is_some() as u8;
+        if ways != 1 {
+            return err(
+                &k("number_density"),
+                "give exactly one of number_density, count, or lattice (with spacing)".into(),
+            );
+        }
+        if let Some(rho) = p.number_density
+            && !(rho.is_finite() && rho > 0.0)
+        {
+            return err(&k("number_density"), format!("must be > 0 (got {rho})"));
+        }
+        if p.count == Some(0) {
+            return err(&k("count"), "must be ≥ 1".into());
+        }
+        if let Some(l) = &p.lattice {
+            if l != "sc" {
+                return err(
+                    &k("lattice"),
+                    format!(
+                        "unknown lattice `{l}`: allowed is \"sc\" (simple cubic; square in 2-D)"
+                    ),
+                );
+            }
+            match p.spacing {
+                Some(a) if a.is_finite() && a > 0.0 => {}
+                Some(a) => return err(&k("spacing"), format!("must be > 0 (got {a})")),
+                None => return err(&k("spacing"), "required with lattice".into()),
+            }
+        } else if p.spacing.is_some() {
+            return err(&k("spacing"), "only allowed with lattice".into());
+        }
+    }
+    if rc.pairs.is_empty() {
+        return err("pair", "at least one [[pair]] is required".into());
+    }
+    for (n, p) in rc.pairs.iter().enumerate() {
+        let k = |x: &str| format!("pair.{n}.{x}");
+        for sp in &p.between {
+            if rc.species_index(sp).is_none() {
+                let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
+                return err(
+                    &k("between"),
+                    format!("unknown species `{sp}`: defined are {}", names.join(", ")),
+                );
+            }
+        }
+        let pos = |key: &str, v: f64, strict: bool| -> Result<()> {
+            if !v.is_finite() || v < 0.0 || (strict && v == 0.0) {
+                let rel = if strict { "> 0" } else { "≥ 0" };
+                return Err(Error::input(f, k(key), format!("must be {rel} (got {v})")));
+            }
+            Ok(())
+        };
+        match &p.physics {
+            PairPhysics::Dpd(d) => {
+                if !d.a.is_finite() {
+                    return err(&k("a"), format!("must be finite (got {})", d.a));
+                }
+                pos("gamma", d.gamma, false)?;
+                pos("cutoff", d.cutoff, true)?;
+                pos("s", d.s, true)?;
+            }
+            PairPhysics::DpdTstat(d) => {
+                pos("gamma", d.gamma, false)?;
+                pos("cutoff", d.cutoff, true)?;
+                pos("s", d.s, true)?;
+            }
+            PairPhysics::Lj(d) => {
+                pos("epsilon", d.epsilon, false)?;
+                pos("sigma", d.sigma, true)?;
+                pos("cutoff", d.cutoff, true)?;
+            }
+            PairPhysics::Wca(d) => {
+                pos("epsilon", d.epsilon, false)?;
+                pos("sigma", d.sigma, true)?;
+            }
+        }
+        // The same species pair may combine physics (e.g. wca + dpd-tstat) but
+        // not hold the same part twice.
+        for (m, q) in rc.pairs[..n].iter().enumerate() {
+            let same = {
+                let mut a = p.between.clone();
+                let mut b = q.between.clone();
+                a.sort();
+                b.sort();
+                a == b
+            };
+            if same
+                && p.physics
+                    .parts()
+                    .iter()
+                    .any(|x| q.physics.parts().contains(x))
+            {
+                return err(
+                    &k("model"),
+                    format!(
+                        "species pair ({}, {}) already has this force part from pair.{m}",
+                        p.between[0], p.between[1]
+                    ),
+                );
+            }
+        }
+    }
+    let rcut = rc.max_cutoff();
+    if let Some((k, l)) = s.box_.iter().enumerate().find(|(_, l)| **l < 2.0 * rcut) {
+        return err(
+            "system.box",
+            format!("edge {k} is {l}, shorter than two cutoffs (2 × {rcut}); make the box larger"),
+        );
+    }
+    let it = &c.integrator;
+    if !(it.dt.is_finite() && it.dt > 0.0) {
+        return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
+    }
+    match (it.kind, it.lambda) {
+        (IntegratorKind::Vv, Some(_)) => {
+            return err(
+                "integrator.lambda",
+                "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into(),
+            );
+        }
+        (IntegratorKind::GwVv, None) => {
+            return err(
+                "integrator.lambda",
+                "required for kind = \"gw-vv\" (Groot–Warren use 0.65)".into(),
+            );
+        }
+        (IntegratorKind::GwVv, Some(l)) if !(0.0..=1.0).contains(&l) => {
+            return err("integrator.lambda", format!("must be in [0, 1] (got {l})"));
+        }
+        _ => {}
+    }
+    if it.equilibration > it.steps {
+        return err(
+            "integrator.equilibration",
+            format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration),
+        );
+    }
+    if !(c.neighbour.skin.is_finite() && c.neighbour.skin >= 0.0) {
+        return err(
+            "neighbour.skin",
+            format!("must be ≥ 0 (got {})", c.neighbour.skin),
+        );
+    }
+    let n = rc.particle_count();
+    if n < 2 {
+        return err(
+            "particles",
+            format!("the case creates {n} particle(s); at least 2 are needed"),
+        );
+    }
+    if n >= u32::MAX as u64 {
+        return err(
+            "particles",
+            format!("the case creates {n} particles; at most 2^32 − 1 are supported"),
+        );
+    }
+    Ok(())
+}
+
+/// The force parts a physics contributes (for duplicate detection).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    Soft,
+    Thermostat,
+    Lj,
+}
+
+impl PairPhysics {
+    pub fn parts(&self) -> Vec<Part> {
+        match self {
+            PairPhysics::Dpd(_) => vec![Part::Soft, Part::Thermostat],
+            PairPhysics::DpdTstat(_) => vec![Part::Thermostat],
+            PairPhysics::Lj(_) | PairPhysics::Wca(_) => vec![Part::Lj],
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_overrides_nested_and_indexed_keys() {
+        let mut t: toml::Table = toml::from_str(
+            "[system]\nbox = [10.0, 10.0, 10.0]\n[integrator]\ndt = 0.04\n[[pair]]\na = 25.0\n",
+        )
+        .unwrap();
+        apply_set(&mut t, "integrator.dt=0.02").unwrap();
+        apply_set(&mut t, "pair.0.a=18.75").unwrap();
+        apply_set(&mut t, "system.box=[8,8,8]").unwrap();
+        apply_set(&mut t, "integrator.kind=gw-vv").unwrap();
+        assert_eq!(t["integrator"]["dt"].as_float(), Some(0.02));
+        assert_eq!(t["pair"][0]["a"].as_float(), Some(18.75));
+        assert_eq!(t["system"]["box"].as_array().unwrap().len(), 3);
+        assert_eq!(t["integrator"]["kind"].as_str(), Some("gw-vv"));
+        assert!(apply_set(&mut t, "pair.3.a=1").is_err());
+        assert!(apply_set(&mut t, "pair.x.a=1").is_err());
+        assert!(apply_set(&mut t, "nonsense").is_err());
+    }
+}

@@ -1,0 +1,273 @@
+//! Exact checkpoints. Because the pair noise is a pure function of
+//! (seed, step, tags), the random-number state *is* (seed, step): a checkpoint
+//! holds the particle arrays in storage order (bit patterns), the forces of the
+//! last step (velocity-Verlet needs them to continue), the neighbour list's
+//! reference positions (so the list, and hence every summation order, is
+//! rebuilt exactly as it was), and the samples of the summary's observables.
+//!
+//! File layout (little-endian): the 8 bytes `FLUCTCK1`, a u64 length and that
+//! many bytes of JSON metadata, then the arrays, each as a u64 element count
+//! followed by the raw elements. Written to a temporary file and renamed, so a
+//! crash while writing never leaves a torn checkpoint.
+
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"FLUCTCK1";
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Checkpoint {
+    pub dimension: usize,
+    pub step: u64,
+    pub seed: u64,
+    pub dt: f64,
+    pub skin: f64,
+    pub virial: [f64; 3],
+    pub energy: f64,
+    pub x: Vec<f64>,
+    pub v: Vec<f64>,
+    pub f: Vec<f64>,
+    pub x_ref: Vec<f64>,
+    pub img: Vec<i32>,
+    pub tag: Vec<u32>,
+    pub species: Vec<u16>,
+    pub mass: Vec<f64>,
+    pub samples: Vec<(u64, f64, f64)>,
+    /// The resolved case the run used (for the restart's consistency check).
+    pub case_text: String,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Meta {
+    fluctus_version: String,
+    dimension: usize,
+    particles: usize,
+    step: u64,
+    seed: u64,
+    dt_bits: u64,
+    skin_bits: u64,
+    virial_bits: [u64; 3],
+    energy_bits: u64,
+    samples: usize,
+    case_text: String,
+}
+
+fn put_f64(out: &mut Vec<u8>, v: &[f64]) {
+    out.extend((v.len() as u64).to_le_bytes());
+    for x in v {
+        out.extend(x.to_bits().to_le_bytes());
+    }
+}
+
+impl Checkpoint {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let meta = Meta {
+            fluctus_version: env!("CARGO_PKG_VERSION").into(),
+            dimension: self.dimension,
+            particles: self.tag.len(),
+            step: self.step,
+            seed: self.seed,
+            dt_bits: self.dt.to_bits(),
+            skin_bits: self.skin.to_bits(),
+            virial_bits: self.virial.map(f64::to_bits),
+            energy_bits: self.energy.to_bits(),
+            samples: self.samples.len(),
+            case_text: self.case_text.clone(),
+        };
+        let meta = serde_json::to_vec(&meta).unwrap_or_default();
+        let mut out = Vec::with_capacity(64 + self.x.len() * 40);
+        out.extend(MAGIC);
+        out.extend((meta.len() as u64).to_le_bytes());
+        out.extend(meta);
+        put_f64(&mut out, &self.x);
+        put_f64(&mut out, &self.v);
+        put_f64(&mut out, &self.f);
+        put_f64(&mut out, &self.x_ref);
+        out.extend((self.img.len() as u64).to_le_bytes());
+        for i in &self.img {
+            out.extend(i.to_le_bytes());
+        }
+        out.extend((self.tag.len() as u64).to_le_bytes());
+        for t in &self.tag {
+            out.extend(t.to_le_bytes());
+        }
+        out.extend((self.species.len() as u64).to_le_bytes());
+        for s in &self.species {
+            out.extend(s.to_le_bytes());
+        }
+        put_f64(&mut out, &self.mass);
+        out.extend((self.samples.len() as u64).to_le_bytes());
+        for (s, t, p) in &self.samples {
+            out.extend(s.to_le_bytes());
+            out.extend(t.to_bits().to_le_bytes());
+            out.extend(p.to_bits().to_le_bytes());
+        }
+        out
+    }
+
+    pub fn from_bytes(b: &[u8], name: &str) -> Result<Self> {
+        let bad = |m: &str| {
+            Error::input(
+                name,
+                "(checkpoint)",
+                format!("not a fluctus checkpoint: {m}"),
+            )
+        };
+        let mut r = Reader { b, pos: 0 };
+        if r.take(8).ok_or_else(|| bad("too short"))? != MAGIC {
+            return Err(bad("wrong magic bytes"));
+        }
+        let ml = r.u64().ok_or_else(|| bad("truncated header"))? as usize;
+        let meta: Meta = serde_json::from_slice(r.take(ml).ok_or_else(|| bad("truncated header"))?)
+            .map_err(|e| bad(&e.to_string()))?;
+        let t = || bad("truncated arrays");
+        let x = r.f64s().ok_or_else(t)?;
+        let v = r.f64s().ok_or_else(t)?;
+        let f = r.f64s().ok_or_else(t)?;
+        let x_ref = r.f64s().ok_or_else(t)?;
+        let img = r
+            .words(4)
+            .ok_or_else(t)?
+            .iter()
+            .map(|w| i32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4])))
+            .collect();
+        let tag = r
+            .words(4)
+            .ok_or_else(t)?
+            .iter()
+            .map(|w| u32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4])))
+            .collect();
+        let species = r
+            .words(2)
+            .ok_or_else(t)?
+            .iter()
+            .map(|w| u16::from_le_bytes(w[..2].try_into().unwrap_or([0; 2])))
+            .collect();
+        let mass = r.f64s().ok_or_else(t)?;
+        let ns = r.u64().ok_or_else(t)? as usize;
+        let mut samples = Vec::with_capacity(ns);
+        for _ in 0..ns {
+            let s = r.u64().ok_or_else(t)?;
+            let a = f64::from_bits(r.u64().ok_or_else(t)?);
+            let p = f64::from_bits(r.u64().ok_or_else(t)?);
+            samples.push((s, a, p));
+        }
+        let ck = Checkpoint {
+            dimension: meta.dimension,
+            step: meta.step,
+            seed: meta.seed,
+            dt: f64::from_bits(meta.dt_bits),
+            skin: f64::from_bits(meta.skin_bits),
+            virial: meta.virial_bits.map(f64::from_bits),
+            energy: f64::from_bits(meta.energy_bits),
+            x,
+            v,
+            f,
+            x_ref,
+            img,
+            tag,
+            species,
+            mass,
+            samples,
+            case_text: meta.case_text,
+        };
+        let n = meta.particles;
+        let d = meta.dimension;
+        if ck.x.len() != n * d
+            || ck.v.len() != n * d
+            || ck.f.len() != n * d
+            || ck.x_ref.len() != n * d
+            || ck.img.len() != n * d
+            || ck.tag.len() != n
+            || ck.species.len() != n
+            || ck.mass.len() != n
+        {
+            return Err(bad("array lengths disagree with the header"));
+        }
+        Ok(ck)
+    }
+
+    /// Writes atomically (temporary file, then rename).
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let tmp = path.with_extension("tmp");
+        let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
+        f.write_all(&self.to_bytes())
+            .map_err(|e| Error::io(&tmp, e))?;
+        f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    }
+
+    pub fn read(path: &Path) -> Result<Self> {
+        let name = path.display().to_string();
+        let mut b = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|mut f| f.read_to_end(&mut b))
+            .map_err(|e| Error::input(&name, "(checkpoint)", format!("cannot read: {e}")))?;
+        Self::from_bytes(&b, &name)
+    }
+}
+
+struct Reader<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Option<&'a [u8]> {
+        let s = self.b.get(self.pos..self.pos.checked_add(n)?)?;
+        self.pos += n;
+        Some(s)
+    }
+    fn u64(&mut self) -> Option<u64> {
+        Some(u64::from_le_bytes(self.take(8)?.try_into().ok()?))
+    }
+    fn f64s(&mut self) -> Option<Vec<f64>> {
+        let n = self.u64()? as usize;
+        let raw = self.take(n.checked_mul(8)?)?;
+        Some(
+            raw.chunks_exact(8)
+                .map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().unwrap_or([0; 8]))))
+                .collect(),
+        )
+    }
+    fn words(&mut self, w: usize) -> Option<Vec<&'a [u8]>> {
+        let n = self.u64()? as usize;
+        let raw = self.take(n.checked_mul(w)?)?;
+        Some(raw.chunks_exact(w).collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_is_exact() {
+        let ck = Checkpoint {
+            dimension: 2,
+            step: 17,
+            seed: 5,
+            dt: 0.04,
+            skin: 0.3,
+            virial: [1.0, -2.5, f64::MIN_POSITIVE],
+            energy: 3.25,
+            x: vec![0.1, 0.2, 0.3, 0.4],
+            v: vec![-0.0, 1e-300, 2.0, 3.0],
+            f: vec![5.0, 6.0, 7.0, 8.0],
+            x_ref: vec![0.1, 0.2, 0.3, 0.4],
+            img: vec![-1, 2, 0, 0],
+            tag: vec![1, 0],
+            species: vec![0, 3],
+            mass: vec![1.0, 2.0],
+            samples: vec![(3, 1.0, 2.0)],
+            case_text: "x".into(),
+        };
+        let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
+        assert_eq!(back, ck);
+        assert_eq!(back.v[0].to_bits(), (-0.0f64).to_bits());
+        assert!(Checkpoint::from_bytes(&ck.to_bytes()[..50], "t").is_err());
+        assert!(Checkpoint::from_bytes(b"garbage!", "t").is_err());
+    }
+}

@@ -1,0 +1,4 @@
+//! Output files: `thermo.csv`, `summary.json`, H5MD trajectories.
+pub mod h5md;
+pub mod summary;
+pub mod thermo;

@@ -1,0 +1,92 @@
+//! `summary.json`: the contract with users and external checks. Fields may be
+//! added, never renamed.
+
+use crate::error::{Error, Result};
+use crate::stats::MeanEstimate;
+use serde::Serialize;
+use std::path::Path;
+
+/// `{mean, stderr, samples}` plus how the error was obtained.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Estimate {
+    pub mean: f64,
+    pub stderr: f64,
+    pub samples: usize,
+    /// Flyvbjerg–Petersen blocking level of the reported error.
+    pub block_level: u32,
+    /// False when the blocking curve reached no plateau.
+    pub converged: bool,
+}
+
+impl From<MeanEstimate> for Estimate {
+    fn from(m: MeanEstimate) -> Self {
+        Estimate {
+            mean: m.mean,
+            stderr: m.stderr,
+            samples: m.samples,
+            block_level: m.block_level,
+            converged: m.converged,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Observables {
+    /// Kinetic temperature, D N − D degrees of freedom, post-equilibration steps.
+    pub temperature: Estimate,
+    /// Kinetic plus the virial of all pair-force parts (as LAMMPS pair dpd).
+    pub pressure: Estimate,
+    /// Total momentum Σ m v at the last step.
+    pub momentum: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub fluctus_version: String,
+    pub case: String,
+    /// "ok", "unstable" or "error".
+    pub status: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+    pub dimension: usize,
+    pub particles: usize,
+    /// The step the run ended at.
+    pub steps: u64,
+    /// `integrator.steps` of the case.
+    pub steps_requested: u64,
+    pub dt: f64,
+    pub threads: usize,
+    pub seed: u64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    /// SHA-256 of the final positions (wrapped), images and velocities: exact
+    /// bit patterns, little-endian, in tag order.
+    pub state_digest: String,
+    pub neighbour_builds: u64,
+    pub observables: Observables,
+}
+
+impl Summary {
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(|e| Error::Other(e.to_string()))?;
+        let tmp = path.with_extension("json.tmp");
+        std::fs::write(&tmp, text + "\n").map_err(|e| Error::io(&tmp, e))?;
+        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    }
+}
+
+/// Writes a minimal summary with status "error" (for failures after the
+/// output folder exists).
+pub fn write_error(path: &Path, case: &str, message: &str) -> Result<()> {
+    let v = serde_json::json!({
+        "fluctus_version": env!("CARGO_PKG_VERSION"),
+        "case": case,
+        "status": "error",
+        "message": message,
+    });
+    std::fs::write(
+        path,
+        serde_json::to_string_pretty(&v).unwrap_or_default() + "\n",
+    )
+    .map_err(|e| Error::io(path, e))
+}

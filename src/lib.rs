@@ -1,0 +1,22 @@
+//! fluctus: stochastic particle hydrodynamics at the mesoscale.
+//!
+//! Module map: [`noise`] (counter-based pair noise and the stream registry),
+//! [`pair`] (pure pair evaluators), [`neighbour`] (cell + Verlet lists),
+//! [`driver`] (the generic, thread-count-deterministic force loop), [`sim`]
+//! (state and integrators), [`case`] (input files), [`run`] (the run loop and
+//! its outputs), [`stats`] (block averaging), [`checkpoint`], [`io`].
+
+pub mod case;
+pub mod checkpoint;
+pub mod driver;
+pub mod error;
+pub mod io;
+pub mod neighbour;
+pub mod noise;
+pub mod pair;
+pub mod run;
+pub mod sim;
+pub mod stats;
+pub mod system;
+
+pub use error::{Error, Result};

@@ -1,0 +1,266 @@
+//! The `fluctus` command line: `run`, `check`.
+
+use clap::{Parser, Subcommand};
+use fluctus::case::{self, PairPhysics, ResolvedCase};
+use fluctus::run::{self, Progress, RunOptions};
+use fluctus::{Error, Result};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(
+    name = "fluctus",
+    version,
+    about = "Stochastic particle hydrodynamics: DPD and SDPD on reproducible counter-based noise"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a case to its `integrator.steps`.
+    Run {
+        /// The case file (TOML).
+        case: PathBuf,
+        /// Override a key: PATH=VALUE, e.g. integrator.dt=0.02, pair.0.a=18.75, system.box=[8,8,8].
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Worker threads (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Output folder (default out/<case-file-stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue from a checkpoint to the case's `integrator.steps`.
+        #[arg(long, value_name = "CHECKPOINT")]
+        restart: Option<PathBuf>,
+    },
+    /// Validate a case; print it resolved, with derived quantities.
+    Check {
+        case: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+fn main() {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
+        .format_timestamp(None)
+        .init();
+    let cli = Cli::parse();
+    let code = match dispatch(cli) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.exit_code()
+        }
+    };
+    std::process::exit(code);
+}
+
+fn dispatch(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Check { case, set } => {
+            let rc = case::load(&case, &set)?;
+            print!("{}", rc.to_toml());
+            println!();
+            print!("{}", derived(&rc));
+            Ok(())
+        }
+        Cmd::Run {
+            case,
+            set,
+            threads,
+            out,
+            restart,
+        } => {
+            let rc = case::load(&case, &set)?;
+            let threads = match threads {
+                Some(0) => return Err(Error::input("--threads", "--threads", "must be ≥ 1")),
+                Some(t) => t,
+                None => std::thread::available_parallelism()
+                    .map(|n| n.get())
+                    .unwrap_or(1),
+            };
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map_err(|e| Error::Other(format!("cannot start {threads} threads: {e}")))?;
+            let out_dir = out.unwrap_or_else(|| run::default_out_dir(&case));
+            pool.install(|| run_with_progress(&rc, out_dir, threads, restart))
+        }
+    }
+}
+
+fn run_with_progress(
+    rc: &ResolvedCase,
+    out_dir: PathBuf,
+    threads: usize,
+    restart: Option<PathBuf>,
+) -> Result<()> {
+    let steps = rc.case.integrator.steps;
+    let tty = std::io::stderr().is_terminal();
+    let bar = if tty {
+        let b = indicatif::ProgressBar::new(steps);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  ETA {eta}  {msg}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    } else {
+        None
+    };
+    let n = rc.particle_count();
+    let mut last_line = std::time::Instant::now();
+    let mut progress = |p: &Progress| {
+        if let Some(b) = &bar {
+            b.set_position(p.step);
+            if let Some(t) = p.thermo {
+                b.set_message(format!(
+                    "kT {:.4}  P {:.3}  {:.3e} particle-steps/s",
+                    t.temperature, t.pressure, p.particle_steps_per_second
+                ));
+            }
+        } else if let Some(t) = p.thermo
+            && (last_line.elapsed().as_secs_f64() > 2.0 || p.step == p.steps)
+        {
+            last_line = std::time::Instant::now();
+            eprintln!(
+                "step {}/{}  kT {:.4}  P {:.3}  {:.3e} particle-steps/s",
+                p.step, p.steps, t.temperature, t.pressure, p.particle_steps_per_second
+            );
+        }
+    };
+    let res = run::run(
+        rc,
+        RunOptions {
+            out_dir: out_dir.clone(),
+            threads,
+            restart,
+            progress: &mut progress,
+        },
+    );
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    match res {
+        Ok(s) => {
+            let t = &s.observables.temperature;
+            let p = &s.observables.pressure;
+            println!(
+                "{}: {} particles, {} steps: kT = {:.5} ± {:.5}, P = {:.4} ± {:.4}, {:.3e} particle-steps/s ({} threads); outputs in {}",
+                rc.file,
+                n,
+                s.steps,
+                t.mean,
+                t.stderr,
+                p.mean,
+                p.stderr,
+                s.particle_steps_per_second,
+                threads,
+                out_dir.display()
+            );
+            Ok(())
+        }
+        Err(e) => {
+            if matches!(e, Error::Unstable { .. }) {
+                eprintln!(
+                    "the last good step is saved in {} (checkpoint, summary.json, thermo.csv)",
+                    out_dir.display()
+                );
+            } else if out_dir.exists() {
+                let _ = fluctus::io::summary::write_error(
+                    &out_dir.join(run::SUMMARY),
+                    &rc.file,
+                    &e.to_string(),
+                );
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Derived quantities and time-step advice for `fluctus check`.
+fn derived(rc: &ResolvedCase) -> String {
+    let c = &rc.case;
+    let d = c.system.dimension;
+    let vol: f64 = c.system.box_.iter().product();
+    let n = rc.particle_count();
+    let rho = n as f64 / vol;
+    let mut s = String::from("# derived\n");
+    s += &format!("particles = {n}\nnumber_density = {rho:.6}\nvolume = {vol}\n");
+    let ball = |r: f64| {
+        if d == 3 {
+            4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
+        } else {
+            std::f64::consts::PI * r * r
+        }
+    };
+    for (k, p) in rc.pairs.iter().enumerate() {
+        let rc_ = p.physics.cutoff();
+        s += &format!(
+            "pair.{k} ({}, {}): kind = {}, cutoff = {rc_}, expected neighbours within cutoff ≈ {:.2} per particle",
+            p.between[0],
+            p.between[1],
+            match &p.physics {
+                PairPhysics::Dpd(_) => "dpd",
+                PairPhysics::DpdTstat(_) => "dpd-tstat",
+                PairPhysics::Lj(_) => "lj",
+                PairPhysics::Wca(_) => "wca",
+            },
+            rho * ball(rc_)
+        );
+        match &p.physics {
+            PairPhysics::Dpd(x) => {
+                s += &format!(
+                    ", sigma = sqrt(2 gamma kT) = {:.6}\n",
+                    (2.0 * x.gamma * c.system.kt).sqrt()
+                )
+            }
+            PairPhysics::DpdTstat(x) => {
+                s += &format!(
+                    ", sigma = sqrt(2 gamma kT) = {:.6}\n",
+                    (2.0 * x.gamma * c.system.kt).sqrt()
+                )
+            }
+            _ => s += "\n",
+        }
+    }
+    let dt = c.integrator.dt;
+    s += &format!("# time-step advice (dt = {dt})\n");
+    for p in &rc.pairs {
+        match &p.physics {
+            PairPhysics::Dpd(x) => {
+                s += &format!(
+                    "dpd (a = {}, gamma = {}): Groot & Warren (1997) use dt = 0.04–0.06 for a = 25, rho = 3; the kinetic temperature \
+                     then runs high by O(dt^2) (LAMMPS, lambda = 1/2: +0.4 % at dt = 0.01, +2.5 % at dt = 0.04). \
+                     Keep gamma * dt well below 1 (here {:.3}).\n",
+                    x.a,
+                    x.gamma,
+                    x.gamma * dt
+                );
+            }
+            PairPhysics::Lj(x) => {
+                s += &format!(
+                    "lj: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
+                    0.005 * x.sigma / x.epsilon.max(1e-300).sqrt()
+                );
+            }
+            PairPhysics::Wca(x) => {
+                s += &format!(
+                    "wca: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
+                    0.005 * x.sigma / x.epsilon.max(1e-300).sqrt()
+                );
+            }
+            PairPhysics::DpdTstat(x) => {
+                s += &format!(
+                    "dpd-tstat: keep gamma * dt well below 1 (here {:.3})\n",
+                    x.gamma * dt
+                );
+            }
+        }
+    }
+    s
+}

@@ -1,0 +1,243 @@
+//! Counter-based pair noise: every random number of the code is a pure function
+//! of where it is used, never of how many were drawn before it.
+//!
+//! # Scheme
+//! Philox4x32-10 (Salmon, Moraes, Dror & Shaw, SC'11; the block function of the
+//! pinned `rand_philox` crate, checked against Random123's known-answer vectors
+//! in this module's tests) maps a 64-bit key and a 128-bit counter to four
+//! 32-bit words. fluctus lays them out as
+//!
+//! | word | bits | content |
+//! |---|---|---|
+//! | key[0] | 0–31 | seed, low 32 bits |
+//! | key[1] | 0–15 | seed, bits 32–47 |
+//! | key[1] | 16–23 | sub-step (e.g. the stage of a splitting scheme) |
+//! | key[1] | 24–31 | stream id ([`Stream`]) |
+//! | ctr[0] | 0–31 | smaller particle tag |
+//! | ctr[1] | 0–31 | larger particle tag |
+//! | ctr[2] | 0–31 | step, low 32 bits |
+//! | ctr[3] | 0–15 | draw index (block number within this pair and step) |
+//! | ctr[3] | 16–31 | step, bits 32–47 |
+//!
+//! Seeds and steps therefore range over 0 ≤ x < 2⁴⁸. The pair's tags enter
+//! sorted, so θ_ij = θ_ji exactly: the random force is antisymmetric by
+//! construction and does not depend on which particle of a pair a thread holds,
+//! on storage order, on the thread count, or on the history before a restart.
+//!
+//! Gaussian numbers come from `rand_distr::StandardNormal` (ziggurat) fed by a
+//! [`PairRng`] that walks the draw index; a uniform variate of equal variance,
+//! √3 (2u − 1), is the cheaper option ([`NoiseKind::Uniform`]).
+
+use rand::Rng as _;
+use rand_distr::{Distribution, StandardNormal};
+use std::convert::Infallible;
+
+/// Largest seed or step the counter layout holds (exclusive bound: 2⁴⁸).
+pub const COUNTER_FIELD_LIMIT: u64 = 1 << 48;
+
+/// The registry of random streams. Every consumer of random numbers in the code
+/// has its own id here, so that two features can never draw the same numbers.
+/// Ids are part of the reproducibility contract: never renumber one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Stream {
+    /// DPD random pair force (Groot–Warren, dpd-tstat).
+    DpdPair = 1,
+    /// Initial uniform positions (non-pair stream, seeded into xoshiro).
+    InitialPositions = 2,
+    /// Initial Maxwell–Boltzmann velocities (non-pair stream, seeded into xoshiro).
+    InitialVelocities = 3,
+    /// Reserved for the SDPD Wiener matrices (issue "SPH and SDPD").
+    SdpdPair = 4,
+}
+
+/// Shape of the pair random variate θ_ij (zero mean, unit variance).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum NoiseKind {
+    /// Standard normal (the default, as LAMMPS `pair dpd`).
+    #[default]
+    Gaussian,
+    /// Uniform on (−√3, √3): same variance, cheaper, not Gaussian.
+    Uniform,
+}
+
+/// The key of one (seed, stream, step, sub-step): everything but the pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StepKey {
+    key: [u32; 2],
+    step_lo: u32,
+    step_hi: u32,
+}
+
+impl StepKey {
+    /// Builds the key; `seed` and `step` must be below [`COUNTER_FIELD_LIMIT`]
+    /// (the case validation guarantees it for seeds; 2⁴⁸ steps is never reached).
+    #[inline]
+    pub fn new(seed: u64, stream: Stream, step: u64, substep: u8) -> Self {
+        debug_assert!(seed < COUNTER_FIELD_LIMIT && step < COUNTER_FIELD_LIMIT);
+        let key1 =
+            ((seed >> 32) as u32 & 0xFFFF) | ((substep as u32) << 16) | ((stream as u32) << 24);
+        StepKey {
+            key: [seed as u32, key1],
+            step_lo: step as u32,
+            step_hi: ((step >> 32) as u32 & 0xFFFF) << 16,
+        }
+    }
+
+    /// The four words of block `draw` for the pair of tags (`a`, `b`), in either order.
+    #[inline]
+    pub fn block(&self, a: u32, b: u32, draw: u16) -> [u32; 4] {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        rand_philox::philox4x32_10([lo, hi, self.step_lo, self.step_hi | draw as u32], self.key)
+    }
+
+    /// The random generator of one pair at this step.
+    #[inline]
+    pub fn pair(&self, a: u32, b: u32) -> PairRng {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        PairRng {
+            key: *self,
+            lo,
+            hi,
+            draw: 0,
+            buf: [0; 4],
+            pos: 4,
+        }
+    }
+
+    /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
+    #[inline]
+    pub fn pair_variate(&self, a: u32, b: u32, kind: NoiseKind) -> f64 {
+        match kind {
+            NoiseKind::Gaussian => StandardNormal.sample(&mut self.pair(a, b)),
+            NoiseKind::Uniform => {
+                let w = self.block(a, b, 0);
+                let u = rand_philox::u32_to_unit_f64(w[0]);
+                3f64.sqrt() * (2.0 * u - 1.0)
+            }
+        }
+    }
+}
+
+/// A generator over the blocks of one pair at one step: draw index 0, 1, 2, …
+/// It is a `rand` generator, so any `rand_distr` distribution can sample from it.
+#[derive(Clone, Debug)]
+pub struct PairRng {
+    key: StepKey,
+    lo: u32,
+    hi: u32,
+    draw: u16,
+    buf: [u32; 4],
+    pos: usize,
+}
+
+impl PairRng {
+    #[inline]
+    fn refill(&mut self) {
+        self.buf = self.key.block(self.lo, self.hi, self.draw);
+        // 65 536 blocks per pair and step is far beyond any use; wrapping would
+        // repeat numbers, so it is a hard error in debug builds.
+        debug_assert!(self.draw < u16::MAX);
+        self.draw = self.draw.wrapping_add(1);
+        self.pos = 0;
+    }
+}
+
+impl rand_core::TryRng for PairRng {
+    type Error = Infallible;
+    #[inline]
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        if self.pos >= 4 {
+            self.refill();
+        }
+        let w = self.buf[self.pos];
+        self.pos += 1;
+        Ok(w)
+    }
+    #[inline]
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        if self.pos > 2 {
+            self.refill();
+        }
+        let w = (self.buf[self.pos] as u64) | ((self.buf[self.pos + 1] as u64) << 32);
+        self.pos += 2;
+        Ok(w)
+    }
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(4) {
+            let w = self.next_u32().to_le_bytes();
+            chunk.copy_from_slice(&w[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
+
+/// Seed for a non-pair stream (initial positions, velocities): mixes the
+/// seed and the stream id through SplitMix64 for `Xoshiro256PlusPlus::seed_from_u64`.
+pub fn stream_seed(seed: u64, stream: Stream) -> u64 {
+    rand_philox::splitmix64(seed ^ ((stream as u64) << 56))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Random123 `kat_vectors`, the three philox4x32 10 lines
+    /// (counter[4], key[2] → output[4]).
+    #[test]
+    fn philox_known_answers() {
+        let kat: [([u32; 4], [u32; 2], [u32; 4]); 3] = [
+            (
+                [0; 4],
+                [0; 2],
+                [0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8],
+            ),
+            (
+                [u32::MAX; 4],
+                [u32::MAX; 2],
+                [0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd],
+            ),
+            (
+                [0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344],
+                [0xa4093822, 0x299f31d0],
+                [0xd16cfe09, 0x94fdcceb, 0x5001e420, 0x24126ea1],
+            ),
+        ];
+        for (ctr, key, out) in kat {
+            assert_eq!(rand_philox::philox4x32_10(ctr, key), out);
+        }
+    }
+
+    #[test]
+    fn layout_puts_fields_where_documented() {
+        let k = StepKey::new(
+            0x0000_1234_89AB_CDEF,
+            Stream::DpdPair,
+            0x0000_0005_0000_0007,
+            3,
+        );
+        assert_eq!(k.key, [0x89AB_CDEF, 0x0103_1234]);
+        assert_eq!(k.step_lo, 7);
+        assert_eq!(k.step_hi, 5 << 16);
+        // The block is Philox at exactly the documented counter.
+        let expect = rand_philox::philox4x32_10([2, 9, 7, (5 << 16) | 1], k.key);
+        assert_eq!(k.block(9, 2, 1), expect);
+        assert_eq!(k.block(2, 9, 1), expect);
+    }
+
+    #[test]
+    fn every_field_changes_the_numbers() {
+        let base = StepKey::new(11, Stream::DpdPair, 100, 0);
+        let b0 = base.block(3, 4, 0);
+        assert_ne!(StepKey::new(12, Stream::DpdPair, 100, 0).block(3, 4, 0), b0);
+        assert_ne!(
+            StepKey::new(11, Stream::SdpdPair, 100, 0).block(3, 4, 0),
+            b0
+        );
+        assert_ne!(StepKey::new(11, Stream::DpdPair, 101, 0).block(3, 4, 0), b0);
+        assert_ne!(StepKey::new(11, Stream::DpdPair, 100, 1).block(3, 4, 0), b0);
+        assert_ne!(base.block(3, 5, 0), b0);
+        assert_ne!(base.block(3, 4, 1), b0);
+    }
+}

@@ -1,0 +1,131 @@
+//! Dissipative particle dynamics (Groot & Warren, J. Chem. Phys. 107, 4423 (1997);
+//! generalised weights as LAMMPS `pair_style dpd/ext`).
+//!
+//! For r = |r_ij| < r_c, with e = r_ij/r, w = 1 − r/r_c:
+//!
+//! F_ij = [ a w − γ w^s (e·v_ij) + σ w^{s/2} θ_ij Δt^{−½} ] e,   σ² = 2γkT,
+//!
+//! s = 2 being the standard choice (w_D = w_R², w_R = w). θ_ij = θ_ji is a
+//! zero-mean unit-variance variate of the counter-based pair stream
+//! ([`crate::noise`], stream [`Stream::DpdPair`]). The fluctuation–dissipation
+//! theorem fixes σ from γ and kT; σ is derived, never given.
+//!
+//! [`SoftRepulsion`] is the conservative part (U = ½ a r_c w²); [`DpdThermostat`]
+//! the dissipative and random parts, which can sit on top of any conservative
+//! force (LAMMPS `pair_style dpd/tstat`). Groot–Warren DPD is their [`Sum`](super::Sum).
+
+use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext, Vector};
+use crate::noise::NoiseKind;
+
+/// The soft conservative force a w(r) e, U = ½ a r_c w².
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SoftParams {
+    pub a: f64,
+    pub cutoff: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct SoftRepulsion {
+    pub table: PairTable<SoftParams>,
+}
+
+impl<const D: usize> PairEvaluator<D> for SoftRepulsion {
+    fn max_cutoff(&self) -> f64 {
+        self.table
+            .entries
+            .iter()
+            .map(|p| p.cutoff)
+            .fold(0.0, f64::max)
+    }
+    #[inline]
+    fn eval(&self, g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
+        let p = self.table.get(g.kind);
+        let mut f = PairForce::zero();
+        if g.r2 < p.cutoff * p.cutoff {
+            let r = g.r;
+            let w = 1.0 - r / p.cutoff;
+            f.conservative = g.rij * (p.a * w / r);
+            f.energy = 0.5 * p.a * p.cutoff * w * w;
+        }
+        f
+    }
+}
+
+/// DPD thermostat parameters of one species pair. `sigma` = √(2γkT) is derived.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ThermostatParams {
+    pub gamma: f64,
+    pub sigma: f64,
+    pub cutoff: f64,
+    /// Weight exponent s: w_D = w^s, w_R = w^{s/2}.
+    pub s: f64,
+}
+
+impl ThermostatParams {
+    pub fn new(gamma: f64, kt: f64, cutoff: f64, s: f64) -> Self {
+        ThermostatParams {
+            gamma,
+            sigma: (2.0 * gamma * kt).sqrt(),
+            cutoff,
+            s,
+        }
+    }
+}
+
+/// Dissipative −γ w^s (e·v_ij) e plus random σ w^{s/2} θ_ij Δt^{−½} e.
+#[derive(Clone, Debug)]
+pub struct DpdThermostat {
+    pub table: PairTable<ThermostatParams>,
+    /// Shape of θ_ij for each species pair.
+    pub noise: PairTable<NoiseKind>,
+    /// True when every species pair has s = 2, so w^s = w² and w^{s/2} = w
+    /// avoid `powf` in the inner loop.
+    pub standard_weights: bool,
+}
+
+impl DpdThermostat {
+    pub fn new(table: PairTable<ThermostatParams>, noise: PairTable<NoiseKind>) -> Self {
+        let standard_weights = table.entries.iter().all(|p| p.s == 2.0);
+        DpdThermostat {
+            table,
+            noise,
+            standard_weights,
+        }
+    }
+}
+
+impl<const D: usize> PairEvaluator<D> for DpdThermostat {
+    fn max_cutoff(&self) -> f64 {
+        self.table
+            .entries
+            .iter()
+            .map(|p| p.cutoff)
+            .fold(0.0, f64::max)
+    }
+    #[inline]
+    fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D> {
+        let p = self.table.get(g.kind);
+        let mut f = PairForce::zero();
+        if g.r2 < p.cutoff * p.cutoff && p.gamma > 0.0 {
+            let r = g.r;
+            let inv_r = 1.0 / r;
+            let w = 1.0 - r / p.cutoff;
+            let (wd, wr) = if self.standard_weights {
+                (w * w, w)
+            } else {
+                (w.powf(p.s), w.powf(0.5 * p.s))
+            };
+            let e: Vector<D> = g.rij * inv_r;
+            let ev = e.dot(&g.vij);
+            f.dissipative = e * (-p.gamma * wd * ev);
+            // At kT = 0 the random part is exactly zero and costs no draw.
+            if p.sigma > 0.0 {
+                let theta = ctx
+                    .noise
+                    .pair_variate(g.tag_i, g.tag_j, *self.noise.get(g.kind));
+                f.random = e * (p.sigma * wr * theta * ctx.inv_sqrt_dt);
+            }
+        }
+        f
+    }
+}

@@ -1,0 +1,62 @@
+//! Lennard-Jones, truncated and (optionally) shifted; WCA is the special case
+//! r_c = 2^{1/6} σ with the shift (Weeks, Chandler & Andersen, J. Chem. Phys. 54,
+//! 5237 (1971)).
+//!
+//! U(r) = 4ε[(σ/r)¹² − (σ/r)⁶] − U(r_c)·[shift],  F = 24ε[2(σ/r)¹² − (σ/r)⁶] r_ij / r²,
+//! for r < r_c; zero beyond.
+
+use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext};
+
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LjParams {
+    pub epsilon: f64,
+    pub sigma: f64,
+    pub cutoff: f64,
+    /// Energy subtracted inside the cutoff (U(r_c) when shifted, else 0).
+    pub shift: f64,
+}
+
+impl LjParams {
+    pub fn new(epsilon: f64, sigma: f64, cutoff: f64, shifted: bool) -> Self {
+        let sr6 = (sigma / cutoff).powi(6);
+        let shift = if shifted {
+            4.0 * epsilon * (sr6 * sr6 - sr6)
+        } else {
+            0.0
+        };
+        LjParams {
+            epsilon,
+            sigma,
+            cutoff,
+            shift,
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct LennardJones {
+    pub table: PairTable<LjParams>,
+}
+
+impl<const D: usize> PairEvaluator<D> for LennardJones {
+    fn max_cutoff(&self) -> f64 {
+        self.table
+            .entries
+            .iter()
+            .map(|p| p.cutoff)
+            .fold(0.0, f64::max)
+    }
+    #[inline]
+    fn eval(&self, g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
+        let p = self.table.get(g.kind);
+        let mut f = PairForce::zero();
+        if g.r2 < p.cutoff * p.cutoff && p.epsilon != 0.0 {
+            let inv_r2 = 1.0 / g.r2;
+            let sr2 = p.sigma * p.sigma * inv_r2;
+            let sr6 = sr2 * sr2 * sr2;
+            f.conservative = g.rij * (24.0 * p.epsilon * (2.0 * sr6 * sr6 - sr6) * inv_r2);
+            f.energy = 4.0 * p.epsilon * (sr6 * sr6 - sr6) - p.shift;
+        }
+        f
+    }
+}

@@ -1,0 +1,128 @@
+//! Pair evaluators: small pure functions of one pair's geometry, plugged into the
+//! generic neighbour-loop driver ([`crate::driver`]) by static dispatch.
+//!
+//! # Adding a pair physics
+//! Write a type holding its per-species-pair parameter table and implement
+//! [`PairEvaluator`]: given a [`PairGeom`] (r_ij = r_i − r_j under the minimum
+//! image, v_ij, the two tags, the species-pair index) return the force **on i**
+//! split into its conservative, dissipative and random parts. The driver applies
+//! the opposite force to j, so Newton's third law holds to the last bit, and it
+//! tallies the virial of each part separately (see [`crate::driver`] for the
+//! pressure convention). Compose physics with [`Sum`]; the equations and their
+//! source go into the doc comment of the evaluator.
+
+pub mod dpd;
+pub mod lj;
+
+use crate::noise::StepKey;
+
+/// A D-vector of f64.
+pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
+
+/// What an evaluator sees of one pair (i, j).
+#[derive(Clone, Copy, Debug)]
+pub struct PairGeom<const D: usize> {
+    /// r_ij = r_i − r_j (minimum image).
+    pub rij: Vector<D>,
+    /// |r_ij|².
+    pub r2: f64,
+    /// |r_ij| (the driver takes one square root per pair inside the list range).
+    pub r: f64,
+    /// v_ij = v_i − v_j (the velocities the integrator asks the force at).
+    pub vij: Vector<D>,
+    /// Stable tags of i and j.
+    pub tag_i: u32,
+    pub tag_j: u32,
+    /// Index of the (unordered) species pair in the evaluator's tables.
+    pub kind: usize,
+}
+
+/// The force on i from j, by part, and the pair's potential energy.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairForce<const D: usize> {
+    pub conservative: Vector<D>,
+    pub dissipative: Vector<D>,
+    pub random: Vector<D>,
+    /// Potential energy of the conservative part.
+    pub energy: f64,
+}
+
+impl<const D: usize> PairForce<D> {
+    #[inline]
+    pub fn zero() -> Self {
+        PairForce {
+            conservative: Vector::<D>::zeros(),
+            dissipative: Vector::<D>::zeros(),
+            random: Vector::<D>::zeros(),
+            energy: 0.0,
+        }
+    }
+    #[inline]
+    pub fn total(&self) -> Vector<D> {
+        self.conservative + self.dissipative + self.random
+    }
+}
+
+/// Per-step context handed to evaluators: the noise key of this step and the
+/// factor 1/√Δt of the random force.
+#[derive(Clone, Copy, Debug)]
+pub struct StepContext {
+    pub noise: StepKey,
+    pub inv_sqrt_dt: f64,
+}
+
+/// A pair physics. Implementations must be pure: the same geometry and context
+/// give the same force, bit for bit, and swapping i and j (r_ij → −r_ij,
+/// v_ij → −v_ij, tags swapped) negates every part exactly.
+pub trait PairEvaluator<const D: usize>: Sync + Send {
+    /// Largest cutoff over all species pairs (the neighbour list's range).
+    fn max_cutoff(&self) -> f64;
+    /// The force on i from j. Pairs beyond the species pair's cutoff return zero.
+    fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D>;
+}
+
+/// Two physics acting on the same pairs (e.g. WCA plus a DPD thermostat).
+#[derive(Clone, Debug)]
+pub struct Sum<A, B>(pub A, pub B);
+
+impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> for Sum<A, B> {
+    #[inline]
+    fn max_cutoff(&self) -> f64 {
+        self.0.max_cutoff().max(self.1.max_cutoff())
+    }
+    #[inline]
+    fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D> {
+        let a = self.0.eval(g, ctx);
+        let b = self.1.eval(g, ctx);
+        PairForce {
+            conservative: a.conservative + b.conservative,
+            dissipative: a.dissipative + b.dissipative,
+            random: a.random + b.random,
+            energy: a.energy + b.energy,
+        }
+    }
+}
+
+/// Species-pair table: symmetric, `n × n`, indexed by `kind = a * n + b`.
+#[derive(Clone, Debug)]
+pub struct PairTable<P> {
+    pub n_species: usize,
+    pub entries: Vec<P>,
+}
+
+impl<P: Clone> PairTable<P> {
+    pub fn new(n_species: usize, fill: P) -> Self {
+        PairTable {
+            n_species,
+            entries: vec![fill; n_species * n_species],
+        }
+    }
+    pub fn set(&mut self, a: usize, b: usize, p: P) {
+        self.entries[a * self.n_species + b] = p.clone();
+        self.entries[b * self.n_species + a] = p;
+    }
+    #[inline]
+    pub fn get(&self, kind: usize) -> &P {
+        &self.entries[kind]
+    }
+}

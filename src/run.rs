@@ -1,0 +1,226 @@
+//! The run loop: steps an [`Engine`], writes `thermo.csv`, the trajectory,
+//! checkpoints and `summary.json`, and turns an instability into a clean stop
+//! (status "unstable", a checkpoint of the last good step, readable outputs).
+
+use crate::case::ResolvedCase;
+use crate::checkpoint::Checkpoint;
+use crate::error::{Error, Result};
+use crate::io::h5md::TrajectoryWriter;
+use crate::io::summary::{Observables, Summary};
+use crate::io::thermo::ThermoWriter;
+use crate::sim::{Engine, Thermo, build_engine};
+use crate::stats::block_average;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What the caller sees while a run goes on.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    pub step: u64,
+    pub steps: u64,
+    /// Present on thermo steps.
+    pub thermo: Option<Thermo>,
+    pub particle_steps_per_second: f64,
+}
+
+pub struct RunOptions<'a> {
+    pub out_dir: PathBuf,
+    /// Recorded in the summary (the caller sets up the thread pool).
+    pub threads: usize,
+    pub restart: Option<PathBuf>,
+    pub progress: &'a mut dyn FnMut(&Progress),
+}
+
+/// File names inside the output folder.
+pub const SUMMARY: &str = "summary.json";
+pub const THERMO: &str = "thermo.csv";
+pub const CHECKPOINT: &str = "checkpoint.bin";
+pub const TRAJECTORY: &str = "trajectory.h5";
+
+/// The parts of the resolved case that determine the trajectory (a restart
+/// warns when they differ from the checkpoint's).
+fn physics_fingerprint(case: &ResolvedCase) -> String {
+    let mut c = case.clone();
+    c.case.integrator.steps = 0;
+    c.case.integrator.equilibration = 0;
+    c.case.output = Default::default();
+    c.to_toml()
+}
+
+/// Runs a case to its `integrator.steps`. Returns the summary that was
+/// written; an instability is written as status "unstable" and returned as
+/// [`Error::Unstable`] after all outputs are safe on disk.
+pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
+    let out = opts.out_dir.as_path();
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let c = &case.case;
+    let fingerprint = physics_fingerprint(case);
+    let restart = match &opts.restart {
+        Some(p) => {
+            let ck = Checkpoint::read(p)?;
+            let name = p.display().to_string();
+            let n = case.particle_count() as usize;
+            if ck.dimension != c.system.dimension {
+                return Err(Error::input(
+                    &name,
+                    "dimension",
+                    format!(
+                        "checkpoint is {}-D, the case is {}-D",
+                        ck.dimension, c.system.dimension
+                    ),
+                ));
+            }
+            if ck.tag.len() != n {
+                return Err(Error::input(
+                    &name,
+                    "particles",
+                    format!(
+                        "checkpoint holds {} particles, the case creates {n}",
+                        ck.tag.len()
+                    ),
+                ));
+            }
+            if ck.case_text != fingerprint {
+                log::warn!(
+                    "{name}: the case's physics differs from the checkpoint's; the continuation will not equal the uninterrupted run"
+                );
+            }
+            Some(ck)
+        }
+        None => None,
+    };
+    let start_step = restart.as_ref().map_or(0, |ck| ck.step);
+    let mut engine = build_engine(case, restart.as_ref())?;
+    let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
+    let mut traj = if c.output.trajectory_every > 0 {
+        let path = out.join(TRAJECTORY);
+        Some(if restart.is_some() {
+            TrajectoryWriter::open_append(&path, engine.as_ref(), start_step)?
+        } else {
+            TrajectoryWriter::create(&path, engine.as_ref())?
+        })
+    } else {
+        None
+    };
+    if restart.is_none() {
+        thermo.write(&engine.thermo())?;
+        if let Some(t) = traj.as_mut() {
+            t.append(&engine.frame())?;
+        }
+    }
+    let steps = c.integrator.steps;
+    let write_checkpoint = |e: &dyn Engine| -> Result<()> {
+        let mut ck = e.checkpoint();
+        ck.case_text = fingerprint.clone();
+        ck.write(&out.join(CHECKPOINT))
+    };
+    let t0 = Instant::now();
+    let mut unstable: Option<(u64, String)> = None;
+    let mut last_traj = if restart.is_none() { Some(0) } else { None };
+    while engine.step() < steps {
+        if let Err(cause) = engine.advance() {
+            unstable = Some((engine.step() + 1, cause));
+            break;
+        }
+        let s = engine.step();
+        let rate = engine.particles() as f64 * (s - start_step) as f64
+            / t0.elapsed().as_secs_f64().max(1e-9);
+        let every = |k: u64| k > 0 && s % k == 0;
+        let th = if every(c.output.thermo_every) || s == steps {
+            let t = engine.thermo();
+            thermo.write(&t)?;
+            Some(t)
+        } else {
+            None
+        };
+        if let Some(t) = traj.as_mut()
+            && every(c.output.trajectory_every)
+        {
+            t.append(&engine.frame())?;
+            last_traj = Some(s);
+        }
+        if every(c.output.checkpoint_every) {
+            write_checkpoint(engine.as_ref())?;
+        }
+        (opts.progress)(&Progress {
+            step: s,
+            steps,
+            thermo: th,
+            particle_steps_per_second: rate,
+        });
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    // Everything below runs on the last good state.
+    write_checkpoint(engine.as_ref())?;
+    thermo.flush()?;
+    if let Some(t) = traj.as_mut()
+        && unstable.is_some()
+        && last_traj != Some(engine.step())
+    {
+        t.append(&engine.frame())?;
+    }
+    drop(traj);
+    let done = engine.step() - start_step;
+    let summary = make_summary(
+        case,
+        engine.as_ref(),
+        opts.threads,
+        wall,
+        done,
+        unstable.as_ref(),
+    );
+    summary.write(&out.join(SUMMARY))?;
+    match unstable {
+        Some((step, cause)) => Err(Error::Unstable { step, cause }),
+        None => Ok(summary),
+    }
+}
+
+fn make_summary(
+    case: &ResolvedCase,
+    e: &dyn Engine,
+    threads: usize,
+    wall: f64,
+    steps_done: u64,
+    unstable: Option<&(u64, String)>,
+) -> Summary {
+    let s = e.samples();
+    let temps: Vec<f64> = s.iter().map(|x| x.1).collect();
+    let press: Vec<f64> = s.iter().map(|x| x.2).collect();
+    let c = &case.case;
+    Summary {
+        fluctus_version: env!("CARGO_PKG_VERSION").to_string(),
+        case: case.file.clone(),
+        status: if unstable.is_some() { "unstable" } else { "ok" }.to_string(),
+        message: unstable.map(|(step, cause)| format!("unstable at step {step}: {cause}")),
+        dimension: e.dimension(),
+        particles: e.particles(),
+        steps: e.step(),
+        steps_requested: c.integrator.steps,
+        dt: c.integrator.dt,
+        threads,
+        seed: c.system.seed,
+        wall_seconds: wall,
+        particle_steps_per_second: if wall > 0.0 {
+            e.particles() as f64 * steps_done as f64 / wall
+        } else {
+            0.0
+        },
+        state_digest: e.state_digest(),
+        neighbour_builds: e.neighbour_builds(),
+        observables: Observables {
+            temperature: block_average(&temps).into(),
+            pressure: block_average(&press).into(),
+            momentum: e.momentum(),
+        },
+    }
+}
+
+/// The default output folder of a case: `out/<case-file-stem>`.
+pub fn default_out_dir(case_path: &Path) -> PathBuf {
+    let stem = case_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    PathBuf::from("out").join(stem)
+}

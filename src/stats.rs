@@ -1,0 +1,129 @@
+//! Means with honest error bars: Flyvbjerg–Petersen block averaging
+//! (H. Flyvbjerg & H. G. Petersen, J. Chem. Phys. 91, 461 (1989)).
+//!
+//! The series is halved repeatedly by averaging neighbouring pairs; at each
+//! level k with n_k blocks the naive standard error s_k = sd_k/√n_k and its own
+//! uncertainty s_k/√(2(n_k − 1)) are computed. Correlated data make s_k grow with
+//! k until the blocks are longer than the correlation time, then it plateaus.
+//! The reported error is the first level whose s_k agrees with the next level's
+//! within that uncertainty (the plateau); if no plateau is reached before fewer
+//! than [`MIN_BLOCKS`] blocks remain, the largest s_k seen is reported and the
+//! estimate is flagged as not converged.
+
+use serde::Serialize;
+
+/// Fewest blocks a level may have to take part in the plateau search.
+pub const MIN_BLOCKS: usize = 16;
+
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct MeanEstimate {
+    pub mean: f64,
+    pub stderr: f64,
+    pub samples: usize,
+    /// Blocking level (block length 2^level) at which the plateau was read.
+    pub block_level: u32,
+    /// False when the blocking curve never reached a plateau (stderr is then
+    /// the largest value seen, likely an underestimate).
+    pub converged: bool,
+}
+
+/// Mean and Flyvbjerg–Petersen standard error of a time series.
+pub fn block_average(data: &[f64]) -> MeanEstimate {
+    let n = data.len();
+    let mean = if n > 0 {
+        data.iter().sum::<f64>() / n as f64
+    } else {
+        f64::NAN
+    };
+    if n < 2 {
+        return MeanEstimate {
+            mean,
+            stderr: f64::NAN,
+            samples: n,
+            block_level: 0,
+            converged: false,
+        };
+    }
+    let mut levels: Vec<(f64, f64)> = Vec::new(); // (s_k, uncertainty of s_k)
+    let mut cur: Vec<f64> = data.to_vec();
+    while cur.len() >= 2 {
+        let m = cur.len();
+        let mu = cur.iter().sum::<f64>() / m as f64;
+        let var = cur.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / (m as f64 - 1.0);
+        let s = (var / m as f64).sqrt();
+        levels.push((s, s / (2.0 * (m as f64 - 1.0)).sqrt()));
+        if m < 2 * MIN_BLOCKS {
+            break;
+        }
+        cur = cur.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+    }
+    // Levels with at least MIN_BLOCKS blocks (level k has ≈ n / 2^k blocks).
+    let usable: Vec<(f64, f64)> = levels
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| n >> k >= MIN_BLOCKS)
+        .map(|(_, l)| *l)
+        .collect();
+    for k in 0..usable.len().saturating_sub(1) {
+        let (s, ds) = usable[k];
+        let (s_next, _) = usable[k + 1];
+        if s_next - s <= ds {
+            return MeanEstimate {
+                mean,
+                stderr: s.max(s_next),
+                samples: n,
+                block_level: k as u32,
+                converged: true,
+            };
+        }
+    }
+    let (k, s) = usable
+        .iter()
+        .enumerate()
+        .map(|(k, l)| (k, l.0))
+        .fold((0, levels[0].0), |a, b| if b.1 > a.1 { b } else { a });
+    MeanEstimate {
+        mean,
+        stderr: s,
+        samples: n,
+        block_level: k as u32,
+        converged: false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// AR(1) series with known integrated correlation: the block error must
+    /// agree with the exact asymptotic standard error of the mean within its
+    /// own statistical uncertainty (here ~10 %), and the naive error must not.
+    #[test]
+    fn block_error_of_ar1_matches_theory() {
+        let phi: f64 = 0.9;
+        let n = 1 << 18;
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let mut x = 0.0;
+        let data: Vec<f64> = (0..n)
+            .map(|_| {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                x = phi * x + z;
+                x
+            })
+            .collect();
+        // Var(x) = 1/(1−φ²); τ_int factor (1+φ)/(1−φ).
+        let exact = ((1.0 / (1.0 - phi * phi)) * (1.0 + phi) / (1.0 - phi) / n as f64).sqrt();
+        let est = block_average(&data);
+        assert!(est.converged);
+        assert!(
+            (est.stderr / exact - 1.0).abs() < 0.15,
+            "block {} vs exact {}",
+            est.stderr,
+            exact
+        );
+        let naive = (1.0 / (1.0 - phi * phi) / n as f64).sqrt();
+        assert!(est.stderr > 3.0 * naive);
+    }
+}

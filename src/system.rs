@@ -1,0 +1,108 @@
+//! Particle storage and the periodic orthorhombic box.
+//!
+//! Storage order is an implementation detail (it changes when the neighbour
+//! list re-sorts particles by cell for memory locality); everything physical is
+//! keyed by the stable `tag`, and every output is written in tag order.
+
+use crate::pair::Vector;
+
+/// Periodic orthorhombic box [0, L_1) × … × [0, L_D).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimBox<const D: usize> {
+    pub l: Vector<D>,
+    half: Vector<D>,
+}
+
+impl<const D: usize> SimBox<D> {
+    pub fn new(l: Vector<D>) -> Self {
+        SimBox { l, half: l * 0.5 }
+    }
+    pub fn volume(&self) -> f64 {
+        self.l.iter().product()
+    }
+    /// Minimum image of a difference of two wrapped positions (|d_k| < L_k).
+    /// Exactly odd: `min_image(-d) == -min_image(d)` bit for bit.
+    #[inline(always)]
+    pub fn min_image(&self, mut d: Vector<D>) -> Vector<D> {
+        for k in 0..D {
+            if d[k] > self.half[k] {
+                d[k] -= self.l[k];
+            } else if d[k] < -self.half[k] {
+                d[k] += self.l[k];
+            }
+        }
+        d
+    }
+    /// Wraps x into [0, L) and counts the box crossings in `img`.
+    #[inline(always)]
+    pub fn wrap(&self, x: &mut Vector<D>, img: &mut [i32; D]) {
+        for k in 0..D {
+            // A loop, not one test: x slightly below 0 becomes exactly L after
+            // the addition, which then wraps to 0.
+            loop {
+                if x[k] >= self.l[k] {
+                    x[k] -= self.l[k];
+                    img[k] += 1;
+                } else if x[k] < 0.0 {
+                    x[k] += self.l[k];
+                    img[k] -= 1;
+                } else {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// Per-particle arrays in storage order.
+#[derive(Clone, Debug)]
+pub struct Particles<const D: usize> {
+    pub x: Vec<Vector<D>>,
+    pub v: Vec<Vector<D>>,
+    /// Force at the current step (needed to continue velocity-Verlet exactly).
+    pub f: Vec<Vector<D>>,
+    pub img: Vec<[i32; D]>,
+    pub tag: Vec<u32>,
+    pub species: Vec<u16>,
+    pub mass: Vec<f64>,
+}
+
+impl<const D: usize> Particles<D> {
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+    /// Reorders every array by `perm` (new index k holds old index perm[k]).
+    pub fn permute(&mut self, perm: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
+            let old = std::mem::take(v);
+            *v = perm.iter().map(|&p| old[p as usize]).collect();
+        }
+        apply(&mut self.x, perm);
+        apply(&mut self.v, perm);
+        apply(&mut self.f, perm);
+        apply(&mut self.img, perm);
+        apply(&mut self.tag, perm);
+        apply(&mut self.species, perm);
+        apply(&mut self.mass, perm);
+    }
+    /// Storage index of each tag (tags are 0..N).
+    pub fn index_of_tags(&self) -> Vec<u32> {
+        let mut idx = vec![0u32; self.len()];
+        for (i, &t) in self.tag.iter().enumerate() {
+            idx[t as usize] = i as u32;
+        }
+        idx
+    }
+    /// Total momentum Σ m v, summed in tag order (independent of storage order).
+    pub fn momentum(&self) -> Vector<D> {
+        let mut p = Vector::<D>::zeros();
+        for i in self.index_of_tags() {
+            let i = i as usize;
+            p += self.v[i] * self.mass[i];
+        }
+        p
+    }
+}
