@@ -340,7 +340,7 @@ fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix: &str) -> R
             (false, true) => prefix.to_string(),
             (false, false) => format!("{prefix}.{inner}"),
         };
-        let mut message = e.into_inner().to_string();
+        let mut message = e.into_inner().message().trim().to_string();
         if message.contains("missing field `seed`") {
             message.push_str(" (the seed is required: fluctus has no hidden default seed)");
         }

@@ -49,7 +49,8 @@ impl<const D: usize> NeighbourList<D> {
     /// validation clamps the skin).
     pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
         let range = cutoff + skin;
-        let ncell: [usize; D] = std::array::from_fn(|k| ((sim_box.l[k] / range).floor() as usize).max(1));
+        let ncell: [usize; D] =
+            std::array::from_fn(|k| ((sim_box.l[k] / range).floor() as usize).max(1));
         let total: usize = ncell.iter().product();
         let mut stencil = Vec::with_capacity(total);
         for c in 0..total {

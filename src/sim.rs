@@ -151,6 +151,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         let mut s = Self::new_from(eval, case, p, effective_skin(case));
         let perm = s.nl.sort_permutation(&s.p.x);
         s.p.permute(&perm);
+        permute_vec(&mut s.inv_mass, &perm);
         s.nl.build(&s.p.x);
         let ctx = s.ctx(0);
         s.tally = s.forces_into_f(&ctx);

@@ -1,0 +1,255 @@
+//! The binary's contract on bad input (exit code 2, one message naming the
+//! file, the key and what is allowed) and on instability (exit code 3, summary
+//! status "unstable", a checkpoint of the last good step).
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Command;
+
+fn fluctus(args: &[&str], cwd: &Path) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_fluctus"))
+        .args(args)
+        .current_dir(cwd)
+        .env(
+            "FLUCTUS_MODELS",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("models"),
+        )
+        .output()
+        .expect("run fluctus");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const GOOD: &str = r#"
+[system]
+dimension = 3
+box = [5.0, 5.0, 5.0]
+kT = 1.0
+seed = 11
+
+[[particles]]
+species = "fluid"
+mass = 1.0
+number_density = 3.0
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "groot-warren"
+
+[integrator]
+kind = "vv"
+dt = 0.04
+steps = 20
+"#;
+
+/// (description, `--set` or text edit, key that must be named, words of what is allowed)
+#[test]
+fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
+    let dir = temp_dir("cli-bad");
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "integrator.dtt=0.1",
+            "integrator.dtt",
+            &["unknown field", "expected one of", "`dt`"],
+        ),
+        (
+            "integrator.dt=\"fast\"",
+            "integrator.dt",
+            &["invalid type", "f64"],
+        ),
+        (
+            "pair.0.gamma=-4.5",
+            "pair.0.gamma",
+            &["must be ≥ 0", "-4.5"],
+        ),
+        ("pair.0.cutoff=0", "pair.0.cutoff", &["must be > 0"]),
+        ("pair.0.cutoff=-1", "pair.0.cutoff", &["must be > 0"]),
+        (
+            "system.box=[1.5,5,5]",
+            "system.box",
+            &["shorter than two cutoffs"],
+        ),
+        ("system.kT=-1", "system.kT", &["must be ≥ 0"]),
+        ("integrator.dt=0", "integrator.dt", &["must be > 0"]),
+        ("integrator.dt=-0.01", "integrator.dt", &["must be > 0"]),
+        (
+            "pair.0.model=\"no-such-model\"",
+            "pair.0.model",
+            &["unknown model `no-such-model`", "dpd, dpd-tstat, lj, wca"],
+        ),
+        (
+            "pair.0.alpha=3",
+            "pair.0.alpha",
+            &["unknown key", "allowed are", "gamma"],
+        ),
+        (
+            "system.dimension=4",
+            "system.dimension",
+            &["must be 2 or 3"],
+        ),
+        (
+            "integrator.kind=rk4",
+            "integrator.kind",
+            &["unknown variant `rk4`", "`vv` or `gw-vv`"],
+        ),
+        ("particles.0.mass=0", "particles.0.mass", &["must be > 0"]),
+        (
+            "integrator.lambda=0.65",
+            "integrator.lambda",
+            &["only for kind = \"gw-vv\""],
+        ),
+        ("system.seed=-3", "system.seed", &["invalid value"]),
+        ("pair.5.a=1", "pair.5.a", &["out of range"]),
+    ];
+    for (set, key, words) in cases {
+        for cmd in ["check", "run"] {
+            let mut args = vec![cmd, "case.toml", "--set", set];
+            if cmd == "run" {
+                args.extend(["--out", "o"]);
+            }
+            let (code, _out, err) = fluctus(&args, &dir);
+            assert_eq!(code, 2, "{cmd} --set {set}: exit {code}, stderr {err}");
+            let line = err.trim();
+            assert_eq!(
+                line.lines().count(),
+                1,
+                "one message expected for {set}: {line}"
+            );
+            assert!(!line.contains("panicked"), "{line}");
+            let named_file = if set.starts_with("pair.5") {
+                "--set"
+            } else {
+                "case.toml"
+            };
+            assert!(line.contains(named_file), "{set}: file not named: {line}");
+            assert!(line.contains(key), "{set}: key `{key}` not named: {line}");
+            for w in *words {
+                assert!(line.contains(w), "{set}: `{w}` missing from: {line}");
+            }
+        }
+    }
+}
+
+#[test]
+fn missing_seed_and_broken_files_are_input_errors() {
+    let dir = temp_dir("cli-files");
+    std::fs::write(dir.join("noseed.toml"), GOOD.replace("seed = 11\n", "")).unwrap();
+    let (code, _, err) = fluctus(&["run", "noseed.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("noseed.toml")
+            && err.contains("system")
+            && err.contains("missing field `seed`"),
+        "{err}"
+    );
+    assert!(err.contains("no hidden default seed"), "{err}");
+
+    std::fs::write(dir.join("syntax.toml"), "[system\ndimension = 3").unwrap();
+    let (code, _, err) = fluctus(&["check", "syntax.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("syntax.toml") && err.contains("not valid TOML"),
+        "{err}"
+    );
+
+    let (code, _, err) = fluctus(&["check", "absent.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("absent.toml") && err.contains("cannot read"),
+        "{err}"
+    );
+
+    // A broken model file is named as such.
+    std::fs::create_dir_all(dir.join("models")).unwrap();
+    std::fs::write(
+        dir.join("models/mine.toml"),
+        "kind = \"dpd\"\na = 25.0\ngama = 4.5\ncutoff = 1.0\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("m.toml"), GOOD.replace("groot-warren", "mine")).unwrap();
+    let (code, _, err) = fluctus(&["check", "m.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("mine.toml") && err.contains("gama") && err.contains("allowed are"),
+        "{err}"
+    );
+
+    // A restart from something that is not a checkpoint.
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    std::fs::write(dir.join("junk.bin"), "not a checkpoint").unwrap();
+    let (code, _, err) = fluctus(
+        &["run", "case.toml", "--restart", "junk.bin", "--out", "o"],
+        &dir,
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("junk.bin") && err.contains("not a fluctus checkpoint"),
+        "{err}"
+    );
+}
+
+#[test]
+fn check_prints_resolved_case_and_derived_quantities() {
+    let dir = temp_dir("cli-check");
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    let (code, out, err) = fluctus(&["check", "case.toml"], &dir);
+    assert_eq!(code, 0, "{err}");
+    for w in [
+        "gamma = 4.5",
+        "a = 25.0",
+        "particles = 375",
+        "sigma = sqrt(2 gamma kT) = 3.000000",
+        "expected neighbours",
+        "time-step advice",
+    ] {
+        assert!(out.contains(w), "`{w}` missing from check output:\n{out}");
+    }
+}
+
+#[test]
+fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
+    let dir = temp_dir("cli-unstable");
+    // Δt = 0.5 with a = 25 and the dissipative force: hopeless.
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    let (code, _out, err) = fluctus(
+        &[
+            "run",
+            "case.toml",
+            "--set",
+            "integrator.dt=0.5",
+            "--set",
+            "integrator.steps=200",
+            "--out",
+            "o",
+        ],
+        &dir,
+    );
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("unstable at step"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["status"], "unstable");
+    let msg = summary["message"].as_str().unwrap();
+    assert!(
+        msg.contains("step") && (msg.contains("half the cutoff") || msg.contains("non-finite")),
+        "{msg}"
+    );
+    let last_good = summary["steps"].as_u64().unwrap();
+    assert!(last_good < 200);
+    assert!(
+        err.contains(&format!("unstable at step {}", last_good + 1)),
+        "{err}"
+    );
+    // The checkpoint holds the last good step and restarts cleanly at a sane Δt.
+    let ck = fluctus::checkpoint::Checkpoint::read(&dir.join("o/checkpoint.bin")).unwrap();
+    assert_eq!(ck.step, last_good);
+    assert!(ck.x.iter().chain(&ck.v).all(|x| x.is_finite()));
+    let thermo = std::fs::read_to_string(dir.join("o/thermo.csv")).unwrap();
+    assert!(thermo.starts_with("step,time,temperature"));
+}

@@ -1,0 +1,64 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use fluctus::case::{self, ResolvedCase};
+use std::path::PathBuf;
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fluctus-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// Writes `text` as a case file in `dir` and resolves it with `sets`.
+pub fn case_from(dir: &std::path::Path, text: &str, sets: &[&str]) -> ResolvedCase {
+    let p = dir.join("case.toml");
+    std::fs::write(&p, text).expect("write case");
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    case::load(&p, &sets).unwrap_or_else(|e| panic!("case: {e}"))
+}
+
+/// The standard Groot–Warren fluid, box L, with the shipped model file.
+pub fn standard_fluid(l: f64, dt: f64, steps: u64, equilibration: u64, seed: u64) -> String {
+    format!(
+        r#"
+[system]
+dimension = 3
+box = [{l}, {l}, {l}]
+kT = 1.0
+seed = {seed}
+
+[[particles]]
+species = "fluid"
+mass = 1.0
+number_density = 3.0
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[integrator]
+kind = "vv"
+dt = {dt}
+steps = {steps}
+equilibration = {equilibration}
+
+[output]
+thermo_every = 0
+"#
+    )
+}
+
+/// Runs `f` inside a rayon pool of `n` threads.
+pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .expect("pool")
+        .install(f)
+}
