@@ -96,11 +96,7 @@ fn hundred() -> u64 {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec {
-            thermo_every: 100,
-            trajectory_every: 0,
-            checkpoint_every: 0,
-        }
+        OutputSpec { thermo_every: 100, trajectory_every: 0, checkpoint_every: 0 }
     }
 }
 
@@ -119,9 +115,7 @@ fn default_skin() -> f64 {
 
 impl Default for NeighbourSpec {
     fn default() -> Self {
-        NeighbourSpec {
-            skin: default_skin(),
-        }
+        NeighbourSpec { skin: default_skin() }
     }
 }
 
@@ -227,10 +221,7 @@ impl ResolvedCase {
         self.case.particles.iter().position(|p| p.species == name)
     }
     pub fn max_cutoff(&self) -> f64 {
-        self.pairs
-            .iter()
-            .map(|p| p.physics.cutoff())
-            .fold(0.0, f64::max)
+        self.pairs.iter().map(|p| p.physics.cutoff()).fold(0.0, f64::max)
     }
     /// The resolved case as TOML: models expanded into their parameters.
     pub fn to_toml(&self) -> String {
@@ -242,12 +233,7 @@ impl ResolvedCase {
                 let mut t = toml::Table::try_from(&p.physics).unwrap_or_default();
                 t.insert(
                     "between".into(),
-                    toml::Value::Array(
-                        p.between
-                            .iter()
-                            .map(|s| toml::Value::String(s.clone()))
-                            .collect(),
-                    ),
+                    toml::Value::Array(p.between.iter().map(|s| toml::Value::String(s.clone())).collect()),
                 );
                 t.insert("model".into(), toml::Value::String(p.model.clone()));
                 toml::Value::Table(t)
@@ -283,47 +269,34 @@ impl ResolvedCase {
 /// `"gw-vv"`), or a bare string if it does not parse as one.
 pub fn apply_set(table: &mut toml::Table, assignment: &str) -> Result<()> {
     let bad = |m: &str| Error::input("--set", assignment, m);
-    let (path, value) = assignment
-        .split_once('=')
-        .ok_or_else(|| bad("expected PATH=VALUE, e.g. integrator.dt=0.02"))?;
+    let (path, value) =
+        assignment.split_once('=').ok_or_else(|| bad("expected PATH=VALUE, e.g. integrator.dt=0.02"))?;
     let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
-        Ok(mut t) => t
-            .remove("v")
-            .unwrap_or(toml::Value::String(value.to_string())),
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.to_string())),
         Err(_) => toml::Value::String(value.to_string()),
     };
     let parts: Vec<&str> = path.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(bad("empty path component"));
     }
-    let mut cur: &mut toml::Value = table
-        .entry(parts[0].to_string())
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+    let mut cur: &mut toml::Value =
+        table.entry(parts[0].to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
     for (depth, part) in parts.iter().enumerate().skip(1) {
         cur = match cur {
-            toml::Value::Table(t) => t
-                .entry(part.to_string())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new())),
+            toml::Value::Table(t) => {
+                t.entry(part.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            }
             toml::Value::Array(a) => {
-                let idx: usize = part.parse().map_err(|_| {
-                    bad(&format!(
-                        "`{}` is an array: index it with a number",
-                        parts[..depth].join(".")
-                    ))
-                })?;
+                let idx: usize = part
+                    .parse()
+                    .map_err(|_| bad(&format!("`{}` is an array: index it with a number", parts[..depth].join("."))))?;
                 let len = a.len();
                 a.get_mut(idx).ok_or_else(|| {
-                    bad(&format!(
-                        "index {idx} is out of range (`{}` has {len} entries)",
-                        parts[..depth].join(".")
-                    ))
+                    bad(&format!("index {idx} is out of range (`{}` has {len} entries)", parts[..depth].join(".")))
                 })?
             }
             _ => {
-                return Err(bad(&format!(
-                    "`{}` is a value, not a table",
-                    parts[..depth].join(".")
-                )));
+                return Err(bad(&format!("`{}` is a value, not a table", parts[..depth].join("."))));
             }
         };
     }
@@ -351,34 +324,20 @@ fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix: &str) -> R
 /// Reads and resolves a case file, applying `--set` overrides first.
 pub fn load(path: &Path, sets: &[String]) -> Result<ResolvedCase> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
-    let mut table: toml::Table = toml::from_str(&text).map_err(|e| {
-        Error::input(
-            &file,
-            "(syntax)",
-            format!("not valid TOML: {}", e.message()),
-        )
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
+    let mut table: toml::Table = toml::from_str(&text)
+        .map_err(|e| Error::input(&file, "(syntax)", format!("not valid TOML: {}", e.message())))?;
     for s in sets {
         apply_set(&mut table, s)?;
     }
     let case: Case = typed(toml::Value::Table(table), &file, "")?;
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "case".into());
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
     let model_dirs = model_search_path(path);
     let mut pairs = Vec::new();
     for (n, raw) in case.pair.iter().enumerate() {
         pairs.push(resolve_pair(raw, n, &file, &model_dirs)?);
     }
-    let rc = ResolvedCase {
-        file,
-        name,
-        case,
-        pairs,
-    };
+    let rc = ResolvedCase { file, name, case, pairs };
     validate(&rc)?;
     Ok(rc)
 }
@@ -391,23 +350,14 @@ pub fn model_search_path(case_path: &Path) -> Vec<PathBuf> {
         dirs.extend(std::env::split_paths(&p));
     }
     let parent = case_path.parent().unwrap_or(Path::new("."));
-    let parent = if parent.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        parent
-    };
+    let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
     dirs.push(parent.join("models"));
     dirs.push(parent.join("..").join("models"));
     dirs.push(PathBuf::from("models"));
     dirs
 }
 
-fn resolve_pair(
-    raw: &toml::Table,
-    n: usize,
-    file: &str,
-    model_dirs: &[PathBuf],
-) -> Result<ResolvedPair> {
+fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf]) -> Result<ResolvedPair> {
     let key = |k: &str| format!("pair.{n}.{k}");
     let mut inline = raw.clone();
     let between = match inline.remove("between") {
@@ -440,22 +390,13 @@ fn resolve_pair(
     // Model file: `kind`, optional `description`/`reference`, then parameters.
     let mut params = toml::Table::new();
     let mut model_file = None;
-    let kind = match model_dirs
-        .iter()
-        .map(|d| d.join(format!("{model}.toml")))
-        .find(|p| p.is_file())
-    {
+    let kind = match model_dirs.iter().map(|d| d.join(format!("{model}.toml"))).find(|p| p.is_file()) {
         Some(mf) => {
             let mname = mf.display().to_string();
             let text = std::fs::read_to_string(&mf)
                 .map_err(|e| Error::input(&mname, "(file)", format!("cannot read: {e}")))?;
-            let mut t: toml::Table = toml::from_str(&text).map_err(|e| {
-                Error::input(
-                    &mname,
-                    "(syntax)",
-                    format!("not valid TOML: {}", e.message()),
-                )
-            })?;
+            let mut t: toml::Table = toml::from_str(&text)
+                .map_err(|e| Error::input(&mname, "(syntax)", format!("not valid TOML: {}", e.message())))?;
             t.remove("description");
             t.remove("reference");
             t.remove("number_density");
@@ -465,10 +406,7 @@ fn resolve_pair(
                     return Err(Error::input(
                         &mname,
                         "kind",
-                        format!(
-                            "missing or not a string: one of {}",
-                            BUILTIN_KINDS.join(", ")
-                        ),
+                        format!("missing or not a string: one of {}", BUILTIN_KINDS.join(", ")),
                     ));
                 }
             };
@@ -476,10 +414,7 @@ fn resolve_pair(
                 return Err(Error::input(
                     &mname,
                     "kind",
-                    format!(
-                        "unknown kind `{kind}`: allowed are {}",
-                        BUILTIN_KINDS.join(", ")
-                    ),
+                    format!("unknown kind `{kind}`: allowed are {}", BUILTIN_KINDS.join(", ")),
                 ));
             }
             // Check the model's own keys against its kind, naming the model file.
@@ -514,12 +449,7 @@ fn resolve_pair(
         "lj" => PairPhysics::Lj(typed(v, file, &prefix)?),
         _ => PairPhysics::Wca(typed(v, file, &prefix)?),
     };
-    Ok(ResolvedPair {
-        between,
-        model,
-        model_file,
-        physics,
-    })
+    Ok(ResolvedPair { between, model, model_file, physics })
 }
 
 /// Rejects keys the kind does not know, before merging (so the error names the
@@ -533,18 +463,11 @@ fn check_kind_keys(kind: &str, t: &toml::Table, file: &str, prefix: &str) -> Res
     };
     for k in t.keys() {
         if !allowed.contains(&k.as_str()) {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
+            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
             return Err(Error::input(
                 file,
                 key,
-                format!(
-                    "unknown key for a `{kind}` pair: allowed are between, model, {}",
-                    allowed.join(", ")
-                ),
+                format!("unknown key for a `{kind}` pair: allowed are between, model, {}", allowed.join(", ")),
             ));
         }
     }
@@ -557,55 +480,35 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     let s = &c.system;
     let err = |k: &str, m: String| Err(Error::input(f, k, m));
     if s.dimension != 2 && s.dimension != 3 {
-        return err(
-            "system.dimension",
-            format!("must be 2 or 3 (got {})", s.dimension),
-        );
+        return err("system.dimension", format!("must be 2 or 3 (got {})", s.dimension));
     }
     if s.box_.len() != s.dimension {
         return err(
             "system.box",
-            format!(
-                "must have {} edge lengths, one per dimension (got {})",
-                s.dimension,
-                s.box_.len()
-            ),
+            format!("must have {} edge lengths, one per dimension (got {})", s.dimension, s.box_.len()),
         );
     }
     if let Some(l) = s.box_.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
-        return err(
-            "system.box",
-            format!("edge lengths must be finite and > 0 (got {l})"),
-        );
+        return err("system.box", format!("edge lengths must be finite and > 0 (got {l})"));
     }
     if !(s.kt.is_finite() && s.kt >= 0.0) {
         return err("system.kT", format!("must be ≥ 0 (got {})", s.kt));
     }
     if s.seed >= COUNTER_FIELD_LIMIT {
-        return err(
-            "system.seed",
-            format!("must be an integer 0 ≤ seed < 2^48 (got {})", s.seed),
-        );
+        return err("system.seed", format!("must be an integer 0 ≤ seed < 2^48 (got {})", s.seed));
     }
     if c.particles.is_empty() {
-        return err(
-            "particles",
-            "at least one [[particles]] species is required".into(),
-        );
+        return err("particles", "at least one [[particles]] species is required".into());
     }
     for (n, p) in c.particles.iter().enumerate() {
         let k = |x: &str| format!("particles.{n}.{x}");
         if c.particles[..n].iter().any(|q| q.species == p.species) {
-            return err(
-                &k("species"),
-                format!("species `{}` is defined twice", p.species),
-            );
+            return err(&k("species"), format!("species `{}` is defined twice", p.species));
         }
         if !(p.mass.is_finite() && p.mass > 0.0) {
             return err(&k("mass"), format!("must be > 0 (got {})", p.mass));
         }
-        let ways =
-            p.number_density.is_some() as u8 + p.count.is_some() as u8 + p.lattice.is_some() as u8;
+        let ways = p.number_density.is_some() as u8 + p.count.is_some() as u8 + p.lattice.is_some() as u8;
         if ways != 1 {
             return err(
                 &k("number_density"),
@@ -624,9 +527,7 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
             if l != "sc" {
                 return err(
                     &k("lattice"),
-                    format!(
-                        "unknown lattice `{l}`: allowed is \"sc\" (simple cubic; square in 2-D)"
-                    ),
+                    format!("unknown lattice `{l}`: allowed is \"sc\" (simple cubic; square in 2-D)"),
                 );
             }
             match p.spacing {
@@ -646,10 +547,7 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
         for sp in &p.between {
             if rc.species_index(sp).is_none() {
                 let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
-                return err(
-                    &k("between"),
-                    format!("unknown species `{sp}`: defined are {}", names.join(", ")),
-                );
+                return err(&k("between"), format!("unknown species `{sp}`: defined are {}", names.join(", ")));
             }
         }
         let pos = |key: &str, v: f64, strict: bool| -> Result<()> {
@@ -693,12 +591,7 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
                 b.sort();
                 a == b
             };
-            if same
-                && p.physics
-                    .parts()
-                    .iter()
-                    .any(|x| q.physics.parts().contains(x))
-            {
+            if same && p.physics.parts().iter().any(|x| q.physics.parts().contains(x)) {
                 return err(
                     &k("model"),
                     format!(
@@ -722,16 +615,10 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     }
     match (it.kind, it.lambda) {
         (IntegratorKind::Vv, Some(_)) => {
-            return err(
-                "integrator.lambda",
-                "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into(),
-            );
+            return err("integrator.lambda", "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into());
         }
         (IntegratorKind::GwVv, None) => {
-            return err(
-                "integrator.lambda",
-                "required for kind = \"gw-vv\" (Groot–Warren use 0.65)".into(),
-            );
+            return err("integrator.lambda", "required for kind = \"gw-vv\" (Groot–Warren use 0.65)".into());
         }
         (IntegratorKind::GwVv, Some(l)) if !(0.0..=1.0).contains(&l) => {
             return err("integrator.lambda", format!("must be in [0, 1] (got {l})"));
@@ -739,29 +626,17 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
         _ => {}
     }
     if it.equilibration > it.steps {
-        return err(
-            "integrator.equilibration",
-            format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration),
-        );
+        return err("integrator.equilibration", format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration));
     }
     if !(c.neighbour.skin.is_finite() && c.neighbour.skin >= 0.0) {
-        return err(
-            "neighbour.skin",
-            format!("must be ≥ 0 (got {})", c.neighbour.skin),
-        );
+        return err("neighbour.skin", format!("must be ≥ 0 (got {})", c.neighbour.skin));
     }
     let n = rc.particle_count();
     if n < 2 {
-        return err(
-            "particles",
-            format!("the case creates {n} particle(s); at least 2 are needed"),
-        );
+        return err("particles", format!("the case creates {n} particle(s); at least 2 are needed"));
     }
     if n >= u32::MAX as u64 {
-        return err(
-            "particles",
-            format!("the case creates {n} particles; at most 2^32 − 1 are supported"),
-        );
+        return err("particles", format!("the case creates {n} particles; at most 2^32 − 1 are supported"));
     }
     Ok(())
 }
@@ -790,10 +665,9 @@ mod tests {
 
     #[test]
     fn set_overrides_nested_and_indexed_keys() {
-        let mut t: toml::Table = toml::from_str(
-            "[system]\nbox = [10.0, 10.0, 10.0]\n[integrator]\ndt = 0.04\n[[pair]]\na = 25.0\n",
-        )
-        .unwrap();
+        let mut t: toml::Table =
+            toml::from_str("[system]\nbox = [10.0, 10.0, 10.0]\n[integrator]\ndt = 0.04\n[[pair]]\na = 25.0\n")
+                .unwrap();
         apply_set(&mut t, "integrator.dt=0.02").unwrap();
         apply_set(&mut t, "pair.0.a=18.75").unwrap();
         apply_set(&mut t, "system.box=[8,8,8]").unwrap();

@@ -108,13 +108,7 @@ impl Checkpoint {
     }
 
     pub fn from_bytes(b: &[u8], name: &str) -> Result<Self> {
-        let bad = |m: &str| {
-            Error::input(
-                name,
-                "(checkpoint)",
-                format!("not a fluctus checkpoint: {m}"),
-            )
-        };
+        let bad = |m: &str| Error::input(name, "(checkpoint)", format!("not a fluctus checkpoint: {m}"));
         let mut r = Reader { b, pos: 0 };
         if r.take(8).ok_or_else(|| bad("too short"))? != MAGIC {
             return Err(bad("wrong magic bytes"));
@@ -127,24 +121,12 @@ impl Checkpoint {
         let v = r.f64s().ok_or_else(t)?;
         let f = r.f64s().ok_or_else(t)?;
         let x_ref = r.f64s().ok_or_else(t)?;
-        let img = r
-            .words(4)
-            .ok_or_else(t)?
-            .iter()
-            .map(|w| i32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4])))
-            .collect();
-        let tag = r
-            .words(4)
-            .ok_or_else(t)?
-            .iter()
-            .map(|w| u32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4])))
-            .collect();
-        let species = r
-            .words(2)
-            .ok_or_else(t)?
-            .iter()
-            .map(|w| u16::from_le_bytes(w[..2].try_into().unwrap_or([0; 2])))
-            .collect();
+        let img =
+            r.words(4).ok_or_else(t)?.iter().map(|w| i32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4]))).collect();
+        let tag =
+            r.words(4).ok_or_else(t)?.iter().map(|w| u32::from_le_bytes(w[..4].try_into().unwrap_or([0; 4]))).collect();
+        let species =
+            r.words(2).ok_or_else(t)?.iter().map(|w| u16::from_le_bytes(w[..2].try_into().unwrap_or([0; 2]))).collect();
         let mass = r.f64s().ok_or_else(t)?;
         let ns = r.u64().ok_or_else(t)? as usize;
         let mut samples = Vec::with_capacity(ns);
@@ -193,8 +175,7 @@ impl Checkpoint {
     pub fn write(&self, path: &Path) -> Result<()> {
         let tmp = path.with_extension("tmp");
         let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        f.write_all(&self.to_bytes())
-            .map_err(|e| Error::io(&tmp, e))?;
+        f.write_all(&self.to_bytes()).map_err(|e| Error::io(&tmp, e))?;
         f.sync_all().map_err(|e| Error::io(&tmp, e))?;
         std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
     }
@@ -226,11 +207,7 @@ impl<'a> Reader<'a> {
     fn f64s(&mut self) -> Option<Vec<f64>> {
         let n = self.u64()? as usize;
         let raw = self.take(n.checked_mul(8)?)?;
-        Some(
-            raw.chunks_exact(8)
-                .map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().unwrap_or([0; 8]))))
-                .collect(),
-        )
+        Some(raw.chunks_exact(8).map(|c| f64::from_bits(u64::from_le_bytes(c.try_into().unwrap_or([0; 8])))).collect())
     }
     fn words(&mut self, w: usize) -> Option<Vec<&'a [u8]>> {
         let n = self.u64()? as usize;

@@ -2,15 +2,13 @@
 //! monomorphised per evaluator ([`PairEvaluator`]), no dynamic dispatch inside.
 //!
 //! # Determinism
-//! Pass A runs over fixed chunks of [`CHUNK`] particles in parallel: for each i
-//! it evaluates every listed pair (i, j), adds the force to i in list order and
-//! stores it in the pair's slot. Pass B gathers for each j the stored forces of
-//! the pairs it is the second member of, in increasing slot order, and
-//! subtracts their sum. Every particle's force is therefore summed in one fixed
-//! order, and the per-chunk partial tallies (virial, energy) are added in chunk
-//! order: the result is bitwise identical for any number of threads. The cost is
-//! one pair-force store and one gathered load per listed pair (≈ 24 bytes each
-//! way in 3-D), far less than evaluating every pair twice with a full list.
+//! Pass A runs over the slabs of the neighbour list in parallel: each slab
+//! evaluates its pairs in list order, adding +F to i and −F to j in a buffer of
+//! its own. Pass B sums, for every particle, the buffers of the slabs that
+//! touched it, in slab order ([`crate::neighbour`] explains the bins). Every
+//! particle's force is therefore summed in one fixed order, and the per-slab
+//! tallies (virial, energy) are added in slab order: the result is bitwise
+//! identical for any number of threads.
 //!
 //! # Pressure convention
 //! The virial of each force part is kept separately,
@@ -20,7 +18,7 @@
 //! i.e. kinetic plus the virial of *all* pair-force parts, as LAMMPS `pair dpd`
 //! reports it (its `ev_tally` uses the total pair force).
 
-use crate::neighbour::{CHUNK, NeighbourList};
+use crate::neighbour::{BIN, NeighbourList};
 use crate::pair::{PairEvaluator, PairGeom, StepContext, Vector};
 use crate::system::SimBox;
 use rayon::prelude::*;
@@ -52,7 +50,6 @@ impl ForceTally {
 /// Read-only inputs of one force evaluation.
 pub struct ForceInput<'a, const D: usize> {
     pub sim_box: &'a SimBox<D>,
-    pub list: &'a NeighbourList<D>,
     pub x: &'a [Vector<D>],
     /// Velocities at which the dissipative force is evaluated.
     pub v: &'a [Vector<D>],
@@ -61,91 +58,119 @@ pub struct ForceInput<'a, const D: usize> {
     pub n_species: usize,
 }
 
+/// Scratch space of the driver, kept between steps to avoid reallocation.
+#[derive(Clone, Debug, Default)]
+pub struct ForceScratch<const D: usize> {
+    slab_bufs: Vec<Vec<Vector<D>>>,
+}
+
 /// Computes the force on every particle into `f` and returns the tallies.
-/// `pair_buf` is scratch space (one slot per listed pair), kept by the caller
-/// to avoid reallocating every step.
+/// With `rebuild`, the list is first rebuilt at `inp.x` (which must be in cell
+/// order) in the same sweep that evaluates the forces; otherwise the stored
+/// list is used.
 pub fn compute_forces<const D: usize, E: PairEvaluator<D>>(
     eval: &E,
     ctx: &StepContext,
     inp: &ForceInput<'_, D>,
-    pair_buf: &mut Vec<Vector<D>>,
+    nl: &mut NeighbourList<D>,
+    rebuild: bool,
+    scratch: &mut ForceScratch<D>,
     f: &mut [Vector<D>],
 ) -> ForceTally {
-    let nl = inp.list;
     let n = inp.x.len();
     debug_assert_eq!(f.len(), n);
-    pair_buf.resize(nl.neigh.len(), Vector::<D>::zeros());
-    let rc_max2 = eval.max_cutoff().powi(2);
-
-    // Split the pair buffer into the slot ranges of each chunk.
-    let mut slices: Vec<&mut [Vector<D>]> = Vec::with_capacity(n.div_ceil(CHUNK));
-    let mut rest: &mut [Vector<D>] = pair_buf.as_mut_slice();
-    for c in 0..n.div_ceil(CHUNK) {
-        let lo = nl.offsets[c * CHUNK] as usize;
-        let hi = nl.offsets[((c + 1) * CHUNK).min(n)] as usize;
-        let (head, tail) = rest.split_at_mut(hi - lo);
-        slices.push(head);
-        rest = tail;
+    if rebuild {
+        nl.prepare(inp.x);
     }
+    let rc_max2 = eval.max_cutoff().powi(2);
+    scratch.slab_bufs.resize_with(nl.slabs.len(), Vec::new);
+    let grid = &nl.grid;
 
-    // Pass A: each pair once, force on i summed in list order.
-    let partials: Vec<ForceTally> = f
-        .par_chunks_mut(CHUNK)
-        .zip(slices.into_par_iter())
-        .enumerate()
-        .map(|(c, (fc, slots))| {
+    // Pass A: each pair once, +F on i and −F on j in the slab's buffer.
+    let partials: Vec<ForceTally> = scratch
+        .slab_bufs
+        .par_iter_mut()
+        .zip(nl.slabs.par_iter_mut())
+        .map(|(buf, list)| {
+            buf.clear();
+            let bins = if rebuild { list.hi.div_ceil(BIN) - list.lo / BIN } else { list.bins.len() };
+            buf.resize(bins * BIN, Vector::<D>::zeros());
             let mut tally = ForceTally::default();
-            let base = nl.offsets[c * CHUNK] as usize;
-            for (li, fi_out) in fc.iter_mut().enumerate() {
-                let i = c * CHUNK + li;
-                let xi = inp.x[i];
-                let vi = inp.v[i];
-                let si = inp.species[i] as usize * inp.n_species;
-                let mut fi = Vector::<D>::zeros();
-                for k in nl.offsets[i] as usize..nl.offsets[i + 1] as usize {
-                    let j = nl.neigh[k] as usize;
-                    let rij = inp.sim_box.min_image(xi - inp.x[j]);
-                    let r2 = rij.norm_squared();
-                    let slot = &mut slots[k - base];
-                    if r2 >= rc_max2 {
-                        *slot = Vector::<D>::zeros();
-                        continue;
-                    }
-                    let g = PairGeom {
-                        rij,
-                        r2,
-                        r: r2.sqrt(),
-                        vij: vi - inp.v[j],
-                        tag_i: inp.tag[i],
-                        tag_j: inp.tag[j],
-                        kind: si + inp.species[j] as usize,
-                    };
-                    let pf = eval.eval(&g, ctx);
-                    let ft = pf.total();
-                    fi += ft;
-                    *slot = ft;
-                    tally.virial[0] += rij.dot(&pf.conservative);
-                    tally.virial[1] += rij.dot(&pf.dissipative);
-                    tally.virial[2] += rij.dot(&pf.random);
-                    tally.energy += pf.energy;
-                    tally.interacting_pairs += 1;
+            let lo = list.lo;
+            // The force of one pair: −F into j's buffer slot, +F returned for i.
+            let mut pair = |i: usize, j: usize, local: usize, rij: Vector<D>, r2: f64| -> Option<Vector<D>> {
+                if r2 >= rc_max2 {
+                    return None;
                 }
-                *fi_out = fi;
+                let r = r2.sqrt();
+                let g = PairGeom {
+                    rij,
+                    r2,
+                    r,
+                    inv_r: 1.0 / r,
+                    vij: inp.v[i] - inp.v[j],
+                    tag_i: inp.tag[i],
+                    tag_j: inp.tag[j],
+                    kind: inp.species[i] as usize * inp.n_species + inp.species[j] as usize,
+                };
+                let pf = eval.eval(&g, ctx);
+                let ft = pf.total();
+                if local >= buf.len() {
+                    // A bin the rebuild sweep has just met.
+                    buf.resize((local / BIN + 1) * BIN, Vector::<D>::zeros());
+                }
+                buf[local] -= ft;
+                tally.virial[0] += rij.dot(&pf.conservative);
+                tally.virial[1] += rij.dot(&pf.dissipative);
+                tally.virial[2] += rij.dot(&pf.random);
+                tally.energy += pf.energy;
+                tally.interacting_pairs += 1;
+                Some(ft)
+            };
+            // Forces on i are summed in a register, in list order, then added
+            // to i's slot (which earlier i's of the slab may have touched).
+            let mut own = vec![Vector::<D>::zeros(); list.hi - lo];
+            if rebuild {
+                grid.sweep_slab(list, |i, j, local, rij, r2| {
+                    if let Some(ft) = pair(i, j, local, rij, r2) {
+                        own[i - lo] += ft;
+                    }
+                });
+            } else {
+                for i in list.lo..list.hi {
+                    let xi = inp.x[i];
+                    let mut fi = Vector::<D>::zeros();
+                    for k in list.offsets[i - lo] as usize..list.offsets[i - lo + 1] as usize {
+                        let j = list.neigh[k] as usize;
+                        let rij = inp.sim_box.min_image(xi - inp.x[j]);
+                        if let Some(ft) = pair(i, j, list.local[k] as usize, rij, rij.norm_squared()) {
+                            fi += ft;
+                        }
+                    }
+                    own[i - lo] = fi;
+                }
+            }
+            buf.resize(list.bins.len() * BIN, Vector::<D>::zeros());
+            for (b, o) in buf.iter_mut().zip(&own) {
+                *b += *o;
             }
             tally
         })
         .collect();
+    if rebuild {
+        nl.finish();
+    }
+    let grid = &nl.grid;
 
-    // Pass B: the reaction on each j, gathered in increasing slot order.
-    let buf: &[Vector<D>] = pair_buf.as_slice();
-    f.par_chunks_mut(CHUNK).enumerate().for_each(|(c, fc)| {
-        for (lj, fj) in fc.iter_mut().enumerate() {
-            let j = c * CHUNK + lj;
-            let mut s = Vector::<D>::zeros();
-            for t in nl.t_offsets[j] as usize..nl.t_offsets[j + 1] as usize {
-                s += buf[nl.t_pairs[t] as usize];
+    // Pass B: each particle's force, summed over the slabs in slab order.
+    let bufs = &scratch.slab_bufs;
+    f.par_chunks_mut(BIN).enumerate().for_each(|(b, fc)| {
+        fc.iter_mut().for_each(|x| *x = Vector::<D>::zeros());
+        for &(s, k) in &grid.bin_users[grid.bin_users_off[b] as usize..grid.bin_users_off[b + 1] as usize] {
+            let src = &bufs[s as usize][k as usize * BIN..];
+            for (x, y) in fc.iter_mut().zip(src) {
+                *x += *y;
             }
-            *fj -= s;
         }
     });
 

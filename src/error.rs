@@ -6,42 +6,24 @@ use std::path::PathBuf;
 pub enum Error {
     /// Bad input: names the file, the key and what is allowed. Exit code 2.
     #[error("{file}: `{key}`: {message}")]
-    Input {
-        file: String,
-        key: String,
-        message: String,
-    },
+    Input { file: String, key: String, message: String },
     /// A run that went unstable. Exit code 3.
     #[error("unstable at step {step}: {cause}")]
     Unstable { step: u64, cause: String },
     /// Reading or writing a file failed. Exit code 1.
     #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     /// Anything else. Exit code 1.
     #[error("{0}")]
     Other(String),
 }
 
 impl Error {
-    pub fn input(
-        file: impl Into<String>,
-        key: impl Into<String>,
-        message: impl Into<String>,
-    ) -> Self {
-        Error::Input {
-            file: file.into(),
-            key: key.into(),
-            message: message.into(),
-        }
+    pub fn input(file: impl Into<String>, key: impl Into<String>, message: impl Into<String>) -> Self {
+        Error::Input { file: file.into(), key: key.into(), message: message.into() }
     }
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        Error::Io {
-            path: path.into(),
-            source,
-        }
+        Error::Io { path: path.into(), source }
     }
     /// The process exit code for this error.
     pub fn exit_code(&self) -> i32 {

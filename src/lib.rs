@@ -6,6 +6,10 @@
 //! (state and integrators), [`case`] (input files), [`run`] (the run loop and
 //! its outputs), [`stats`] (block averaging), [`checkpoint`], [`io`].
 
+// Index loops over particle arrays read closer to the equations than iterator
+// chains; clippy's preference for the latter is not taken.
+#![allow(clippy::needless_range_loop)]
+
 pub mod case;
 pub mod checkpoint;
 pub mod driver;

@@ -46,9 +46,7 @@ enum Cmd {
 }
 
 fn main() {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn"))
-        .format_timestamp(None)
-        .init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).format_timestamp(None).init();
     let cli = Cli::parse();
     let code = match dispatch(cli) {
         Ok(()) => 0,
@@ -69,20 +67,12 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", derived(&rc));
             Ok(())
         }
-        Cmd::Run {
-            case,
-            set,
-            threads,
-            out,
-            restart,
-        } => {
+        Cmd::Run { case, set, threads, out, restart } => {
             let rc = case::load(&case, &set)?;
             let threads = match threads {
                 Some(0) => return Err(Error::input("--threads", "--threads", "must be ≥ 1")),
                 Some(t) => t,
-                None => std::thread::available_parallelism()
-                    .map(|n| n.get())
-                    .unwrap_or(1),
+                None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
             };
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -94,12 +84,7 @@ fn dispatch(cli: Cli) -> Result<()> {
     }
 }
 
-fn run_with_progress(
-    rc: &ResolvedCase,
-    out_dir: PathBuf,
-    threads: usize,
-    restart: Option<PathBuf>,
-) -> Result<()> {
+fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restart: Option<PathBuf>) -> Result<()> {
     let steps = rc.case.integrator.steps;
     let tty = std::io::stderr().is_terminal();
     let bar = if tty {
@@ -133,15 +118,7 @@ fn run_with_progress(
             );
         }
     };
-    let res = run::run(
-        rc,
-        RunOptions {
-            out_dir: out_dir.clone(),
-            threads,
-            restart,
-            progress: &mut progress,
-        },
-    );
+    let res = run::run(rc, RunOptions { out_dir: out_dir.clone(), threads, restart, progress: &mut progress });
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -171,11 +148,7 @@ fn run_with_progress(
                     out_dir.display()
                 );
             } else if out_dir.exists() {
-                let _ = fluctus::io::summary::write_error(
-                    &out_dir.join(run::SUMMARY),
-                    &rc.file,
-                    &e.to_string(),
-                );
+                let _ = fluctus::io::summary::write_error(&out_dir.join(run::SUMMARY), &rc.file, &e.to_string());
             }
             Err(e)
         }
@@ -192,11 +165,7 @@ fn derived(rc: &ResolvedCase) -> String {
     let mut s = String::from("# derived\n");
     s += &format!("particles = {n}\nnumber_density = {rho:.6}\nvolume = {vol}\n");
     let ball = |r: f64| {
-        if d == 3 {
-            4.0 / 3.0 * std::f64::consts::PI * r.powi(3)
-        } else {
-            std::f64::consts::PI * r * r
-        }
+        if d == 3 { 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) } else { std::f64::consts::PI * r * r }
     };
     for (k, p) in rc.pairs.iter().enumerate() {
         let rc_ = p.physics.cutoff();
@@ -214,16 +183,10 @@ fn derived(rc: &ResolvedCase) -> String {
         );
         match &p.physics {
             PairPhysics::Dpd(x) => {
-                s += &format!(
-                    ", sigma = sqrt(2 gamma kT) = {:.6}\n",
-                    (2.0 * x.gamma * c.system.kt).sqrt()
-                )
+                s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * x.gamma * c.system.kt).sqrt())
             }
             PairPhysics::DpdTstat(x) => {
-                s += &format!(
-                    ", sigma = sqrt(2 gamma kT) = {:.6}\n",
-                    (2.0 * x.gamma * c.system.kt).sqrt()
-                )
+                s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * x.gamma * c.system.kt).sqrt())
             }
             _ => s += "\n",
         }
@@ -255,10 +218,7 @@ fn derived(rc: &ResolvedCase) -> String {
                 );
             }
             PairPhysics::DpdTstat(x) => {
-                s += &format!(
-                    "dpd-tstat: keep gamma * dt well below 1 (here {:.3})\n",
-                    x.gamma * dt
-                );
+                s += &format!("dpd-tstat: keep gamma * dt well below 1 (here {:.3})\n", x.gamma * dt);
             }
         }
     }

@@ -7,84 +7,199 @@
 //! free and keeps neighbours close in memory. The physics never sees storage
 //! order: noise is keyed by tags and every output is written in tag order.
 //!
+//! Cells are at least the list range (cutoff + skin) wide and the stencil
+//! reaches one cell each way; cells adjacent along x are adjacent in storage,
+//! so a stencil row is one contiguous range of candidates, with one periodic
+//! image shift. (Boxes with fewer than three cells along some axis fall back
+//! to de-duplicated single cells and a per-pair minimum image.)
+//!
 //! The list is a *half* list: pair (i, j) is stored once, under the smaller
-//! storage index i, with the j's in a fixed order (stencil cell order, then
-//! storage order). A transposed index lets the driver gather, for every j, the
-//! pair forces it received, in a fixed order too, so that each particle's force
-//! is summed in an order that depends on neither the thread count nor scheduling.
+//! storage index i, with the j's in a fixed order (stencil order, then storage
+//! order). A build can evaluate forces in the same sweep (the driver does so
+//! on rebuild steps); the list then serves the steps until the next rebuild.
+//!
+//! # Slabs and bins: a fixed-order reduction
+//! Storage is cut into *slabs* of consecutive i's (their size depends on N
+//! only, never on the thread count). The driver evaluates each slab's pairs in
+//! one sequential loop, adding +F to i and −F to j in a buffer private to the
+//! slab, then sums the slab buffers particle by particle in slab order. The
+//! buffers cover only the *bins* (blocks of [`BIN`] consecutive indices) a
+//! slab's stencil can reach; the list stores, next to each j, its index in that
+//! buffer. Every force is thus summed in one fixed order on any number of
+//! threads, at the cost of zeroing and reducing a few buffer entries per
+//! particle — far less than storing every pair force or evaluating every pair
+//! twice.
 
 use crate::pair::Vector;
 use crate::system::SimBox;
 use rayon::prelude::*;
 
-/// Particles per parallel work item. Fixed (never derived from the thread
-/// count) so that every partial sum covers the same particles on any machine.
+/// Particles per parallel work item of per-particle loops. Fixed (never
+/// derived from the thread count) so that partial sums cover the same
+/// particles on any machine.
 pub const CHUNK: usize = 256;
+/// Indices per bin of the slab buffers (a power of two).
+pub const BIN: usize = 256;
+const BIN_SHIFT: u32 = 8;
 
+/// One contiguous range of candidate cells with its periodic image.
+#[derive(Clone, Copy, Debug)]
+pub struct Segment<const D: usize> {
+    pub first_cell: u32,
+    pub last_cell: u32,
+    /// Added to r_i − r_j to bring j to its nearest image (0 or ±L per axis).
+    pub shift: Vector<D>,
+}
+
+/// How candidates are turned into separations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Mode {
+    /// Every stencil cell is a distinct image: fixed shifts per segment.
+    Shifted,
+    /// Small box: de-duplicated single cells and a per-pair minimum image.
+    MinImage,
+}
+
+/// The geometry of the cell grid and the slab layout of the current build.
 #[derive(Clone, Debug)]
-pub struct NeighbourList<const D: usize> {
+pub struct Grid<const D: usize> {
     /// Interaction range r_c (largest cutoff).
     pub cutoff: f64,
     pub skin: f64,
-    sim_box: SimBox<D>,
+    pub sim_box: SimBox<D>,
     ncell: [usize; D],
-    /// Stencil: for each cell, the distinct neighbouring cells (itself included).
-    stencil: Vec<Vec<u32>>,
+    /// Flattened-index stride of each axis (x fastest).
+    stride: [usize; D],
+    reach: usize,
+    mode: Mode,
+    /// Per axis k ≥ 1 and coordinate c: for each offset −reach..=reach, the
+    /// wrapped coordinate and the image shift (shifted mode).
+    axis: [Vec<(u32, f64)>; D],
+    /// Offset index (0..2·reach+1) of each outer axis for each outer stencil row.
+    outer: Vec<[usize; D]>,
+    /// Per x coordinate: the contiguous x ranges (first, last, shift) of the
+    /// stencil, split at the periodic boundary (shifted mode).
+    xpieces: Vec<Vec<(u32, u32, f64)>>,
     /// Positions at the last build, in storage order.
     pub x_ref: Vec<Vector<D>>,
-    /// CSR half list: neighbours of i are `neigh[offsets[i]..offsets[i+1]]`.
+    cell_start: Vec<u32>,
+    /// Particles per slab (a multiple of [`BIN`]).
+    pub slab: usize,
+    /// Per bin: (slab, position of the bin in that slab's buffer), in slab
+    /// order — `bin_users[bin_users_off[b]..bin_users_off[b+1]]`.
+    pub bin_users_off: Vec<u32>,
+    pub bin_users: Vec<(u32, u32)>,
+}
+
+/// The half list of one slab of particles `lo..hi`.
+#[derive(Clone, Debug, Default)]
+pub struct SlabList {
+    pub lo: usize,
+    pub hi: usize,
+    /// Neighbours of i are `neigh[offsets[i - lo]..offsets[i - lo + 1]]`.
     pub offsets: Vec<u32>,
     pub neigh: Vec<u32>,
-    /// Transposed list: the pair slots k with neigh[k] == j are
-    /// `t_pairs[t_offsets[j]..t_offsets[j+1]]`, in increasing k.
-    pub t_offsets: Vec<u32>,
-    pub t_pairs: Vec<u32>,
-    cell_start: Vec<u32>,
+    /// For each listed j: its index in this slab's force buffer.
+    pub local: Vec<u32>,
+    /// The bins the buffer covers, ascending (the slab's own bins first).
+    pub bins: Vec<u32>,
+}
+
+#[derive(Clone, Debug)]
+pub struct NeighbourList<const D: usize> {
+    pub grid: Grid<D>,
+    pub slabs: Vec<SlabList>,
     /// Number of builds so far (diagnostic only).
     pub builds: u64,
 }
 
-impl<const D: usize> NeighbourList<D> {
-    /// `cutoff + skin` must not exceed half the shortest box edge (the case
-    /// validation clamps the skin).
-    pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
+/// Slab size for N particles: about 32 slabs, 512 to 16 384 particles each,
+/// a multiple of [`BIN`]. A function of N alone.
+pub fn slab_size(n: usize) -> usize {
+    let s = (n / 32).clamp(512, 16384);
+    s.div_ceil(BIN) * BIN
+}
+
+impl<const D: usize> Grid<D> {
+    fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
         let range = cutoff + skin;
-        let ncell: [usize; D] =
-            std::array::from_fn(|k| ((sim_box.l[k] / range).floor() as usize).max(1));
-        let total: usize = ncell.iter().product();
-        let mut stencil = Vec::with_capacity(total);
-        for c in 0..total {
-            let coords = unflatten(c, &ncell);
-            let mut cells: Vec<u32> = Vec::with_capacity(3usize.pow(D as u32));
-            for s in 0..3usize.pow(D as u32) {
-                let mut nc = [0usize; D];
-                let mut rem = s;
-                for k in 0..D {
-                    let off = (rem % 3) as isize - 1;
-                    rem /= 3;
-                    nc[k] = (coords[k] as isize + off).rem_euclid(ncell[k] as isize) as usize;
-                }
-                let idx = flatten(&nc, &ncell) as u32;
-                if !cells.contains(&idx) {
-                    cells.push(idx);
+        // Cells of half the range with a reach of two cut the candidates by
+        // 40 %, but cost more in row bookkeeping than they save for DPD
+        // densities (measured: 12.3 ms against 9.8 ms per fused sweep, N = 24 000).
+        let reach = 1;
+        let ncell: [usize; D] = std::array::from_fn(|k| ((sim_box.l[k] / range).floor() as usize).max(1));
+        let mode = if ncell.iter().all(|&n| n > 2 * reach) { Mode::Shifted } else { Mode::MinImage };
+        let mut stride = [1usize; D];
+        for k in 1..D {
+            stride[k] = stride[k - 1] * ncell[k - 1];
+        }
+        let r = reach as isize;
+        let axis: [Vec<(u32, f64)>; D] = std::array::from_fn(|k| {
+            let n = ncell[k] as isize;
+            let mut t = Vec::with_capacity(ncell[k] * (2 * reach + 1));
+            for c in 0..n {
+                for off in -r..=r {
+                    let raw = c + off;
+                    let shift = if raw < 0 {
+                        sim_box.l[k]
+                    } else if raw >= n {
+                        -sim_box.l[k]
+                    } else {
+                        0.0
+                    };
+                    t.push((raw.rem_euclid(n) as u32, shift));
                 }
             }
-            stencil.push(cells);
-        }
-        NeighbourList {
+            t
+        });
+        let n0 = ncell[0] as isize;
+        let xpieces = (0..n0)
+            .map(|c| {
+                let (x0, x1) = (c - r, c + r);
+                let mut p = Vec::with_capacity(3);
+                if x0 < 0 {
+                    p.push(((x0 + n0) as u32, (n0 - 1) as u32, sim_box.l[0]));
+                }
+                p.push((x0.max(0) as u32, x1.min(n0 - 1) as u32, 0.0));
+                if x1 >= n0 {
+                    p.push((0, (x1 - n0) as u32, -sim_box.l[0]));
+                }
+                p
+            })
+            .collect();
+        let width = 2 * reach + 1;
+        let outer = (0..width.pow(D as u32 - 1))
+            .map(|o| {
+                let mut d = [0usize; D];
+                let mut rem = o;
+                for dk in d.iter_mut().skip(1) {
+                    *dk = rem % width;
+                    rem /= width;
+                }
+                d
+            })
+            .collect();
+        Grid {
             cutoff,
             skin,
             sim_box,
             ncell,
-            stencil,
+            stride,
+            reach,
+            mode,
+            axis,
+            outer,
+            xpieces,
             x_ref: Vec::new(),
-            offsets: vec![0],
-            neigh: Vec::new(),
-            t_offsets: vec![0],
-            t_pairs: Vec::new(),
             cell_start: Vec::new(),
-            builds: 0,
+            slab: BIN,
+            bin_users_off: vec![0],
+            bin_users: Vec::new(),
         }
+    }
+
+    fn ncells(&self) -> usize {
+        self.ncell.iter().product()
     }
 
     #[inline]
@@ -97,25 +212,142 @@ impl<const D: usize> NeighbourList<D> {
         flatten(&c, &self.ncell)
     }
 
+    /// The candidate segments of cell `c`, in a fixed order.
+    fn segments(&self, c: usize, out: &mut Vec<Segment<D>>) {
+        out.clear();
+        let coords = unflatten(c, &self.ncell);
+        let width = 2 * self.reach + 1;
+        match self.mode {
+            Mode::Shifted => {
+                for digits in &self.outer {
+                    let mut base = 0usize;
+                    let mut shift = Vector::<D>::zeros();
+                    for k in 1..D {
+                        let (w, sh) = self.axis[k][coords[k] * width + digits[k]];
+                        base += w as usize * self.stride[k];
+                        shift[k] = sh;
+                    }
+                    for &(a, b, sx) in &self.xpieces[coords[0]] {
+                        shift[0] = sx;
+                        out.push(Segment {
+                            first_cell: (base + a as usize) as u32,
+                            last_cell: (base + b as usize) as u32,
+                            shift,
+                        });
+                    }
+                }
+            }
+            Mode::MinImage => {
+                let r = self.reach as isize;
+                for o in 0..width.pow(D as u32) {
+                    let mut cc = [0usize; D];
+                    let mut rem = o;
+                    for k in 0..D {
+                        let off = (rem % width) as isize - r;
+                        rem /= width;
+                        cc[k] = (coords[k] as isize + off).rem_euclid(self.ncell[k] as isize) as usize;
+                    }
+                    let idx = flatten(&cc, &self.ncell) as u32;
+                    if !out.iter().any(|s| s.first_cell == idx) {
+                        out.push(Segment { first_cell: idx, last_cell: idx, shift: Vector::<D>::zeros() });
+                    }
+                }
+            }
+        }
+    }
+
+    /// Sweeps slab `list.lo..list.hi` at the reference positions: fills the
+    /// list with every j > i within the list range and calls
+    /// `visit(i, j, local_j, r_ij, r_ij²)` for each entry, in list order (so a
+    /// caller can evaluate the pair in the same sweep). In the shifted mode
+    /// r_ij = (r_i − r_j) + shift is bit for bit the minimum image the driver
+    /// computes. The buffer bins (`list.bins`) are assigned as the sweep meets
+    /// them: a visitor must grow its buffer when `local_j` lies past its end.
+    pub fn sweep_slab(&self, list: &mut SlabList, mut visit: impl FnMut(usize, usize, usize, Vector<D>, f64)) {
+        let x = &self.x_ref;
+        let range2 = (self.cutoff + self.skin).powi(2);
+        let nbins = x.len().div_ceil(BIN);
+        // The slab's own bins come first, so that i's buffer index is i − lo;
+        // other bins are numbered as the sweep meets them.
+        let mut pos = vec![u32::MAX; nbins];
+        list.bins.clear();
+        for b in list.lo / BIN..list.hi.div_ceil(BIN) {
+            pos[b] = list.bins.len() as u32;
+            list.bins.push(b as u32);
+        }
+        list.offsets.clear();
+        list.offsets.push(0);
+        list.neigh.clear();
+        list.local.clear();
+        let mut segs = Vec::new();
+        let mut i = list.lo;
+        while i < list.hi {
+            let c = self.cell_of(&x[i]);
+            let cell_end = (self.cell_start[c + 1] as usize).min(list.hi);
+            self.segments(c, &mut segs);
+            for i in i..cell_end {
+                let xi = x[i];
+                for sg in &segs {
+                    let first = (self.cell_start[sg.first_cell as usize] as usize).max(i + 1);
+                    let end = self.cell_start[sg.last_cell as usize + 1] as usize;
+                    for j in first..end {
+                        let d = match self.mode {
+                            Mode::Shifted => (xi - x[j]) + sg.shift,
+                            Mode::MinImage => self.sim_box.min_image(xi - x[j]),
+                        };
+                        let r2 = d.norm_squared();
+                        if r2 < range2 {
+                            let b = j >> BIN_SHIFT;
+                            if pos[b] == u32::MAX {
+                                pos[b] = list.bins.len() as u32;
+                                list.bins.push(b as u32);
+                            }
+                            let local = (pos[b] << BIN_SHIFT) | (j as u32 & (BIN as u32 - 1));
+                            list.neigh.push(j as u32);
+                            list.local.push(local);
+                            visit(i, j, local as usize, d, r2);
+                        }
+                    }
+                }
+                list.offsets.push(list.neigh.len() as u32);
+            }
+            i = cell_end;
+        }
+    }
+}
+
+impl<const D: usize> NeighbourList<D> {
+    /// `cutoff + skin` must not exceed half the shortest box edge (the case
+    /// validation clamps the skin).
+    pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
+        NeighbourList { grid: Grid::new(cutoff, skin, sim_box), slabs: Vec::new(), builds: 0 }
+    }
+
+    pub fn skin(&self) -> f64 {
+        self.grid.skin
+    }
+
+    pub fn x_ref(&self) -> &[Vector<D>] {
+        &self.grid.x_ref
+    }
+
     /// Whether some particle moved more than half the skin since the last build.
     /// (A maximum is exact under any reduction order.)
     pub fn needs_rebuild(&self, x: &[Vector<D>]) -> bool {
-        if self.x_ref.len() != x.len() {
+        let g = &self.grid;
+        if g.x_ref.len() != x.len() {
             return true;
         }
-        let lim2 = 0.25 * self.skin * self.skin;
-        let b = self.sim_box;
-        x.par_iter()
-            .zip(self.x_ref.par_iter())
-            .with_min_len(CHUNK)
-            .any(|(a, r)| b.min_image(a - r).norm_squared() > lim2)
+        let lim2 = 0.25 * g.skin * g.skin;
+        let b = g.sim_box;
+        x.par_iter().zip(g.x_ref.par_iter()).with_min_len(CHUNK).any(|(a, r)| b.min_image(a - r).norm_squared() > lim2)
     }
 
     /// The stable counting-sort permutation that orders `x` by cell:
     /// new index k holds old index perm[k].
     pub fn sort_permutation(&self, x: &[Vector<D>]) -> Vec<u32> {
-        let ncells = self.stencil.len();
-        let cells: Vec<u32> = x.iter().map(|p| self.cell_of(p) as u32).collect();
+        let ncells = self.grid.ncells();
+        let cells: Vec<u32> = x.iter().map(|p| self.grid.cell_of(p) as u32).collect();
         let mut start = vec![0u32; ncells + 1];
         for &c in &cells {
             start[c as usize + 1] += 1;
@@ -132,91 +364,74 @@ impl<const D: usize> NeighbourList<D> {
         perm
     }
 
-    /// Builds the list from `x`, which must already be in cell order
-    /// (apply [`Self::sort_permutation`] first). `x` becomes the reference.
-    pub fn build(&mut self, x: &[Vector<D>]) {
+    /// First half of a build: takes `x` (already in cell order, see
+    /// [`Self::sort_permutation`]) as the reference, lays out the cells, slabs
+    /// and slabs. The slab lists are then filled by [`Grid::sweep_slab`] and
+    /// the build completed by [`Self::finish`].
+    pub fn prepare(&mut self, x: &[Vector<D>]) {
+        let g = &mut self.grid;
         let n = x.len();
-        let ncells = self.stencil.len();
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(x);
-        // Cell ranges.
+        g.x_ref.clear();
+        g.x_ref.extend_from_slice(x);
+        let ncells = g.ncells();
         let mut start = vec![0u32; ncells + 1];
         for p in x {
-            start[self.cell_of(p) + 1] += 1;
+            start[g.cell_of(p) + 1] += 1;
         }
         for c in 0..ncells {
             start[c + 1] += start[c];
         }
-        debug_assert!(
-            x.windows(2)
-                .all(|w| self.cell_of(&w[0]) <= self.cell_of(&w[1])),
-            "positions not in cell order"
-        );
-        self.cell_start = start;
-        let range2 = (self.cutoff + self.skin).powi(2);
-        let b = self.sim_box;
-        let this = &*self;
-        // Half list, built per fixed chunk and concatenated in chunk order.
-        let parts: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
-            .into_par_iter()
-            .map(|chunk| {
-                let lo = chunk * CHUNK;
-                let hi = (lo + CHUNK).min(n);
-                let mut counts = Vec::with_capacity(hi - lo);
-                let mut list = Vec::new();
-                for i in lo..hi {
-                    let before = list.len();
-                    let xi = x[i];
-                    let ci = this.cell_of(&xi);
-                    for &c in &this.stencil[ci] {
-                        let (s, e) = (this.cell_start[c as usize], this.cell_start[c as usize + 1]);
-                        let s = s.max(i as u32 + 1);
-                        for j in s..e {
-                            let d = b.min_image(xi - x[j as usize]);
-                            if d.norm_squared() < range2 {
-                                list.push(j);
-                            }
-                        }
-                    }
-                    counts.push((list.len() - before) as u32);
-                }
-                (counts, list)
-            })
-            .collect();
-        self.offsets.clear();
-        self.offsets.push(0);
-        self.neigh.clear();
-        let mut total = 0u32;
-        for (counts, list) in parts {
-            for c in counts {
-                total += c;
-                self.offsets.push(total);
-            }
-            self.neigh.extend_from_slice(&list);
+        g.cell_start = start;
+        debug_assert!(x.windows(2).all(|w| g.cell_of(&w[0]) <= g.cell_of(&w[1])), "positions not in cell order");
+        g.slab = slab_size(n);
+        let nslabs = n.div_ceil(g.slab);
+        let slab = g.slab;
+        self.slabs.resize_with(nslabs, SlabList::default);
+        for (s, l) in self.slabs.iter_mut().enumerate() {
+            l.lo = s * slab;
+            l.hi = (l.lo + slab).min(n);
         }
-        // Transpose: slots k grouped by their j, increasing k within a group.
-        let mut t_off = vec![0u32; n + 1];
-        for &j in &self.neigh {
-            t_off[j as usize + 1] += 1;
-        }
-        for j in 0..n {
-            t_off[j + 1] += t_off[j];
-        }
-        let mut fill = t_off.clone();
-        self.t_pairs.clear();
-        self.t_pairs.resize(self.neigh.len(), 0);
-        for (k, &j) in self.neigh.iter().enumerate() {
-            let slot = &mut fill[j as usize];
-            self.t_pairs[*slot as usize] = k as u32;
-            *slot += 1;
-        }
-        self.t_offsets = t_off;
         self.builds += 1;
+    }
+
+    /// Last part of a build, once every slab is swept: which slabs' buffers
+    /// hold which bins, in slab order.
+    pub fn finish(&mut self) {
+        let nbins = self.grid.x_ref.len().div_ceil(BIN);
+        let mut count = vec![0u32; nbins + 1];
+        for l in &self.slabs {
+            for &b in &l.bins {
+                count[b as usize + 1] += 1;
+            }
+        }
+        for b in 0..nbins {
+            count[b + 1] += count[b];
+        }
+        let mut fill = count.clone();
+        let g = &mut self.grid;
+        g.bin_users.clear();
+        g.bin_users.resize(count[nbins] as usize, (0, 0));
+        for (s, l) in self.slabs.iter().enumerate() {
+            for (k, &b) in l.bins.iter().enumerate() {
+                let slot = &mut fill[b as usize];
+                g.bin_users[*slot as usize] = (s as u32, k as u32);
+                *slot += 1;
+            }
+        }
+        g.bin_users_off = count;
+    }
+
+    /// A complete build (no forces): [`Self::prepare`] and every slab's sweep.
+    pub fn build(&mut self, x: &[Vector<D>]) {
+        self.prepare(x);
+        let g = &self.grid;
+        self.slabs.par_iter_mut().for_each(|l| g.sweep_slab(l, |_, _, _, _, _| {}));
+        self.finish();
     }
 
     /// Number of stored pairs (within cutoff + skin at the last build).
     pub fn pairs(&self) -> usize {
-        self.neigh.len()
+        self.slabs.iter().map(|s| s.neigh.len()).sum()
     }
 }
 
@@ -242,41 +457,46 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The half list holds exactly the pairs within range, once each.
-    #[test]
-    fn half_list_matches_brute_force() {
-        for l in [2.5, 3.3, 7.0] {
-            let b = SimBox::<3>::new(Vector::<3>::repeat(l));
-            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
-            let mut x: Vec<Vector<3>> = (0..300)
-                .map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() * l))
-                .collect();
-            let mut nl = NeighbourList::new(1.0, 0.2, b);
-            let perm = nl.sort_permutation(&x);
-            x = perm.iter().map(|&p| x[p as usize]).collect();
-            nl.build(&x);
-            let mut got = std::collections::BTreeSet::new();
-            for i in 0..x.len() {
-                for k in nl.offsets[i]..nl.offsets[i + 1] {
-                    let j = nl.neigh[k as usize] as usize;
+    fn check<const D: usize>(l: f64, npart: usize, skin: f64) {
+        let b = SimBox::<D>::new(Vector::<D>::repeat(l));
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+        let mut x: Vec<Vector<D>> = (0..npart).map(|_| Vector::<D>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
+        let mut nl = NeighbourList::new(1.0, skin, b);
+        let perm = nl.sort_permutation(&x);
+        x = perm.iter().map(|&p| x[p as usize]).collect();
+        nl.build(&x);
+        let mut got = std::collections::BTreeSet::new();
+        for sl in &nl.slabs {
+            for i in sl.lo..sl.hi {
+                for k in sl.offsets[i - sl.lo]..sl.offsets[i - sl.lo + 1] {
+                    let j = sl.neigh[k as usize] as usize;
                     assert!(got.insert((i.min(j), i.max(j))), "pair twice");
-                }
-            }
-            let mut want = std::collections::BTreeSet::new();
-            for i in 0..x.len() {
-                for j in i + 1..x.len() {
-                    if b.min_image(x[i] - x[j]).norm() < 1.2 {
-                        want.insert((i, j));
-                    }
-                }
-            }
-            assert_eq!(got, want, "L = {l}");
-            // Transpose is consistent.
-            for j in 0..x.len() {
-                for t in nl.t_offsets[j]..nl.t_offsets[j + 1] {
-                    assert_eq!(nl.neigh[nl.t_pairs[t as usize] as usize] as usize, j);
+                    let loc = sl.local[k as usize] as usize;
+                    assert_eq!(sl.bins[loc / BIN] as usize * BIN + loc % BIN, j);
                 }
             }
         }
+        let mut want = std::collections::BTreeSet::new();
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                if b.min_image(x[i] - x[j]).norm() < 1.0 + skin {
+                    want.insert((i, j));
+                }
+            }
+        }
+        assert_eq!(got, want, "D = {D}, L = {l}, skin = {skin}");
+    }
+
+    /// The half list holds exactly the pairs within range, once each, and the
+    /// slab-buffer indices point at the right particles — in every grid mode.
+    #[test]
+    fn half_list_matches_brute_force() {
+        check::<3>(2.5, 300, 0.2); // min-image mode
+        check::<3>(3.7, 300, 0.2); // full cells, shifted
+        check::<3>(7.0, 1200, 0.2); // half cells
+        check::<3>(13.0, 3000, 0.3);
+        check::<3>(9.0, 2000, 0.0);
+        check::<2>(2.5, 100, 0.2);
+        check::<2>(11.0, 2000, 0.3);
     }
 }

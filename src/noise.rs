@@ -76,13 +76,8 @@ impl StepKey {
     #[inline]
     pub fn new(seed: u64, stream: Stream, step: u64, substep: u8) -> Self {
         debug_assert!(seed < COUNTER_FIELD_LIMIT && step < COUNTER_FIELD_LIMIT);
-        let key1 =
-            ((seed >> 32) as u32 & 0xFFFF) | ((substep as u32) << 16) | ((stream as u32) << 24);
-        StepKey {
-            key: [seed as u32, key1],
-            step_lo: step as u32,
-            step_hi: ((step >> 32) as u32 & 0xFFFF) << 16,
-        }
+        let key1 = ((seed >> 32) as u32 & 0xFFFF) | ((substep as u32) << 16) | ((stream as u32) << 24);
+        StepKey { key: [seed as u32, key1], step_lo: step as u32, step_hi: ((step >> 32) as u32 & 0xFFFF) << 16 }
     }
 
     /// The four words of block `draw` for the pair of tags (`a`, `b`), in either order.
@@ -96,14 +91,7 @@ impl StepKey {
     #[inline]
     pub fn pair(&self, a: u32, b: u32) -> PairRng {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        PairRng {
-            key: *self,
-            lo,
-            hi,
-            draw: 0,
-            buf: [0; 4],
-            pos: 4,
-        }
+        PairRng { key: *self, lo, hi, draw: 0, buf: [0; 4], pos: 4 }
     }
 
     /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
@@ -188,16 +176,8 @@ mod tests {
     #[test]
     fn philox_known_answers() {
         let kat: [([u32; 4], [u32; 2], [u32; 4]); 3] = [
-            (
-                [0; 4],
-                [0; 2],
-                [0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8],
-            ),
-            (
-                [u32::MAX; 4],
-                [u32::MAX; 2],
-                [0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd],
-            ),
+            ([0; 4], [0; 2], [0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8]),
+            ([u32::MAX; 4], [u32::MAX; 2], [0x408f276d, 0x41c83b0e, 0xa20bc7c6, 0x6d5451fd]),
             (
                 [0x243f6a88, 0x85a308d3, 0x13198a2e, 0x03707344],
                 [0xa4093822, 0x299f31d0],
@@ -211,12 +191,7 @@ mod tests {
 
     #[test]
     fn layout_puts_fields_where_documented() {
-        let k = StepKey::new(
-            0x0000_1234_89AB_CDEF,
-            Stream::DpdPair,
-            0x0000_0005_0000_0007,
-            3,
-        );
+        let k = StepKey::new(0x0000_1234_89AB_CDEF, Stream::DpdPair, 0x0000_0005_0000_0007, 3);
         assert_eq!(k.key, [0x89AB_CDEF, 0x0103_1234]);
         assert_eq!(k.step_lo, 7);
         assert_eq!(k.step_hi, 5 << 16);
@@ -231,10 +206,7 @@ mod tests {
         let base = StepKey::new(11, Stream::DpdPair, 100, 0);
         let b0 = base.block(3, 4, 0);
         assert_ne!(StepKey::new(12, Stream::DpdPair, 100, 0).block(3, 4, 0), b0);
-        assert_ne!(
-            StepKey::new(11, Stream::SdpdPair, 100, 0).block(3, 4, 0),
-            b0
-        );
+        assert_ne!(StepKey::new(11, Stream::SdpdPair, 100, 0).block(3, 4, 0), b0);
         assert_ne!(StepKey::new(11, Stream::DpdPair, 101, 0).block(3, 4, 0), b0);
         assert_ne!(StepKey::new(11, Stream::DpdPair, 100, 1).block(3, 4, 0), b0);
         assert_ne!(base.block(3, 5, 0), b0);

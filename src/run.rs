@@ -64,20 +64,14 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
                 return Err(Error::input(
                     &name,
                     "dimension",
-                    format!(
-                        "checkpoint is {}-D, the case is {}-D",
-                        ck.dimension, c.system.dimension
-                    ),
+                    format!("checkpoint is {}-D, the case is {}-D", ck.dimension, c.system.dimension),
                 ));
             }
             if ck.tag.len() != n {
                 return Err(Error::input(
                     &name,
                     "particles",
-                    format!(
-                        "checkpoint holds {} particles, the case creates {n}",
-                        ck.tag.len()
-                    ),
+                    format!("checkpoint holds {} particles, the case creates {n}", ck.tag.len()),
                 ));
             }
             if ck.case_text != fingerprint {
@@ -123,8 +117,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
             break;
         }
         let s = engine.step();
-        let rate = engine.particles() as f64 * (s - start_step) as f64
-            / t0.elapsed().as_secs_f64().max(1e-9);
+        let rate = engine.particles() as f64 * (s - start_step) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         let every = |k: u64| k > 0 && s % k == 0;
         let th = if every(c.output.thermo_every) || s == steps {
             let t = engine.thermo();
@@ -142,12 +135,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         if every(c.output.checkpoint_every) {
             write_checkpoint(engine.as_ref())?;
         }
-        (opts.progress)(&Progress {
-            step: s,
-            steps,
-            thermo: th,
-            particle_steps_per_second: rate,
-        });
+        (opts.progress)(&Progress { step: s, steps, thermo: th, particle_steps_per_second: rate });
     }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
@@ -161,14 +149,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     }
     drop(traj);
     let done = engine.step() - start_step;
-    let summary = make_summary(
-        case,
-        engine.as_ref(),
-        opts.threads,
-        wall,
-        done,
-        unstable.as_ref(),
-    );
+    let summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
     summary.write(&out.join(SUMMARY))?;
     match unstable {
         Some((step, cause)) => Err(Error::Unstable { step, cause }),
@@ -201,11 +182,7 @@ fn make_summary(
         threads,
         seed: c.system.seed,
         wall_seconds: wall,
-        particle_steps_per_second: if wall > 0.0 {
-            e.particles() as f64 * steps_done as f64 / wall
-        } else {
-            0.0
-        },
+        particle_steps_per_second: if wall > 0.0 { e.particles() as f64 * steps_done as f64 / wall } else { 0.0 },
         state_digest: e.state_digest(),
         neighbour_builds: e.neighbour_builds(),
         observables: Observables {
@@ -218,9 +195,6 @@ fn make_summary(
 
 /// The default output folder of a case: `out/<case-file-stem>`.
 pub fn default_out_dir(case_path: &Path) -> PathBuf {
-    let stem = case_path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "case".into());
+    let stem = case_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
     PathBuf::from("out").join(stem)
 }

@@ -17,7 +17,7 @@
 
 use crate::case::{IntegratorKind, PairPhysics, ResolvedCase};
 use crate::checkpoint::Checkpoint;
-use crate::driver::{ForceInput, ForceTally, compute_forces};
+use crate::driver::{ForceInput, ForceScratch, ForceTally, compute_forces};
 use crate::error::{Error, Result};
 use crate::neighbour::{CHUNK, NeighbourList};
 use crate::noise::{NoiseKind, StepKey, Stream, stream_seed};
@@ -102,15 +102,12 @@ pub struct Simulation<const D: usize, E: PairEvaluator<D>> {
     vn: Vec<Vector<D>>,
     fnew: Vec<Vector<D>>,
     imgn: Vec<[i32; D]>,
-    pair_buf: Vec<Vector<D>>,
+    scratch: ForceScratch<D>,
 }
 
 impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
     fn ctx(&self, step: u64) -> StepContext {
-        StepContext {
-            noise: StepKey::new(self.seed, Stream::DpdPair, step, 0),
-            inv_sqrt_dt: 1.0 / self.dt.sqrt(),
-        }
+        StepContext { noise: StepKey::new(self.seed, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / self.dt.sqrt() }
     }
 
     fn new_from(eval: E, case: &ResolvedCase, p: Particles<D>, skin: f64) -> Self {
@@ -140,7 +137,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
             vn: vec![Vector::<D>::zeros(); n],
             fnew: vec![Vector::<D>::zeros(); n],
             imgn: vec![[0; D]; n],
-            pair_buf: Vec::new(),
+            scratch: ForceScratch::default(),
             p,
         }
     }
@@ -152,65 +149,45 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         let perm = s.nl.sort_permutation(&s.p.x);
         s.p.permute(&perm);
         permute_vec(&mut s.inv_mass, &perm);
-        s.nl.build(&s.p.x);
         let ctx = s.ctx(0);
-        s.tally = s.forces_into_f(&ctx);
+        let inp = ForceInput {
+            sim_box: &s.sim_box,
+            x: &s.p.x,
+            v: &s.p.v,
+            tag: &s.p.tag,
+            species: &s.p.species,
+            n_species: s.n_species,
+        };
+        s.tally = compute_forces(&s.eval, &ctx, &inp, &mut s.nl, true, &mut s.scratch, &mut s.p.f);
         s
     }
 
     /// Continues exactly from a checkpoint.
     pub fn restore(eval: E, case: &ResolvedCase, ck: &Checkpoint) -> Result<Self> {
         let n = ck.tag.len();
-        let vecs = |flat: &[f64]| -> Vec<Vector<D>> {
-            flat.chunks_exact(D)
-                .map(Vector::<D>::from_column_slice)
-                .collect()
-        };
+        let vecs =
+            |flat: &[f64]| -> Vec<Vector<D>> { flat.chunks_exact(D).map(Vector::<D>::from_column_slice).collect() };
         let p = Particles {
             x: vecs(&ck.x),
             v: vecs(&ck.v),
             f: vecs(&ck.f),
-            img: ck
-                .img
-                .chunks_exact(D)
-                .map(|c| std::array::from_fn(|k| c[k]))
-                .collect(),
+            img: ck.img.chunks_exact(D).map(|c| std::array::from_fn(|k| c[k])).collect(),
             tag: ck.tag.clone(),
             species: ck.species.clone(),
             mass: ck.mass.clone(),
         };
         if p.x.len() != n || p.img.len() != n {
-            return Err(Error::Other(
-                "checkpoint arrays have inconsistent lengths".into(),
-            ));
+            return Err(Error::Other("checkpoint arrays have inconsistent lengths".into()));
         }
         let mut s = Self::new_from(eval, case, p, ck.skin);
         s.step = ck.step;
         s.samples = ck.samples.clone();
-        s.tally = ForceTally {
-            virial: ck.virial,
-            energy: ck.energy,
-            interacting_pairs: 0,
-        };
+        s.tally = ForceTally { virial: ck.virial, energy: ck.energy, interacting_pairs: 0 };
         // The list as it was: built from the reference positions, in the
         // stored (already cell-sorted) order.
         let x_ref = vecs(&ck.x_ref);
         s.nl.build(&x_ref);
         Ok(s)
-    }
-
-    /// Forces at (x, v) into `f`.
-    fn forces_into_f(&mut self, ctx: &StepContext) -> ForceTally {
-        let inp = ForceInput {
-            sim_box: &self.sim_box,
-            list: &self.nl,
-            x: &self.p.x,
-            v: &self.p.v,
-            tag: &self.p.tag,
-            species: &self.p.species,
-            n_species: self.n_species,
-        };
-        compute_forces(&self.eval, ctx, &inp, &mut self.pair_buf, &mut self.p.f)
     }
 
     fn kinetic_sum(&self) -> f64 {
@@ -220,12 +197,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
             .v
             .par_chunks(CHUNK)
             .zip(self.p.mass.par_chunks(CHUNK))
-            .map(|(v, m)| {
-                v.iter()
-                    .zip(m)
-                    .map(|(v, m)| m * v.norm_squared())
-                    .sum::<f64>()
-            })
+            .map(|(v, m)| v.iter().zip(m).map(|(v, m)| m * v.norm_squared()).sum::<f64>())
             .collect();
         parts.iter().sum()
     }
@@ -238,19 +210,10 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
 /// The skin, clamped so that cutoff + skin stays within half the shortest edge.
 pub fn effective_skin(case: &ResolvedCase) -> f64 {
     let rc = case.max_cutoff();
-    let lmin = case
-        .case
-        .system
-        .box_
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
+    let lmin = case.case.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
     let skin = case.case.neighbour.skin.min(0.5 * lmin - rc).max(0.0);
     if skin < case.case.neighbour.skin {
-        log::warn!(
-            "neighbour skin reduced from {} to {skin} to fit the box",
-            case.case.neighbour.skin
-        );
+        log::warn!("neighbour skin reduced from {} to {skin} to fit the box", case.case.neighbour.skin);
     }
     skin
 }
@@ -321,9 +284,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
         if let Some(i) = bad {
             let d = match kind {
                 IntegratorKind::Vv => self.vt[i] * dt,
-                IntegratorKind::GwVv => {
-                    self.p.v[i] * dt + self.p.f[i] * self.inv_mass[i] * (hdt * dt)
-                }
+                IntegratorKind::GwVv => self.p.v[i] * dt + self.p.f[i] * self.inv_mass[i] * (hdt * dt),
             };
             let dn = d.norm();
             return Err(if dn.is_finite() {
@@ -332,34 +293,31 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
                     self.p.tag[i], self.max_step_move
                 )
             } else {
-                format!(
-                    "non-finite position or velocity of particle tag {}",
-                    self.p.tag[i]
-                )
+                format!("non-finite position or velocity of particle tag {}", self.p.tag[i])
             });
         }
-        // 2. Rebuild (and re-sort) the list if needed.
-        if self.nl.needs_rebuild(&self.xn) {
+        // 2. Re-sort if the list must be rebuilt (the rebuild itself happens
+        //    in the force sweep).
+        let rebuild = self.nl.needs_rebuild(&self.xn);
+        if rebuild {
             let perm = self.nl.sort_permutation(&self.xn);
             self.p.permute(&perm);
             permute_vec(&mut self.xn, &perm);
             permute_vec(&mut self.vt, &perm);
             permute_vec(&mut self.imgn, &perm);
             permute_vec(&mut self.inv_mass, &perm);
-            self.nl.build(&self.xn);
         }
         // 3. Forces at the predicted state.
         let ctx = self.ctx(next);
         let inp = ForceInput {
             sim_box: &self.sim_box,
-            list: &self.nl,
             x: &self.xn,
             v: &self.vt,
             tag: &self.p.tag,
             species: &self.p.species,
             n_species: self.n_species,
         };
-        let tally = compute_forces(&self.eval, &ctx, &inp, &mut self.pair_buf, &mut self.fnew);
+        let tally = compute_forces(&self.eval, &ctx, &inp, &mut self.nl, rebuild, &mut self.scratch, &mut self.fnew);
         // 4. Final velocities, with a finiteness check.
         let bad: Option<usize> = {
             let (v, f, fnew, vt, im) = (&self.p.v, &self.p.f, &self.fnew, &self.vt, &self.inv_mass);
@@ -375,8 +333,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
                             IntegratorKind::GwVv => v[i] + (f[i] + fnew[i]) * (im[i] * hdt),
                         };
                         if bad.is_none()
-                            && !(vnl.iter().all(|c| c.is_finite())
-                                && fnew[i].iter().all(|c| c.is_finite()))
+                            && !(vnl.iter().all(|c| c.is_finite()) && fnew[i].iter().all(|c| c.is_finite()))
                         {
                             bad = Some(i);
                         }
@@ -392,10 +349,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
                 )
         };
         if let Some(i) = bad {
-            return Err(format!(
-                "non-finite force or velocity on particle tag {}",
-                self.p.tag[i]
-            ));
+            return Err(format!("non-finite force or velocity on particle tag {}", self.p.tag[i]));
         }
         std::mem::swap(&mut self.p.x, &mut self.xn);
         std::mem::swap(&mut self.p.v, &mut self.vn);
@@ -449,10 +403,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
     }
 
     fn species_by_tag(&self) -> Vec<i32> {
-        self.tag_order()
-            .iter()
-            .map(|&i| self.p.species[i as usize] as i32)
-            .collect()
+        self.tag_order().iter().map(|&i| self.p.species[i as usize] as i32).collect()
     }
 
     fn momentum(&self) -> Vec<f64> {
@@ -479,20 +430,19 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
     }
 
     fn checkpoint(&self) -> Checkpoint {
-        let flat =
-            |v: &[Vector<D>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+        let flat = |v: &[Vector<D>]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
         Checkpoint {
             dimension: D,
             step: self.step,
             seed: self.seed,
             dt: self.dt,
-            skin: self.nl.skin,
+            skin: self.nl.skin(),
             virial: self.tally.virial,
             energy: self.tally.energy,
             x: flat(&self.p.x),
             v: flat(&self.p.v),
             f: flat(&self.p.f),
-            x_ref: flat(&self.nl.x_ref),
+            x_ref: flat(self.nl.x_ref()),
             img: self.p.img.iter().flat_map(|c| c.iter().copied()).collect(),
             tag: self.p.tag.clone(),
             species: self.p.species.clone(),
@@ -523,19 +473,9 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
     let c = &case.case;
     let l = Vector::<D>::from_iterator(c.system.box_.iter().copied());
     let vol: f64 = l.iter().product();
-    let mut rng_x =
-        Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialPositions));
-    let mut rng_v =
-        Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialVelocities));
-    let mut p = Particles {
-        x: vec![],
-        v: vec![],
-        f: vec![],
-        img: vec![],
-        tag: vec![],
-        species: vec![],
-        mass: vec![],
-    };
+    let mut rng_x = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialPositions));
+    let mut rng_v = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialVelocities));
+    let mut p = Particles { x: vec![], v: vec![], f: vec![], img: vec![], tag: vec![], species: vec![], mass: vec![] };
     for (s, spec) in c.particles.iter().enumerate() {
         let mut push = |x: Vector<D>| {
             p.tag.push(p.x.len() as u32);
@@ -558,9 +498,7 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
                 push(x);
             }
         } else {
-            let count = spec
-                .count
-                .unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
+            let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
             for _ in 0..count {
                 let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
                 let mut img = [0; D];
@@ -576,9 +514,7 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
         .iter()
         .map(|m| {
             let s = (kt / m).sqrt();
-            Vector::<D>::from_fn(|_, _| {
-                s * Distribution::<f64>::sample(&StandardNormal, &mut rng_v)
-            })
+            Vector::<D>::from_fn(|_, _| s * Distribution::<f64>::sample(&StandardNormal, &mut rng_v))
         })
         .collect();
     let mtot: f64 = p.mass.iter().sum();
@@ -588,11 +524,7 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
         *v -= vcm;
     }
     if kt > 0.0 {
-        let mv2: f64 =
-            p.v.iter()
-                .zip(&p.mass)
-                .map(|(v, m)| m * v.norm_squared())
-                .sum();
+        let mv2: f64 = p.v.iter().zip(&p.mass).map(|(v, m)| m * v.norm_squared()).sum();
         let scale = (kt * D as f64 * (n as f64 - 1.0) / mv2).sqrt();
         for v in p.v.iter_mut() {
             *v *= scale;
@@ -624,14 +556,7 @@ fn build_parts(case: &ResolvedCase) -> Parts {
         let b = case.species_index(&p.between[1]).unwrap_or(0);
         match &p.physics {
             PairPhysics::Dpd(d) => {
-                soft.set(
-                    a,
-                    b,
-                    SoftParams {
-                        a: d.a,
-                        cutoff: d.cutoff,
-                    },
-                );
+                soft.set(a, b, SoftParams::new(d.a, d.cutoff));
                 tstat.set(a, b, ThermostatParams::new(d.gamma, kt, d.cutoff, d.s));
                 tstat_noise.set(a, b, d.noise);
                 has_soft = true;
@@ -647,11 +572,7 @@ fn build_parts(case: &ResolvedCase) -> Parts {
                 has_lj = true;
             }
             PairPhysics::Wca(d) => {
-                lj.set(
-                    a,
-                    b,
-                    LjParams::new(d.epsilon, d.sigma, 2f64.powf(1.0 / 6.0) * d.sigma, true),
-                );
+                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, 2f64.powf(1.0 / 6.0) * d.sigma, true));
                 has_lj = true;
             }
         }
@@ -672,10 +593,7 @@ pub fn build_engine(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result
     }
 }
 
-fn with_dim<const D: usize>(
-    case: &ResolvedCase,
-    restart: Option<&Checkpoint>,
-) -> Result<Box<dyn Engine>> {
+fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
     fn make<const D: usize, E: PairEvaluator<D> + 'static>(
         e: E,
         case: &ResolvedCase,

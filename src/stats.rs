@@ -30,19 +30,9 @@ pub struct MeanEstimate {
 /// Mean and Flyvbjerg–Petersen standard error of a time series.
 pub fn block_average(data: &[f64]) -> MeanEstimate {
     let n = data.len();
-    let mean = if n > 0 {
-        data.iter().sum::<f64>() / n as f64
-    } else {
-        f64::NAN
-    };
+    let mean = if n > 0 { data.iter().sum::<f64>() / n as f64 } else { f64::NAN };
     if n < 2 {
-        return MeanEstimate {
-            mean,
-            stderr: f64::NAN,
-            samples: n,
-            block_level: 0,
-            converged: false,
-        };
+        return MeanEstimate { mean, stderr: f64::NAN, samples: n, block_level: 0, converged: false };
     }
     let mut levels: Vec<(f64, f64)> = Vec::new(); // (s_k, uncertainty of s_k)
     let mut cur: Vec<f64> = data.to_vec();
@@ -58,37 +48,18 @@ pub fn block_average(data: &[f64]) -> MeanEstimate {
         cur = cur.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
     }
     // Levels with at least MIN_BLOCKS blocks (level k has ≈ n / 2^k blocks).
-    let usable: Vec<(f64, f64)> = levels
-        .iter()
-        .enumerate()
-        .filter(|(k, _)| n >> k >= MIN_BLOCKS)
-        .map(|(_, l)| *l)
-        .collect();
+    let usable: Vec<(f64, f64)> =
+        levels.iter().enumerate().filter(|(k, _)| n >> k >= MIN_BLOCKS).map(|(_, l)| *l).collect();
     for k in 0..usable.len().saturating_sub(1) {
         let (s, ds) = usable[k];
         let (s_next, _) = usable[k + 1];
         if s_next - s <= ds {
-            return MeanEstimate {
-                mean,
-                stderr: s.max(s_next),
-                samples: n,
-                block_level: k as u32,
-                converged: true,
-            };
+            return MeanEstimate { mean, stderr: s.max(s_next), samples: n, block_level: k as u32, converged: true };
         }
     }
-    let (k, s) = usable
-        .iter()
-        .enumerate()
-        .map(|(k, l)| (k, l.0))
-        .fold((0, levels[0].0), |a, b| if b.1 > a.1 { b } else { a });
-    MeanEstimate {
-        mean,
-        stderr: s,
-        samples: n,
-        block_level: k as u32,
-        converged: false,
-    }
+    let (k, s) =
+        usable.iter().enumerate().map(|(k, l)| (k, l.0)).fold((0, levels[0].0), |a, b| if b.1 > a.1 { b } else { a });
+    MeanEstimate { mean, stderr: s, samples: n, block_level: k as u32, converged: false }
 }
 
 #[cfg(test)]
@@ -117,12 +88,7 @@ mod tests {
         let exact = ((1.0 / (1.0 - phi * phi)) * (1.0 + phi) / (1.0 - phi) / n as f64).sqrt();
         let est = block_average(&data);
         assert!(est.converged);
-        assert!(
-            (est.stderr / exact - 1.0).abs() < 0.15,
-            "block {} vs exact {}",
-            est.stderr,
-            exact
-        );
+        assert!((est.stderr / exact - 1.0).abs() < 0.15, "block {} vs exact {}", est.stderr, exact);
         let naive = (1.0 / (1.0 - phi * phi) / n as f64).sqrt();
         assert!(est.stderr > 3.0 * naive);
     }

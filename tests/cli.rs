@@ -11,10 +11,7 @@ fn fluctus(args: &[&str], cwd: &Path) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_fluctus"))
         .args(args)
         .current_dir(cwd)
-        .env(
-            "FLUCTUS_MODELS",
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("models"),
-        )
+        .env("FLUCTUS_MODELS", Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
         .output()
         .expect("run fluctus");
     (
@@ -52,28 +49,12 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
     let dir = temp_dir("cli-bad");
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     let cases: &[(&str, &str, &[&str])] = &[
-        (
-            "integrator.dtt=0.1",
-            "integrator.dtt",
-            &["unknown field", "expected one of", "`dt`"],
-        ),
-        (
-            "integrator.dt=\"fast\"",
-            "integrator.dt",
-            &["invalid type", "f64"],
-        ),
-        (
-            "pair.0.gamma=-4.5",
-            "pair.0.gamma",
-            &["must be ≥ 0", "-4.5"],
-        ),
+        ("integrator.dtt=0.1", "integrator.dtt", &["unknown field", "expected one of", "`dt`"]),
+        ("integrator.dt=\"fast\"", "integrator.dt", &["invalid type", "f64"]),
+        ("pair.0.gamma=-4.5", "pair.0.gamma", &["must be ≥ 0", "-4.5"]),
         ("pair.0.cutoff=0", "pair.0.cutoff", &["must be > 0"]),
         ("pair.0.cutoff=-1", "pair.0.cutoff", &["must be > 0"]),
-        (
-            "system.box=[1.5,5,5]",
-            "system.box",
-            &["shorter than two cutoffs"],
-        ),
+        ("system.box=[1.5,5,5]", "system.box", &["shorter than two cutoffs"]),
         ("system.kT=-1", "system.kT", &["must be ≥ 0"]),
         ("integrator.dt=0", "integrator.dt", &["must be > 0"]),
         ("integrator.dt=-0.01", "integrator.dt", &["must be > 0"]),
@@ -82,27 +63,11 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
             "pair.0.model",
             &["unknown model `no-such-model`", "dpd, dpd-tstat, lj, wca"],
         ),
-        (
-            "pair.0.alpha=3",
-            "pair.0.alpha",
-            &["unknown key", "allowed are", "gamma"],
-        ),
-        (
-            "system.dimension=4",
-            "system.dimension",
-            &["must be 2 or 3"],
-        ),
-        (
-            "integrator.kind=rk4",
-            "integrator.kind",
-            &["unknown variant `rk4`", "`vv` or `gw-vv`"],
-        ),
+        ("pair.0.alpha=3", "pair.0.alpha", &["unknown key", "allowed are", "gamma"]),
+        ("system.dimension=4", "system.dimension", &["must be 2 or 3"]),
+        ("integrator.kind=rk4", "integrator.kind", &["unknown variant `rk4`", "`vv` or `gw-vv`"]),
         ("particles.0.mass=0", "particles.0.mass", &["must be > 0"]),
-        (
-            "integrator.lambda=0.65",
-            "integrator.lambda",
-            &["only for kind = \"gw-vv\""],
-        ),
+        ("integrator.lambda=0.65", "integrator.lambda", &["only for kind = \"gw-vv\""]),
         ("system.seed=-3", "system.seed", &["invalid value"]),
         ("pair.5.a=1", "pair.5.a", &["out of range"]),
     ];
@@ -115,17 +80,9 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
             let (code, _out, err) = fluctus(&args, &dir);
             assert_eq!(code, 2, "{cmd} --set {set}: exit {code}, stderr {err}");
             let line = err.trim();
-            assert_eq!(
-                line.lines().count(),
-                1,
-                "one message expected for {set}: {line}"
-            );
+            assert_eq!(line.lines().count(), 1, "one message expected for {set}: {line}");
             assert!(!line.contains("panicked"), "{line}");
-            let named_file = if set.starts_with("pair.5") {
-                "--set"
-            } else {
-                "case.toml"
-            };
+            let named_file = if set.starts_with("pair.5") { "--set" } else { "case.toml" };
             assert!(line.contains(named_file), "{set}: file not named: {line}");
             assert!(line.contains(key), "{set}: key `{key}` not named: {line}");
             for w in *words {
@@ -141,56 +98,32 @@ fn missing_seed_and_broken_files_are_input_errors() {
     std::fs::write(dir.join("noseed.toml"), GOOD.replace("seed = 11\n", "")).unwrap();
     let (code, _, err) = fluctus(&["run", "noseed.toml"], &dir);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("noseed.toml")
-            && err.contains("system")
-            && err.contains("missing field `seed`"),
-        "{err}"
-    );
+    assert!(err.contains("noseed.toml") && err.contains("system") && err.contains("missing field `seed`"), "{err}");
     assert!(err.contains("no hidden default seed"), "{err}");
 
     std::fs::write(dir.join("syntax.toml"), "[system\ndimension = 3").unwrap();
     let (code, _, err) = fluctus(&["check", "syntax.toml"], &dir);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("syntax.toml") && err.contains("not valid TOML"),
-        "{err}"
-    );
+    assert!(err.contains("syntax.toml") && err.contains("not valid TOML"), "{err}");
 
     let (code, _, err) = fluctus(&["check", "absent.toml"], &dir);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("absent.toml") && err.contains("cannot read"),
-        "{err}"
-    );
+    assert!(err.contains("absent.toml") && err.contains("cannot read"), "{err}");
 
     // A broken model file is named as such.
     std::fs::create_dir_all(dir.join("models")).unwrap();
-    std::fs::write(
-        dir.join("models/mine.toml"),
-        "kind = \"dpd\"\na = 25.0\ngama = 4.5\ncutoff = 1.0\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("models/mine.toml"), "kind = \"dpd\"\na = 25.0\ngama = 4.5\ncutoff = 1.0\n").unwrap();
     std::fs::write(dir.join("m.toml"), GOOD.replace("groot-warren", "mine")).unwrap();
     let (code, _, err) = fluctus(&["check", "m.toml"], &dir);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("mine.toml") && err.contains("gama") && err.contains("allowed are"),
-        "{err}"
-    );
+    assert!(err.contains("mine.toml") && err.contains("gama") && err.contains("allowed are"), "{err}");
 
     // A restart from something that is not a checkpoint.
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     std::fs::write(dir.join("junk.bin"), "not a checkpoint").unwrap();
-    let (code, _, err) = fluctus(
-        &["run", "case.toml", "--restart", "junk.bin", "--out", "o"],
-        &dir,
-    );
+    let (code, _, err) = fluctus(&["run", "case.toml", "--restart", "junk.bin", "--out", "o"], &dir);
     assert_eq!(code, 2);
-    assert!(
-        err.contains("junk.bin") && err.contains("not a fluctus checkpoint"),
-        "{err}"
-    );
+    assert!(err.contains("junk.bin") && err.contains("not a fluctus checkpoint"), "{err}");
 }
 
 #[test]
@@ -217,35 +150,19 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     // Δt = 0.5 with a = 25 and the dissipative force: hopeless.
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     let (code, _out, err) = fluctus(
-        &[
-            "run",
-            "case.toml",
-            "--set",
-            "integrator.dt=0.5",
-            "--set",
-            "integrator.steps=200",
-            "--out",
-            "o",
-        ],
+        &["run", "case.toml", "--set", "integrator.dt=0.5", "--set", "integrator.steps=200", "--out", "o"],
         &dir,
     );
     assert_eq!(code, 3, "{err}");
     assert!(err.contains("unstable at step"), "{err}");
     let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "unstable");
     let msg = summary["message"].as_str().unwrap();
-    assert!(
-        msg.contains("step") && (msg.contains("half the cutoff") || msg.contains("non-finite")),
-        "{msg}"
-    );
+    assert!(msg.contains("step") && (msg.contains("half the cutoff") || msg.contains("non-finite")), "{msg}");
     let last_good = summary["steps"].as_u64().unwrap();
     assert!(last_good < 200);
-    assert!(
-        err.contains(&format!("unstable at step {}", last_good + 1)),
-        "{err}"
-    );
+    assert!(err.contains(&format!("unstable at step {}", last_good + 1)), "{err}");
     // The checkpoint holds the last good step and restarts cleanly at a sane Δt.
     let ck = fluctus::checkpoint::Checkpoint::read(&dir.join("o/checkpoint.bin")).unwrap();
     assert_eq!(ck.step, last_good);

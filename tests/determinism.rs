@@ -89,51 +89,26 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
         assert_eq!(d1, d3);
     }
     // And the digest does see the noise: another seed, another trajectory.
-    let a = digest_after(
-        &case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 5), &[]),
-        2,
-    );
-    let b = digest_after(
-        &case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 6), &[]),
-        2,
-    );
+    let a = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 5), &[]), 2);
+    let b = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 6), &[]), 2);
     assert_ne!(a, b);
 }
 
 #[test]
 fn restart_continues_bit_for_bit() {
     let dir = temp_dir("restart");
-    for (k, text) in [mixture(400), standard_fluid(8.0, 0.04, 400, 100, 9)]
-        .into_iter()
-        .enumerate()
-    {
+    for (k, text) in [mixture(400), standard_fluid(8.0, 0.04, 400, 100, 9)].into_iter().enumerate() {
         let full_dir = dir.join(format!("full{k}"));
         let part_dir = dir.join(format!("part{k}"));
         let case = case_from(&dir, &text, &[]);
         let full = with_threads(2, || {
-            run(
-                &case,
-                RunOptions {
-                    out_dir: full_dir.clone(),
-                    threads: 2,
-                    restart: None,
-                    progress: &mut |_| {},
-                },
-            )
+            run(&case, RunOptions { out_dir: full_dir.clone(), threads: 2, restart: None, progress: &mut |_| {} })
         })
         .expect("full run");
         // First leg: 170 steps (not a multiple of anything the list uses).
         let first = case_from(&dir, &text, &["integrator.steps=170"]);
         with_threads(1, || {
-            run(
-                &first,
-                RunOptions {
-                    out_dir: part_dir.clone(),
-                    threads: 1,
-                    restart: None,
-                    progress: &mut |_| {},
-                },
-            )
+            run(&first, RunOptions { out_dir: part_dir.clone(), threads: 1, restart: None, progress: &mut |_| {} })
         })
         .expect("first leg");
         // Second leg, other thread count, from the checkpoint.
@@ -152,18 +127,9 @@ fn restart_continues_bit_for_bit() {
         assert_eq!(full.state_digest, second.state_digest, "case {k}");
         assert_eq!(second.steps, 400);
         // The statistics cover the whole run, not only the second leg.
-        assert_eq!(
-            full.observables.temperature.samples,
-            second.observables.temperature.samples
-        );
-        assert_eq!(
-            full.observables.temperature.mean.to_bits(),
-            second.observables.temperature.mean.to_bits()
-        );
-        assert_eq!(
-            full.observables.pressure.mean.to_bits(),
-            second.observables.pressure.mean.to_bits()
-        );
+        assert_eq!(full.observables.temperature.samples, second.observables.temperature.samples);
+        assert_eq!(full.observables.temperature.mean.to_bits(), second.observables.temperature.mean.to_bits());
+        assert_eq!(full.observables.pressure.mean.to_bits(), second.observables.pressure.mean.to_bits());
     }
 }
 
@@ -178,20 +144,8 @@ fn momentum_is_conserved_with_unequal_masses() {
             // Σ m |v|: the momentum scale that round-off is relative to.
             let f = e.frame();
             let n = e.particles();
-            let masses: Vec<f64> = e
-                .species_by_tag()
-                .iter()
-                .map(|&s| if s == 0 { 1.0 } else { 2.5 })
-                .collect();
-            (0..n)
-                .map(|i| {
-                    masses[i]
-                        * (0..3)
-                            .map(|k| f.velocities[3 * i + k].powi(2))
-                            .sum::<f64>()
-                            .sqrt()
-                })
-                .sum()
+            let masses: Vec<f64> = e.species_by_tag().iter().map(|&s| if s == 0 { 1.0 } else { 2.5 }).collect();
+            (0..n).map(|i| masses[i] * (0..3).map(|k| f.velocities[3 * i + k].powi(2)).sum::<f64>().sqrt()).sum()
         };
         for _ in 0..500 {
             e.advance().expect("stable");

@@ -31,35 +31,13 @@ fn check_moments(kind: NoiseKind) {
     let se = 1.0 / n.sqrt();
     assert!(mean.abs() < 4.0 * se, "{kind:?}: mean {mean}");
     // Var of the sample variance: (μ4 − 1)/n (μ4 = 3 Gaussian, 9/5 uniform).
-    let mu4 = if kind == NoiseKind::Gaussian {
-        3.0
-    } else {
-        1.8
-    };
-    assert!(
-        (var - 1.0).abs() < 4.0 * ((mu4 - 1.0) / n).sqrt(),
-        "{kind:?}: var {var}"
-    );
+    let mu4 = if kind == NoiseKind::Gaussian { 3.0 } else { 1.8 };
+    assert!((var - 1.0).abs() < 4.0 * ((mu4 - 1.0) / n).sqrt(), "{kind:?}: var {var}");
     // Var of the sample fourth moment: (μ8 − μ4²)/n (μ8 = 105 Gaussian, 9 uniform).
-    let mu8 = if kind == NoiseKind::Gaussian {
-        105.0
-    } else {
-        9.0
-    };
-    assert!(
-        (kurt - mu4).abs() < 4.0 * ((mu8 - mu4 * mu4) / n).sqrt(),
-        "{kind:?}: fourth moment {kurt}"
-    );
-    for (name, c) in [
-        ("shared particle", c_shared),
-        ("next step", c_step),
-        ("other stream", c_stream),
-    ] {
-        assert!(
-            (c / n).abs() < 4.0 * se,
-            "{kind:?}: covariance with {name} = {}",
-            c / n
-        );
+    let mu8 = if kind == NoiseKind::Gaussian { 105.0 } else { 9.0 };
+    assert!((kurt - mu4).abs() < 4.0 * ((mu8 - mu4 * mu4) / n).sqrt(), "{kind:?}: fourth moment {kurt}");
+    for (name, c) in [("shared particle", c_shared), ("next step", c_step), ("other stream", c_stream)] {
+        assert!((c / n).abs() < 4.0 * se, "{kind:?}: covariance with {name} = {}", c / n);
     }
 }
 

@@ -8,32 +8,18 @@ use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Sum, Vector
 
 fn dpd(a: f64, gamma: f64, kt: f64, rc: f64, s: f64) -> Sum<SoftRepulsion, DpdThermostat> {
     let mut soft = PairTable::new(1, SoftParams::default());
-    soft.set(0, 0, SoftParams { a, cutoff: rc });
+    soft.set(0, 0, SoftParams::new(a, rc));
     let mut t = PairTable::new(1, ThermostatParams::default());
     t.set(0, 0, ThermostatParams::new(gamma, kt, rc, s));
-    Sum(
-        SoftRepulsion { table: soft },
-        DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)),
-    )
+    Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)))
 }
 
 fn geom(rij: Vector<3>, vij: Vector<3>, ti: u32, tj: u32) -> PairGeom<3> {
-    PairGeom {
-        rij,
-        r2: rij.norm_squared(),
-        r: rij.norm(),
-        vij,
-        tag_i: ti,
-        tag_j: tj,
-        kind: 0,
-    }
+    PairGeom { rij, r2: rij.norm_squared(), r: rij.norm(), inv_r: 1.0 / rij.norm(), vij, tag_i: ti, tag_j: tj, kind: 0 }
 }
 
 fn ctx(step: u64, dt: f64) -> StepContext {
-    StepContext {
-        noise: StepKey::new(99, Stream::DpdPair, step, 0),
-        inv_sqrt_dt: 1.0 / dt.sqrt(),
-    }
+    StepContext { noise: StepKey::new(99, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt() }
 }
 
 /// At kT = 0: F = [a w − γ w² (e·v)] e, w = 1 − r/r_c, exactly the formula.
@@ -41,18 +27,9 @@ fn ctx(step: u64, dt: f64) -> StepContext {
 fn zero_temperature_dpd_matches_analytic_force() {
     let e = dpd(25.0, 4.5, 0.0, 1.0, 2.0);
     for (r, v) in [
-        (
-            Vector::<3>::new(0.3, -0.2, 0.1),
-            Vector::<3>::new(1.0, 0.5, -2.0),
-        ),
-        (
-            Vector::<3>::new(-0.7, 0.05, 0.4),
-            Vector::<3>::new(-0.3, 0.0, 0.9),
-        ),
-        (
-            Vector::<3>::new(0.99, 0.0, 0.0),
-            Vector::<3>::new(3.0, 0.0, 0.0),
-        ),
+        (Vector::<3>::new(0.3, -0.2, 0.1), Vector::<3>::new(1.0, 0.5, -2.0)),
+        (Vector::<3>::new(-0.7, 0.05, 0.4), Vector::<3>::new(-0.3, 0.0, 0.9)),
+        (Vector::<3>::new(0.99, 0.0, 0.0), Vector::<3>::new(3.0, 0.0, 0.0)),
     ] {
         let g = geom(r, v, 3, 8);
         let f = e.eval(&g, &ctx(1, 0.04));
@@ -67,15 +44,7 @@ fn zero_temperature_dpd_matches_analytic_force() {
         approx::assert_relative_eq!(f.energy, 0.5 * 25.0 * w * w, max_relative = 1e-14);
     }
     // Beyond the cutoff: nothing.
-    let f = e.eval(
-        &geom(
-            Vector::<3>::new(1.0, 0.2, 0.0),
-            Vector::<3>::repeat(1.0),
-            0,
-            1,
-        ),
-        &ctx(1, 0.04),
-    );
+    let f = e.eval(&geom(Vector::<3>::new(1.0, 0.2, 0.0), Vector::<3>::repeat(1.0), 0, 1), &ctx(1, 0.04));
     assert_eq!(f.total(), Vector::<3>::zeros());
 }
 
@@ -96,11 +65,7 @@ fn generalised_weight_exponent() {
 fn pair_forces_are_exactly_antisymmetric() {
     let e = Sum(dpd(25.0, 4.5, 1.0, 1.0, 2.0), {
         let mut t = PairTable::new(1, LjParams::default());
-        t.set(
-            0,
-            0,
-            LjParams::new(1.0, 0.8, 2f64.powf(1.0 / 6.0) * 0.8, true),
-        );
+        t.set(0, 0, LjParams::new(1.0, 0.8, 2f64.powf(1.0 / 6.0) * 0.8, true));
         LennardJones { table: t }
     });
     let mut n = 0;
@@ -145,17 +110,11 @@ fn random_force_variance_follows_fluctuation_dissipation() {
     let w = 0.4;
     let want = 2.0 * gamma * kt * w * w / dt;
     // Standard error of a Gaussian variance: want·√(2/n) (≈ 0.3 % here); 4σ.
-    assert!(
-        (var / want - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(),
-        "var {var} want {want}"
-    );
+    assert!((var / want - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(), "var {var} want {want}");
     assert!(mean.abs() < 4.0 * (want / n as f64).sqrt());
     let c = ctx(7, dt);
     assert_eq!(e.eval(&geom(r, v, 5, 6), &c), e.eval(&geom(r, v, 5, 6), &c));
-    assert_ne!(
-        e.eval(&geom(r, v, 5, 6), &c).random,
-        e.eval(&geom(r, v, 5, 6), &ctx(8, dt)).random
-    );
+    assert_ne!(e.eval(&geom(r, v, 5, 6), &c).random, e.eval(&geom(r, v, 5, 6), &ctx(8, dt)).random);
 }
 
 /// WCA: zero force and energy at 2^{1/6} σ, the LJ force inside.
@@ -175,19 +134,10 @@ fn wca_is_shifted_lj_cut_at_the_minimum() {
         r * (24.0 * 1.5 * (2.0 * sr6 * sr6 - sr6) / (rn * rn)),
         max_relative = 1e-13
     );
-    approx::assert_relative_eq!(
-        f.energy,
-        4.0 * 1.5 * (sr6 * sr6 - sr6) + 1.5,
-        max_relative = 1e-13
-    );
+    approx::assert_relative_eq!(f.energy, 4.0 * 1.5 * (sr6 * sr6 - sr6) + 1.5, max_relative = 1e-13);
     let at_rc = PairEvaluator::<3>::eval(
         &e,
-        &geom(
-            Vector::<3>::new(rc * (1.0 - 1e-12), 0.0, 0.0),
-            Vector::<3>::zeros(),
-            0,
-            1,
-        ),
+        &geom(Vector::<3>::new(rc * (1.0 - 1e-12), 0.0, 0.0), Vector::<3>::zeros(), 0, 1),
         &ctx(0, 0.01),
     );
     assert!(at_rc.conservative.norm() < 1e-9 && at_rc.energy.abs() < 1e-9);

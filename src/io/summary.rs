@@ -84,9 +84,5 @@ pub fn write_error(path: &Path, case: &str, message: &str) -> Result<()> {
         "status": "error",
         "message": message,
     });
-    std::fs::write(
-        path,
-        serde_json::to_string_pretty(&v).unwrap_or_default() + "\n",
-    )
-    .map_err(|e| Error::io(path, e))
+    std::fs::write(path, serde_json::to_string_pretty(&v).unwrap_or_default() + "\n").map_err(|e| Error::io(path, e))
 }

@@ -18,11 +18,7 @@ impl ThermoWriter {
     pub fn open(path: &Path, keep_upto: Option<u64>) -> Result<Self> {
         let mut kept = Vec::new();
         if let (Some(limit), Ok(f)) = (keep_upto, std::fs::File::open(path)) {
-            for line in std::io::BufReader::new(f)
-                .lines()
-                .map_while(|l| l.ok())
-                .skip(1)
-            {
+            for line in std::io::BufReader::new(f).lines().map_while(|l| l.ok()).skip(1) {
                 match line.split(',').next().and_then(|s| s.parse::<u64>().ok()) {
                     Some(s) if s <= limit => kept.push(line),
                     _ => {}
@@ -37,10 +33,7 @@ impl ThermoWriter {
             writeln!(out, "{l}").map_err(io)?;
         }
         out.flush().map_err(io)?;
-        Ok(ThermoWriter {
-            path: path.to_path_buf(),
-            out,
-        })
+        Ok(ThermoWriter { path: path.to_path_buf(), out })
     }
 
     pub fn write(&mut self, t: &Thermo) -> Result<()> {

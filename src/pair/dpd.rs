@@ -22,6 +22,13 @@ use crate::noise::NoiseKind;
 pub struct SoftParams {
     pub a: f64,
     pub cutoff: f64,
+    pub inv_cutoff: f64,
+}
+
+impl SoftParams {
+    pub fn new(a: f64, cutoff: f64) -> Self {
+        SoftParams { a, cutoff, inv_cutoff: 1.0 / cutoff }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -31,20 +38,15 @@ pub struct SoftRepulsion {
 
 impl<const D: usize> PairEvaluator<D> for SoftRepulsion {
     fn max_cutoff(&self) -> f64 {
-        self.table
-            .entries
-            .iter()
-            .map(|p| p.cutoff)
-            .fold(0.0, f64::max)
+        self.table.entries.iter().map(|p| p.cutoff).fold(0.0, f64::max)
     }
     #[inline]
     fn eval(&self, g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
         let p = self.table.get(g.kind);
         let mut f = PairForce::zero();
         if g.r2 < p.cutoff * p.cutoff {
-            let r = g.r;
-            let w = 1.0 - r / p.cutoff;
-            f.conservative = g.rij * (p.a * w / r);
+            let w = 1.0 - g.r * p.inv_cutoff;
+            f.conservative = g.rij * (p.a * w * g.inv_r);
             f.energy = 0.5 * p.a * p.cutoff * w * w;
         }
         f
@@ -57,18 +59,14 @@ pub struct ThermostatParams {
     pub gamma: f64,
     pub sigma: f64,
     pub cutoff: f64,
+    pub inv_cutoff: f64,
     /// Weight exponent s: w_D = w^s, w_R = w^{s/2}.
     pub s: f64,
 }
 
 impl ThermostatParams {
     pub fn new(gamma: f64, kt: f64, cutoff: f64, s: f64) -> Self {
-        ThermostatParams {
-            gamma,
-            sigma: (2.0 * gamma * kt).sqrt(),
-            cutoff,
-            s,
-        }
+        ThermostatParams { gamma, sigma: (2.0 * gamma * kt).sqrt(), cutoff, inv_cutoff: 1.0 / cutoff, s }
     }
 }
 
@@ -86,43 +84,27 @@ pub struct DpdThermostat {
 impl DpdThermostat {
     pub fn new(table: PairTable<ThermostatParams>, noise: PairTable<NoiseKind>) -> Self {
         let standard_weights = table.entries.iter().all(|p| p.s == 2.0);
-        DpdThermostat {
-            table,
-            noise,
-            standard_weights,
-        }
+        DpdThermostat { table, noise, standard_weights }
     }
 }
 
 impl<const D: usize> PairEvaluator<D> for DpdThermostat {
     fn max_cutoff(&self) -> f64 {
-        self.table
-            .entries
-            .iter()
-            .map(|p| p.cutoff)
-            .fold(0.0, f64::max)
+        self.table.entries.iter().map(|p| p.cutoff).fold(0.0, f64::max)
     }
     #[inline]
     fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D> {
         let p = self.table.get(g.kind);
         let mut f = PairForce::zero();
         if g.r2 < p.cutoff * p.cutoff && p.gamma > 0.0 {
-            let r = g.r;
-            let inv_r = 1.0 / r;
-            let w = 1.0 - r / p.cutoff;
-            let (wd, wr) = if self.standard_weights {
-                (w * w, w)
-            } else {
-                (w.powf(p.s), w.powf(0.5 * p.s))
-            };
-            let e: Vector<D> = g.rij * inv_r;
+            let w = 1.0 - g.r * p.inv_cutoff;
+            let (wd, wr) = if self.standard_weights { (w * w, w) } else { (w.powf(p.s), w.powf(0.5 * p.s)) };
+            let e: Vector<D> = g.rij * g.inv_r;
             let ev = e.dot(&g.vij);
             f.dissipative = e * (-p.gamma * wd * ev);
             // At kT = 0 the random part is exactly zero and costs no draw.
             if p.sigma > 0.0 {
-                let theta = ctx
-                    .noise
-                    .pair_variate(g.tag_i, g.tag_j, *self.noise.get(g.kind));
+                let theta = ctx.noise.pair_variate(g.tag_i, g.tag_j, *self.noise.get(g.kind));
                 f.random = e * (p.sigma * wr * theta * ctx.inv_sqrt_dt);
             }
         }

@@ -19,17 +19,8 @@ pub struct LjParams {
 impl LjParams {
     pub fn new(epsilon: f64, sigma: f64, cutoff: f64, shifted: bool) -> Self {
         let sr6 = (sigma / cutoff).powi(6);
-        let shift = if shifted {
-            4.0 * epsilon * (sr6 * sr6 - sr6)
-        } else {
-            0.0
-        };
-        LjParams {
-            epsilon,
-            sigma,
-            cutoff,
-            shift,
-        }
+        let shift = if shifted { 4.0 * epsilon * (sr6 * sr6 - sr6) } else { 0.0 };
+        LjParams { epsilon, sigma, cutoff, shift }
     }
 }
 
@@ -40,11 +31,7 @@ pub struct LennardJones {
 
 impl<const D: usize> PairEvaluator<D> for LennardJones {
     fn max_cutoff(&self) -> f64 {
-        self.table
-            .entries
-            .iter()
-            .map(|p| p.cutoff)
-            .fold(0.0, f64::max)
+        self.table.entries.iter().map(|p| p.cutoff).fold(0.0, f64::max)
     }
     #[inline]
     fn eval(&self, g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {

@@ -26,8 +26,10 @@ pub struct PairGeom<const D: usize> {
     pub rij: Vector<D>,
     /// |r_ij|².
     pub r2: f64,
-    /// |r_ij| (the driver takes one square root per pair inside the list range).
+    /// |r_ij| and 1/|r_ij| (the driver takes one square root and one division
+    /// per pair inside the largest cutoff, shared by all evaluators).
     pub r: f64,
+    pub inv_r: f64,
     /// v_ij = v_i − v_j (the velocities the integrator asks the force at).
     pub vij: Vector<D>,
     /// Stable tags of i and j.
@@ -112,10 +114,7 @@ pub struct PairTable<P> {
 
 impl<P: Clone> PairTable<P> {
     pub fn new(n_species: usize, fill: P) -> Self {
-        PairTable {
-            n_species,
-            entries: vec![fill; n_species * n_species],
-        }
+        PairTable { n_species, entries: vec![fill; n_species * n_species] }
     }
     pub fn set(&mut self, a: usize, b: usize, p: P) {
         self.entries[a * self.n_species + b] = p.clone();

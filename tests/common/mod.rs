@@ -56,9 +56,5 @@ thermo_every = 0
 
 /// Runs `f` inside a rayon pool of `n` threads.
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build()
-        .expect("pool")
-        .install(f)
+    rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool").install(f)
 }
