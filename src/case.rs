@@ -104,13 +104,20 @@ impl Default for OutputSpec {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NeighbourSpec {
-    /// Verlet skin beyond the largest cutoff.
+    /// Verlet skin beyond the largest cutoff. The default 0 rebuilds the list
+    /// in every force sweep: for DPD fluids (thermal speeds ≈ 1, Δt ≈ 0.01–0.04,
+    /// r_c = 1) some particle crosses half of any affordable skin within a
+    /// step or two, and the sweep costs less than a list 2–3 times longer
+    /// (measured, N = 24 000, 2 threads: skin 0 / 0.1 / 0.2 / 0.3 give 3.73 /
+    /// 3.23 / 2.76 / 2.45 M particle-steps/s at Δt = 0.04 and 3.71 / 3.40 /
+    /// 3.67 / 3.76 M at Δt = 0.01). Slow, dense or long-ranged physics wants
+    /// a skin.
     #[serde(default = "default_skin")]
     pub skin: f64,
 }
 
 fn default_skin() -> f64 {
-    0.3
+    0.0
 }
 
 impl Default for NeighbourSpec {

@@ -81,21 +81,21 @@ impl StepKey {
     }
 
     /// The four words of block `draw` for the pair of tags (`a`, `b`), in either order.
-    #[inline]
+    #[inline(always)]
     pub fn block(&self, a: u32, b: u32, draw: u16) -> [u32; 4] {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
         rand_philox::philox4x32_10([lo, hi, self.step_lo, self.step_hi | draw as u32], self.key)
     }
 
     /// The random generator of one pair at this step.
-    #[inline]
+    #[inline(always)]
     pub fn pair(&self, a: u32, b: u32) -> PairRng {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
         PairRng { key: *self, lo, hi, draw: 0, buf: [0; 4], pos: 4 }
     }
 
     /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
-    #[inline]
+    #[inline(always)]
     pub fn pair_variate(&self, a: u32, b: u32, kind: NoiseKind) -> f64 {
         match kind {
             NoiseKind::Gaussian => StandardNormal.sample(&mut self.pair(a, b)),

@@ -111,6 +111,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     let t0 = Instant::now();
     let mut unstable: Option<(u64, String)> = None;
     let mut last_traj = if restart.is_none() { Some(0) } else { None };
+    let mut output_error: Option<Error> = None;
     while engine.step() < steps {
         if let Err(cause) = engine.advance() {
             unstable = Some((engine.step() + 1, cause));
@@ -119,23 +120,40 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         let s = engine.step();
         let rate = engine.particles() as f64 * (s - start_step) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         let every = |k: u64| k > 0 && s % k == 0;
-        let th = if every(c.output.thermo_every) || s == steps {
-            let t = engine.thermo();
-            thermo.write(&t)?;
-            Some(t)
-        } else {
-            None
+        let mut outputs = || -> Result<Option<Thermo>> {
+            let th = if every(c.output.thermo_every) || s == steps {
+                let t = engine.thermo();
+                thermo.write(&t)?;
+                Some(t)
+            } else {
+                None
+            };
+            if let Some(t) = traj.as_mut()
+                && every(c.output.trajectory_every)
+            {
+                t.append(&engine.frame())?;
+                last_traj = Some(s);
+            }
+            if every(c.output.checkpoint_every) {
+                write_checkpoint(engine.as_ref())?;
+            }
+            Ok(th)
         };
-        if let Some(t) = traj.as_mut()
-            && every(c.output.trajectory_every)
-        {
-            t.append(&engine.frame())?;
-            last_traj = Some(s);
+        match outputs() {
+            Ok(th) => (opts.progress)(&Progress { step: s, steps, thermo: th, particle_steps_per_second: rate }),
+            Err(e) => {
+                // An output failed (full disk, a trajectory locked by a
+                // reader): keep the state, then report.
+                output_error = Some(e);
+                break;
+            }
         }
-        if every(c.output.checkpoint_every) {
-            write_checkpoint(engine.as_ref())?;
-        }
-        (opts.progress)(&Progress { step: s, steps, thermo: th, particle_steps_per_second: rate });
+    }
+    if let Some(e) = output_error {
+        write_checkpoint(engine.as_ref())?;
+        let _ =
+            crate::io::summary::write_error(&out.join(SUMMARY), &case.file, &format!("step {}: {e}", engine.step()));
+        return Err(e);
     }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
@@ -147,7 +165,10 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     {
         t.append(&engine.frame())?;
     }
-    drop(traj);
+    if let Some(t) = traj.take() {
+        // Drop the free space the per-frame rewrites left behind.
+        t.compact()?;
+    }
     let done = engine.step() - start_step;
     let summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
     summary.write(&out.join(SUMMARY))?;

@@ -27,6 +27,22 @@ pub struct MeanEstimate {
     pub converged: bool,
 }
 
+/// The blocking curve: for each level k (block length 2^k) with at least two
+/// blocks, (number of blocks, s_k, uncertainty of s_k).
+pub fn blocking_curve(data: &[f64]) -> Vec<(usize, f64, f64)> {
+    let mut levels = Vec::new();
+    let mut cur: Vec<f64> = data.to_vec();
+    while cur.len() >= 2 {
+        let m = cur.len();
+        let mu = cur.iter().sum::<f64>() / m as f64;
+        let var = cur.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / (m as f64 - 1.0);
+        let s = (var / m as f64).sqrt();
+        levels.push((m, s, s / (2.0 * (m as f64 - 1.0)).sqrt()));
+        cur = cur.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+    }
+    levels
+}
+
 /// Mean and Flyvbjerg–Petersen standard error of a time series.
 pub fn block_average(data: &[f64]) -> MeanEstimate {
     let n = data.len();
@@ -34,31 +50,21 @@ pub fn block_average(data: &[f64]) -> MeanEstimate {
     if n < 2 {
         return MeanEstimate { mean, stderr: f64::NAN, samples: n, block_level: 0, converged: false };
     }
-    let mut levels: Vec<(f64, f64)> = Vec::new(); // (s_k, uncertainty of s_k)
-    let mut cur: Vec<f64> = data.to_vec();
-    while cur.len() >= 2 {
-        let m = cur.len();
-        let mu = cur.iter().sum::<f64>() / m as f64;
-        let var = cur.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / (m as f64 - 1.0);
-        let s = (var / m as f64).sqrt();
-        levels.push((s, s / (2.0 * (m as f64 - 1.0)).sqrt()));
-        if m < 2 * MIN_BLOCKS {
-            break;
-        }
-        cur = cur.chunks_exact(2).map(|p| 0.5 * (p[0] + p[1])).collect();
+    let usable: Vec<(usize, f64, f64)> = blocking_curve(data).into_iter().filter(|l| l.0 >= MIN_BLOCKS).collect();
+    if usable.is_empty() {
+        let s = blocking_curve(data)[0].1;
+        return MeanEstimate { mean, stderr: s, samples: n, block_level: 0, converged: false };
     }
-    // Levels with at least MIN_BLOCKS blocks (level k has ≈ n / 2^k blocks).
-    let usable: Vec<(f64, f64)> =
-        levels.iter().enumerate().filter(|(k, _)| n >> k >= MIN_BLOCKS).map(|(_, l)| *l).collect();
+    // The plateau: the first level from which the curve stays within the
+    // uncertainty of that level for the rest of the usable levels.
     for k in 0..usable.len().saturating_sub(1) {
-        let (s, ds) = usable[k];
-        let (s_next, _) = usable[k + 1];
-        if s_next - s <= ds {
-            return MeanEstimate { mean, stderr: s.max(s_next), samples: n, block_level: k as u32, converged: true };
+        let (_, s, ds) = usable[k];
+        if usable[k + 1..].iter().all(|l| l.1 - s <= 2.0 * ds.max(l.2)) && usable[k + 1].1 - s <= ds {
+            let stderr = usable[k..].iter().map(|l| l.1).fold(s, f64::max).min(s + ds);
+            return MeanEstimate { mean, stderr, samples: n, block_level: k as u32, converged: true };
         }
     }
-    let (k, s) =
-        usable.iter().enumerate().map(|(k, l)| (k, l.0)).fold((0, levels[0].0), |a, b| if b.1 > a.1 { b } else { a });
+    let (k, s) = usable.iter().enumerate().map(|(k, l)| (k, l.1)).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
     MeanEstimate { mean, stderr: s, samples: n, block_level: k as u32, converged: false }
 }
 

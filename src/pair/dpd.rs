@@ -40,7 +40,7 @@ impl<const D: usize> PairEvaluator<D> for SoftRepulsion {
     fn max_cutoff(&self) -> f64 {
         self.table.entries.iter().map(|p| p.cutoff).fold(0.0, f64::max)
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
         let p = self.table.get(g.kind);
         let mut f = PairForce::zero();
@@ -92,7 +92,7 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
     fn max_cutoff(&self) -> f64 {
         self.table.entries.iter().map(|p| p.cutoff).fold(0.0, f64::max)
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D> {
         let p = self.table.get(g.kind);
         let mut f = PairForce::zero();

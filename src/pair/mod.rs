@@ -92,7 +92,7 @@ impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> 
     fn max_cutoff(&self) -> f64 {
         self.0.max_cutoff().max(self.1.max_cutoff())
     }
-    #[inline]
+    #[inline(always)]
     fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D> {
         let a = self.0.eval(g, ctx);
         let b = self.1.eval(g, ctx);
