@@ -347,7 +347,7 @@ impl<const D: usize> NeighbourList<D> {
     /// new index k holds old index perm[k].
     pub fn sort_permutation(&self, x: &[Vector<D>]) -> Vec<u32> {
         let ncells = self.grid.ncells();
-        let cells: Vec<u32> = x.iter().map(|p| self.grid.cell_of(p) as u32).collect();
+        let cells: Vec<u32> = x.par_iter().with_min_len(CHUNK).map(|p| self.grid.cell_of(p) as u32).collect();
         let mut start = vec![0u32; ncells + 1];
         for &c in &cells {
             start[c as usize + 1] += 1;
@@ -374,15 +374,16 @@ impl<const D: usize> NeighbourList<D> {
         g.x_ref.clear();
         g.x_ref.extend_from_slice(x);
         let ncells = g.ncells();
+        let cells: Vec<u32> = x.par_iter().with_min_len(CHUNK).map(|p| g.cell_of(p) as u32).collect();
         let mut start = vec![0u32; ncells + 1];
-        for p in x {
-            start[g.cell_of(p) + 1] += 1;
+        for &c in &cells {
+            start[c as usize + 1] += 1;
         }
         for c in 0..ncells {
             start[c + 1] += start[c];
         }
         g.cell_start = start;
-        debug_assert!(x.windows(2).all(|w| g.cell_of(&w[0]) <= g.cell_of(&w[1])), "positions not in cell order");
+        debug_assert!(cells.windows(2).all(|w| w[0] <= w[1]), "positions not in cell order");
         g.slab = slab_size(n);
         let nslabs = n.div_ceil(g.slab);
         let slab = g.slab;

@@ -461,9 +461,8 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
     }
 }
 
-fn permute_vec<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
-    let old = std::mem::take(v);
-    *v = perm.iter().map(|&p| old[p as usize]).collect();
+fn permute_vec<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32]) {
+    *v = crate::system::permuted(v, perm);
 }
 
 /// Places the particles (species in case order, tags 0..N in that order) and

@@ -54,6 +54,13 @@ impl<const D: usize> SimBox<D> {
     }
 }
 
+/// `v` reordered by `perm` (new index k holds old index perm[k]), gathered in
+/// parallel (an exact copy: the order of the work does not matter).
+pub fn permuted<T: Copy + Send + Sync>(v: &[T], perm: &[u32]) -> Vec<T> {
+    use rayon::prelude::*;
+    perm.par_iter().with_min_len(4096).map(|&p| v[p as usize]).collect()
+}
+
 /// Per-particle arrays in storage order.
 #[derive(Clone, Debug)]
 pub struct Particles<const D: usize> {
@@ -76,9 +83,8 @@ impl<const D: usize> Particles<D> {
     }
     /// Reorders every array by `perm` (new index k holds old index perm[k]).
     pub fn permute(&mut self, perm: &[u32]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, perm: &[u32]) {
-            let old = std::mem::take(v);
-            *v = perm.iter().map(|&p| old[p as usize]).collect();
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, perm: &[u32]) {
+            *v = permuted(v, perm);
         }
         apply(&mut self.x, perm);
         apply(&mut self.v, perm);
