@@ -18,7 +18,7 @@ fn main() {
     let v: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() - 0.5)).collect();
     let tag: Vec<u32> = (0..n as u32).collect();
     let species = vec![0u16; n];
-    let mut nl = NeighbourList::new(1.0, skin, b);
+    let mut nl = NeighbourList::new(1.0, skin, b, n);
     let perm = nl.sort_permutation(&x);
     x = perm.iter().map(|&p| x[p as usize]).collect();
     let reps = 20;

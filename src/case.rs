@@ -251,7 +251,6 @@ impl ResolvedCase {
     }
     /// Total particle count the case creates.
     pub fn particle_count(&self) -> u64 {
-        let d = self.case.system.dimension;
         let l = &self.case.system.box_;
         let vol: f64 = l.iter().product();
         self.case
@@ -263,12 +262,17 @@ impl ResolvedCase {
                 } else if let Some(rho) = p.number_density {
                     (rho * vol).round() as u64
                 } else {
-                    let a = p.spacing.unwrap_or(1.0);
-                    (0..d).map(|k| (l[k] / a).round() as u64).product()
+                    lattice_cells(l, p.spacing.unwrap_or(1.0)).iter().product::<usize>() as u64
                 }
             })
             .sum()
     }
+}
+
+/// Sites per axis of a simple-cubic (square in 2-D) lattice of spacing `a`
+/// filling the box (the validation requires `a` to divide every edge).
+pub fn lattice_cells(box_: &[f64], a: f64) -> Vec<usize> {
+    box_.iter().map(|l| ((l / a).round() as usize).max(1)).collect()
 }
 
 /// Applies one `--set PATH=VALUE` to a TOML table. Path components that are
@@ -541,6 +545,26 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
                 Some(a) if a.is_finite() && a > 0.0 => {}
                 Some(a) => return err(&k("spacing"), format!("must be > 0 (got {a})")),
                 None => return err(&k("spacing"), "required with lattice".into()),
+            }
+            let a = p.spacing.unwrap_or(1.0);
+            for (axis, &l) in s.box_.iter().enumerate() {
+                let m = l / a;
+                if m.round() < 1.0 || (m - m.round()).abs() > 1e-9 * m.max(1.0) {
+                    return err(
+                        &k("spacing"),
+                        format!(
+                            "must divide every box edge (edge {axis} is {l}, {l}/{a} = {m:.6}); choose a spacing L/n"
+                        ),
+                    );
+                }
+            }
+            if let Some(q) = c.particles[..n].iter().position(|q| q.lattice.is_some()) {
+                return err(
+                    &k("lattice"),
+                    format!(
+                        "particles.{q} is already on a lattice; two lattices would put particles on the same sites (place the others with number_density or count)"
+                    ),
+                );
             }
         } else if p.spacing.is_some() {
             return err(&k("spacing"), "only allowed with lattice".into());

@@ -35,6 +35,12 @@ pub struct Checkpoint {
     pub species: Vec<u16>,
     pub mass: Vec<f64>,
     pub samples: Vec<(u64, f64, f64)>,
+    /// Box edges and interaction range the storage order and the neighbour
+    /// list were built for.
+    pub box_edges: Vec<f64>,
+    pub cutoff: f64,
+    /// Neighbour-list builds so far (reported in the summary).
+    pub builds: u64,
     /// The resolved case the run used (for the restart's consistency check).
     pub case_text: String,
 }
@@ -51,6 +57,9 @@ struct Meta {
     virial_bits: [u64; 3],
     energy_bits: u64,
     samples: usize,
+    box_bits: Vec<u64>,
+    cutoff_bits: u64,
+    builds: u64,
     case_text: String,
 }
 
@@ -74,6 +83,9 @@ impl Checkpoint {
             virial_bits: self.virial.map(f64::to_bits),
             energy_bits: self.energy.to_bits(),
             samples: self.samples.len(),
+            box_bits: self.box_edges.iter().map(|x| x.to_bits()).collect(),
+            cutoff_bits: self.cutoff.to_bits(),
+            builds: self.builds,
             case_text: self.case_text.clone(),
         };
         let meta = serde_json::to_vec(&meta).unwrap_or_default();
@@ -153,6 +165,9 @@ impl Checkpoint {
             species,
             mass,
             samples,
+            box_edges: meta.box_bits.iter().map(|&b| f64::from_bits(b)).collect(),
+            cutoff: f64::from_bits(meta.cutoff_bits),
+            builds: meta.builds,
             case_text: meta.case_text,
         };
         let n = meta.particles;
@@ -167,6 +182,17 @@ impl Checkpoint {
             || ck.mass.len() != n
         {
             return Err(bad("array lengths disagree with the header"));
+        }
+        if ck.box_edges.len() != d {
+            return Err(bad("box does not match the dimension"));
+        }
+        // Tags must be a permutation of 0..N.
+        let mut seen = vec![false; n];
+        for &t in &ck.tag {
+            match seen.get_mut(t as usize) {
+                Some(s) if !*s => *s = true,
+                _ => return Err(bad("particle tags are not 0..N, each once")),
+            }
         }
         Ok(ck)
     }
@@ -239,6 +265,9 @@ mod tests {
             species: vec![0, 3],
             mass: vec![1.0, 2.0],
             samples: vec![(3, 1.0, 2.0)],
+            box_edges: vec![3.0, 4.5],
+            cutoff: 1.0,
+            builds: 12,
             case_text: "x".into(),
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();

@@ -99,23 +99,20 @@ fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restar
     };
     let n = rc.particle_count();
     let mut last_line = std::time::Instant::now();
+    let mut last_thermo: Option<fluctus::sim::Thermo> = None;
     let mut progress = |p: &Progress| {
+        if p.thermo.is_some() {
+            last_thermo = p.thermo;
+        }
+        let thermo = last_thermo.map(|t| format!("kT {:.4}  P {:.3}  ", t.temperature, t.pressure)).unwrap_or_default();
         if let Some(b) = &bar {
             b.set_position(p.step);
-            if let Some(t) = p.thermo {
-                b.set_message(format!(
-                    "kT {:.4}  P {:.3}  {:.3e} particle-steps/s",
-                    t.temperature, t.pressure, p.particle_steps_per_second
-                ));
+            if p.thermo.is_some() || p.step.is_multiple_of(64) {
+                b.set_message(format!("{thermo}{:.3e} particle-steps/s", p.particle_steps_per_second));
             }
-        } else if let Some(t) = p.thermo
-            && (last_line.elapsed().as_secs_f64() > 2.0 || p.step == p.steps)
-        {
+        } else if last_line.elapsed().as_secs_f64() > 2.0 || p.step == p.steps {
             last_line = std::time::Instant::now();
-            eprintln!(
-                "step {}/{}  kT {:.4}  P {:.3}  {:.3e} particle-steps/s",
-                p.step, p.steps, t.temperature, t.pressure, p.particle_steps_per_second
-            );
+            eprintln!("step {}/{}  {thermo}{:.3e} particle-steps/s", p.step, p.steps, p.particle_steps_per_second);
         }
     };
     let res = run::run(rc, RunOptions { out_dir: out_dir.clone(), threads, restart, progress: &mut progress });

@@ -41,6 +41,8 @@ pub const CHUNK: usize = 256;
 /// Indices per bin of the slab buffers (a power of two).
 pub const BIN: usize = 256;
 const BIN_SHIFT: u32 = 8;
+/// Most cells per particle the grid may have.
+const MAX_CELLS_PER_PARTICLE: usize = 4;
 
 /// One contiguous range of candidate cells with its periodic image.
 #[derive(Clone, Copy, Debug)]
@@ -121,13 +123,24 @@ pub fn slab_size(n: usize) -> usize {
 }
 
 impl<const D: usize> Grid<D> {
-    fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
+    fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>, n: usize) -> Self {
         let range = cutoff + skin;
         // Cells of half the range with a reach of two cut the candidates by
         // 40 %, but cost more in row bookkeeping than they save for DPD
         // densities (measured: 12.3 ms against 9.8 ms per fused sweep, N = 24 000).
         let reach = 1;
-        let ncell: [usize; D] = std::array::from_fn(|k| ((sim_box.l[k] / range).floor() as usize).max(1));
+        let mut ncell: [usize; D] = std::array::from_fn(|k| ((sim_box.l[k] / range).min(1e6).floor() as usize).max(1));
+        // A dilute system in a large box would get far more cells than
+        // particles: coarsen (larger cells are still correct) to at most
+        // MAX_CELLS_PER_PARTICLE per particle.
+        let limit = (MAX_CELLS_PER_PARTICLE * n).max(64) as f64;
+        let total: f64 = ncell.iter().map(|&c| c as f64).product();
+        if total > limit {
+            let shrink = (total / limit).powf(1.0 / D as f64);
+            for c in ncell.iter_mut() {
+                *c = ((*c as f64 / shrink).floor() as usize).max(1);
+            }
+        }
         let mode = if ncell.iter().all(|&n| n > 2 * reach) { Mode::Shifted } else { Mode::MinImage };
         let mut stride = [1usize; D];
         for k in 1..D {
@@ -319,8 +332,9 @@ impl<const D: usize> Grid<D> {
 impl<const D: usize> NeighbourList<D> {
     /// `cutoff + skin` must not exceed half the shortest box edge (the case
     /// validation clamps the skin).
-    pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>) -> Self {
-        NeighbourList { grid: Grid::new(cutoff, skin, sim_box), slabs: Vec::new(), builds: 0 }
+    /// A list for `n` particles.
+    pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>, n: usize) -> Self {
+        NeighbourList { grid: Grid::new(cutoff, skin, sim_box, n), slabs: Vec::new(), builds: 0 }
     }
 
     pub fn skin(&self) -> f64 {
@@ -462,7 +476,7 @@ mod tests {
         let b = SimBox::<D>::new(Vector::<D>::repeat(l));
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
         let mut x: Vec<Vector<D>> = (0..npart).map(|_| Vector::<D>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
-        let mut nl = NeighbourList::new(1.0, skin, b);
+        let mut nl = NeighbourList::new(1.0, skin, b, npart);
         let perm = nl.sort_permutation(&x);
         x = perm.iter().map(|&p| x[p as usize]).collect();
         nl.build(&x);
@@ -499,5 +513,6 @@ mod tests {
         check::<3>(9.0, 2000, 0.0);
         check::<2>(2.5, 100, 0.2);
         check::<2>(11.0, 2000, 0.3);
+        check::<3>(60.0, 50, 0.2); // dilute: coarsened grid
     }
 }

@@ -74,6 +74,48 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
                     format!("checkpoint holds {} particles, the case creates {n}", ck.tag.len()),
                 ));
             }
+            // What the storage order and the list depend on must not change.
+            let case_box = &c.system.box_;
+            if ck.box_edges.iter().zip(case_box).any(|(a, b)| a.to_bits() != b.to_bits()) {
+                return Err(Error::input(
+                    &name,
+                    "system.box",
+                    format!(
+                        "checkpoint box {:?} differs from the case's {:?}; a restart keeps the box",
+                        ck.box_edges, case_box
+                    ),
+                ));
+            }
+            if ck.cutoff.to_bits() != case.max_cutoff().to_bits() {
+                return Err(Error::input(
+                    &name,
+                    "pair.cutoff",
+                    format!(
+                        "checkpoint was built for a largest cutoff of {}, the case has {}; a restart keeps the cutoffs",
+                        ck.cutoff,
+                        case.max_cutoff()
+                    ),
+                ));
+            }
+            for (i, (&sp, &m)) in ck.species.iter().zip(&ck.mass).enumerate() {
+                match c.particles.get(sp as usize) {
+                    Some(p) if p.mass.to_bits() == m.to_bits() => {}
+                    Some(p) => {
+                        return Err(Error::input(
+                            &name,
+                            format!("particles.{sp}.mass"),
+                            format!("checkpoint mass {m} differs from the case's {}", p.mass),
+                        ));
+                    }
+                    None => {
+                        return Err(Error::input(
+                            &name,
+                            "particles",
+                            format!("checkpoint particle {i} has species {sp}, the case defines {}", c.particles.len()),
+                        ));
+                    }
+                }
+            }
             if ck.case_text != fingerprint {
                 log::warn!(
                     "{name}: the case's physics differs from the checkpoint's; the continuation will not equal the uninterrupted run"

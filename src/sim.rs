@@ -114,7 +114,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         let c = &case.case;
         let sim_box = SimBox::new(Vector::<D>::from_iterator(c.system.box_.iter().copied()));
         let cutoff = eval.max_cutoff();
-        let nl = NeighbourList::new(cutoff, skin, sim_box);
+        let nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
         let n = p.len();
         let inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
         Simulation {
@@ -187,6 +187,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         // stored (already cell-sorted) order.
         let x_ref = vecs(&ck.x_ref);
         s.nl.build(&x_ref);
+        s.nl.builds = ck.builds;
         Ok(s)
     }
 
@@ -448,6 +449,9 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             species: self.p.species.clone(),
             mass: self.p.mass.clone(),
             samples: self.samples.clone(),
+            box_edges: self.sim_box.l.iter().copied().collect(),
+            cutoff: self.eval.max_cutoff(),
+            builds: self.nl.builds,
             case_text: String::new(),
         }
     }
@@ -484,7 +488,8 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
         };
         if spec.lattice.is_some() {
             let a = spec.spacing.unwrap_or(1.0);
-            let n: [usize; D] = std::array::from_fn(|k| ((l[k] / a).round() as usize).max(1));
+            let cells = crate::case::lattice_cells(&c.system.box_, a);
+            let n: [usize; D] = std::array::from_fn(|k| cells[k]);
             let total: usize = n.iter().product();
             for idx in 0..total {
                 let mut rem = idx;

@@ -48,7 +48,9 @@ pub fn block_average(data: &[f64]) -> MeanEstimate {
     let n = data.len();
     let mean = if n > 0 { data.iter().sum::<f64>() / n as f64 } else { f64::NAN };
     if n < 2 {
-        return MeanEstimate { mean, stderr: f64::NAN, samples: n, block_level: 0, converged: false };
+        // No error can be estimated (and JSON has no NaN): zeros, flagged.
+        let mean = if n == 1 { mean } else { 0.0 };
+        return MeanEstimate { mean, stderr: 0.0, samples: n, block_level: 0, converged: false };
     }
     let usable: Vec<(usize, f64, f64)> = blocking_curve(data).into_iter().filter(|l| l.0 >= MIN_BLOCKS).collect();
     if usable.is_empty() {
@@ -77,6 +79,16 @@ mod tests {
     /// AR(1) series with known integrated correlation: the block error must
     /// agree with the exact asymptotic standard error of the mean within its
     /// own statistical uncertainty (here ~10 %), and the naive error must not.
+    #[test]
+    fn short_or_strongly_correlated_series_are_flagged() {
+        assert!(!block_average(&[]).converged);
+        assert_eq!(block_average(&[]).stderr, 0.0);
+        assert!(!block_average(&[1.0]).converged);
+        // A slow drift never plateaus.
+        let drift: Vec<f64> = (0..4096).map(|k| (k as f64 / 4096.0 * 3.0).sin()).collect();
+        assert!(!block_average(&drift).converged);
+    }
+
     #[test]
     fn block_error_of_ar1_matches_theory() {
         let phi: f64 = 0.9;

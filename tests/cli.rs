@@ -150,7 +150,18 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     // Δt = 0.5 with a = 25 and the dissipative force: hopeless.
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     let (code, _out, err) = fluctus(
-        &["run", "case.toml", "--set", "integrator.dt=0.5", "--set", "integrator.steps=200", "--out", "o"],
+        &[
+            "run",
+            "case.toml",
+            "--set",
+            "integrator.dt=0.5",
+            "--set",
+            "integrator.steps=200",
+            "--set",
+            "output.trajectory_every=1",
+            "--out",
+            "o",
+        ],
         &dir,
     );
     assert_eq!(code, 3, "{err}");
@@ -169,4 +180,79 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     assert!(ck.x.iter().chain(&ck.v).all(|x| x.is_finite()));
     let thermo = std::fs::read_to_string(dir.join("o/thermo.csv")).unwrap();
     assert!(thermo.starts_with("step,time,temperature"));
+    // The trajectory was written up to the last good step and is readable.
+    let traj = dir.join("o/trajectory.h5");
+    assert!(std::fs::metadata(&traj).map(|m| m.len() > 0).unwrap_or(false));
+    // The checkpoint restarts at a sane Δt and runs to the end.
+    let (code, _out, err) = fluctus(
+        &[
+            "run",
+            "case.toml",
+            "--set",
+            "integrator.dt=0.01",
+            "--set",
+            "integrator.steps=60",
+            "--set",
+            "output.trajectory_every=5",
+            "--out",
+            "o",
+            "--restart",
+            "o/checkpoint.bin",
+        ],
+        &dir,
+    );
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["status"], "ok");
+    assert_eq!(summary["steps"], 60);
+}
+
+#[test]
+fn restart_refuses_a_changed_box_cutoff_or_mass() {
+    let dir = temp_dir("cli-restart-bad");
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o"], &dir);
+    assert_eq!(code, 0, "{err}");
+    for (set, key) in [
+        ("pair.0.cutoff=1.2", "pair.cutoff"),
+        ("particles.0.mass=2.0", "particles.0.mass"),
+        ("particles.0.count=375", "system.box"),
+    ] {
+        let mut args = vec!["run", "case.toml", "--set", set, "--out", "o", "--restart", "o/checkpoint.bin"];
+        if set.starts_with("particles.0.count") {
+            // Same particle count, other box.
+            args = vec![
+                "run",
+                "case.toml",
+                "--set",
+                "particles.0.number_density=2.4",
+                "--set",
+                "system.box=[5.0,5.0,6.25]",
+                "--out",
+                "o",
+                "--restart",
+                "o/checkpoint.bin",
+            ];
+        }
+        let (code, _, err) = fluctus(&args, &dir);
+        assert_eq!(code, 2, "{set}: {err}");
+        assert!(err.contains("checkpoint.bin") && err.contains(key), "{set}: {err}");
+    }
+}
+
+#[test]
+fn lattice_spacing_must_fit_the_box() {
+    let dir = temp_dir("cli-lattice");
+    let lattice = GOOD.replace("number_density = 3.0", "lattice = \"sc\"\nspacing = 0.7");
+    std::fs::write(dir.join("case.toml"), &lattice).unwrap();
+    let (code, _, err) = fluctus(&["check", "case.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(err.contains("particles.0.spacing") && err.contains("must divide every box edge"), "{err}");
+    let two = lattice.replace("spacing = 0.7", "spacing = 0.5")
+        + "\n[[particles]]\nspecies = \"b\"\nlattice = \"sc\"\nspacing = 0.5\n";
+    std::fs::write(dir.join("two.toml"), two).unwrap();
+    let (code, _, err) = fluctus(&["check", "two.toml"], &dir);
+    assert_eq!(code, 2);
+    assert!(err.contains("particles.1.lattice") && err.contains("already on a lattice"), "{err}");
 }

@@ -14,7 +14,7 @@ fn mixture(steps: u64) -> String {
         r#"
 [system]
 dimension = 3
-box = [7.0, 6.5, 6.0]
+box = [7.5, 6.0, 6.0]
 kT = 1.0
 seed = 77
 
@@ -67,69 +67,151 @@ thermo_every = 0
     )
 }
 
-fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> String {
+fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> (String, u64) {
     with_threads(threads, || {
         let mut e = build_engine(case, None).expect("engine");
         for _ in 0..case.case.integrator.steps {
             e.advance().expect("stable");
         }
-        e.state_digest()
+        (e.state_digest(), e.neighbour_builds())
     })
 }
+
+/// Every case runs with the default skin 0 (the list rebuilt in every force
+/// sweep) and with a skin of 0.3 (a Verlet list reused between rebuilds).
+const SKINS: [&str; 2] = ["neighbour.skin=0", "neighbour.skin=0.3"];
 
 #[test]
 fn state_digest_is_the_same_for_1_2_and_3_threads() {
     let dir = temp_dir("threads");
-    for text in [mixture(300), standard_fluid(8.0, 0.04, 300, 0, 5)] {
-        let case = case_from(&dir, &text, &[]);
-        let d1 = digest_after(&case, 1);
-        let d2 = digest_after(&case, 2);
-        let d3 = digest_after(&case, 3);
-        assert_eq!(d1, d2);
-        assert_eq!(d1, d3);
+    // The standard fluid at L = 12 has 5184 particles: 10 slabs.
+    for text in [mixture(300), standard_fluid(12.0, 0.02, 200, 0, 5)] {
+        for skin in SKINS {
+            let case = case_from(&dir, &text, &[skin]);
+            let (d1, b1) = digest_after(&case, 1);
+            let (d2, b2) = digest_after(&case, 2);
+            let (d3, b3) = digest_after(&case, 3);
+            assert_eq!(d1, d2, "{skin}");
+            assert_eq!(d1, d3, "{skin}");
+            assert_eq!((b1, b2), (b3, b3));
+            if skin.ends_with("0.3") {
+                // Roughly every other step reuses the list at Δt = 0.02.
+                assert!(3 * b1 < 2 * case.case.integrator.steps, "the Verlet list was not reused: {b1} builds");
+            }
+        }
     }
     // And the digest does see the noise: another seed, another trajectory.
     let a = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 5), &[]), 2);
     let b = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 6), &[]), 2);
-    assert_ne!(a, b);
+    assert_ne!(a.0, b.0);
 }
 
 #[test]
 fn restart_continues_bit_for_bit() {
     let dir = temp_dir("restart");
-    for (k, text) in [mixture(400), standard_fluid(8.0, 0.04, 400, 100, 9)].into_iter().enumerate() {
-        let full_dir = dir.join(format!("full{k}"));
-        let part_dir = dir.join(format!("part{k}"));
-        let case = case_from(&dir, &text, &[]);
-        let full = with_threads(2, || {
-            run(&case, RunOptions { out_dir: full_dir.clone(), threads: 2, restart: None, progress: &mut |_| {} })
-        })
-        .expect("full run");
-        // First leg: 170 steps (not a multiple of anything the list uses).
-        let first = case_from(&dir, &text, &["integrator.steps=170"]);
-        with_threads(1, || {
-            run(&first, RunOptions { out_dir: part_dir.clone(), threads: 1, restart: None, progress: &mut |_| {} })
-        })
-        .expect("first leg");
-        // Second leg, other thread count, from the checkpoint.
-        let second = with_threads(3, || {
-            run(
-                &case,
-                RunOptions {
-                    out_dir: part_dir.clone(),
-                    threads: 3,
-                    restart: Some(part_dir.join("checkpoint.bin")),
-                    progress: &mut |_| {},
-                },
-            )
-        })
-        .expect("second leg");
-        assert_eq!(full.state_digest, second.state_digest, "case {k}");
-        assert_eq!(second.steps, 400);
-        // The statistics cover the whole run, not only the second leg.
-        assert_eq!(full.observables.temperature.samples, second.observables.temperature.samples);
-        assert_eq!(full.observables.temperature.mean.to_bits(), second.observables.temperature.mean.to_bits());
-        assert_eq!(full.observables.pressure.mean.to_bits(), second.observables.pressure.mean.to_bits());
+    let cases = [mixture(400), standard_fluid(8.0, 0.02, 400, 100, 9)];
+    for (k, text) in cases.iter().enumerate() {
+        for skin in SKINS {
+            let full_dir = dir.join(format!("full{k}{skin}"));
+            let part_dir = dir.join(format!("part{k}{skin}"));
+            let case = case_from(&dir, text, &[skin]);
+            let full = with_threads(2, || {
+                run(&case, RunOptions { out_dir: full_dir.clone(), threads: 2, restart: None, progress: &mut |_| {} })
+            })
+            .expect("full run");
+            // First leg: 170 steps, so the checkpoint falls between rebuilds
+            // of the Verlet list when there is a skin.
+            let first = case_from(&dir, text, &[skin, "integrator.steps=170"]);
+            with_threads(1, || {
+                run(&first, RunOptions { out_dir: part_dir.clone(), threads: 1, restart: None, progress: &mut |_| {} })
+            })
+            .expect("first leg");
+            // Second leg, other thread count, from the checkpoint.
+            let second = with_threads(3, || {
+                run(
+                    &case,
+                    RunOptions {
+                        out_dir: part_dir.clone(),
+                        threads: 3,
+                        restart: Some(part_dir.join("checkpoint.bin")),
+                        progress: &mut |_| {},
+                    },
+                )
+            })
+            .expect("second leg");
+            assert_eq!(full.state_digest, second.state_digest, "case {k}, {skin}");
+            assert_eq!(second.steps, 400);
+            assert_eq!(full.neighbour_builds, second.neighbour_builds);
+            if skin.ends_with("0.3") {
+                assert!(3 * full.neighbour_builds < 2 * 400, "the Verlet list was not reused");
+            }
+            // The statistics cover the whole run, not only the second leg.
+            let (ft, st) = (full.observables.temperature, second.observables.temperature);
+            assert_eq!(ft.samples, st.samples);
+            assert_eq!(ft.mean.to_bits(), st.mean.to_bits());
+            assert_eq!(full.observables.pressure.mean.to_bits(), second.observables.pressure.mean.to_bits());
+        }
+    }
+}
+
+/// The virial of each force part and the force on every particle equal a
+/// brute-force sum over all pairs with the same evaluator and noise.
+#[test]
+fn forces_and_virials_match_a_brute_force_sum() {
+    use fluctus::noise::{NoiseKind, StepKey, Stream};
+    use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
+    use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Sum, Vector};
+    let dir = temp_dir("brute");
+    let case = case_from(&dir, &standard_fluid(5.0, 0.04, 0, 0, 3), &[]);
+    let e = build_engine(&case, None).expect("engine");
+    let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
+    let n = e.particles();
+    let mut soft = PairTable::new(1, SoftParams::default());
+    soft.set(0, 0, SoftParams::new(25.0, 1.0));
+    let mut t = PairTable::new(1, ThermostatParams::default());
+    t.set(0, 0, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
+    let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)));
+    let ctx = StepContext { noise: StepKey::new(3, Stream::DpdPair, 0, 0), inv_sqrt_dt: 1.0 / 0.04f64.sqrt() };
+    let l = 5.0;
+    let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
+    let vel = |i: usize| Vector::<3>::from_column_slice(&f.velocities[3 * i..3 * i + 3]);
+    let mut w = [0.0; 3];
+    let mut force = vec![Vector::<3>::zeros(); n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let mut d = pos(i) - pos(j);
+            for k in 0..3 {
+                d[k] -= l * (d[k] / l).round();
+            }
+            let r2 = d.norm_squared();
+            if r2 >= 1.0 {
+                continue;
+            }
+            let g = PairGeom {
+                rij: d,
+                r2,
+                r: r2.sqrt(),
+                inv_r: 1.0 / r2.sqrt(),
+                vij: vel(i) - vel(j),
+                tag_i: i as u32,
+                tag_j: j as u32,
+                kind: 0,
+            };
+            let pf = ev.eval(&g, &ctx);
+            w[0] += d.dot(&pf.conservative);
+            w[1] += d.dot(&pf.dissipative);
+            w[2] += d.dot(&pf.random);
+            force[i] += pf.total();
+            force[j] -= pf.total();
+        }
+    }
+    for k in 0..3 {
+        let scale = w[k].abs().max(1.0);
+        assert!((th.virial[k] - w[k]).abs() < 1e-10 * scale, "virial part {k}: {} vs {}", th.virial[k], w[k]);
+    }
+    for (s, &tag) in ck.tag.iter().enumerate() {
+        let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
+        assert!((got - force[tag as usize]).norm() < 1e-10 * (1.0 + force[tag as usize].norm()), "force on {tag}");
     }
 }
 

@@ -20,11 +20,13 @@ struct Reference {
     dt: f64,
     kt: (f64, f64),
     p: (f64, f64),
+    /// The figure ../shared/physics.md §7 quotes (a shorter LAMMPS run).
+    kt_physics_md: (f64, f64),
 }
 
 const LAMMPS: [Reference; 2] = [
-    Reference { dt: 0.04, kt: (1.02808, 0.00018), p: (23.8417, 0.0006) },
-    Reference { dt: 0.01, kt: (1.00432, 0.00025), p: (23.6899, 0.0008) },
+    Reference { dt: 0.04, kt: (1.02808, 0.00018), p: (23.8417, 0.0006), kt_physics_md: (1.0250, 0.0013) },
+    Reference { dt: 0.01, kt: (1.00432, 0.00025), p: (23.6899, 0.0008), kt_physics_md: (1.0040, 0.0012) },
 ];
 
 /// kT and P agree with LAMMPS at the same Δt within 3 combined standard
@@ -49,6 +51,9 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     let st = (t.stderr.powi(2) + r.kt.1.powi(2)).sqrt();
     let sp = (p.stderr.powi(2) + r.p.1.powi(2)).sqrt();
     assert!((t.mean - r.kt.0).abs() < 3.0 * st, "kT {} vs {}: {:.1} σ", t.mean, r.kt.0, (t.mean - r.kt.0) / st);
+    let (m, e) = r.kt_physics_md;
+    let sm = (t.stderr.powi(2) + e * e).sqrt();
+    assert!((t.mean - m).abs() < 3.0 * sm, "kT {} vs physics.md {m}: {:.1} σ", t.mean, (t.mean - m) / sm);
     assert!((p.mean - r.p.0).abs() < 3.0 * sp, "P {} vs {}: {:.1} σ", p.mean, r.p.0, (p.mean - r.p.0) / sp);
     // The error bars must be small enough for the comparison to mean something.
     assert!(t.stderr < 0.002 && p.stderr < 0.01, "error bars too wide: {} {}", t.stderr, p.stderr);

@@ -117,6 +117,24 @@ fn random_force_variance_follows_fluctuation_dissipation() {
     assert_ne!(e.eval(&geom(r, v, 5, 6), &c).random, e.eval(&geom(r, v, 5, 6), &ctx(8, dt)).random);
 }
 
+/// With a generalised exponent s the random force scales as w^{s/2}
+/// (variance σ² w^s / Δt), matching w_D = w^s (fluctuation–dissipation).
+#[test]
+fn random_force_variance_with_generalised_weights() {
+    let (gamma, kt, dt, s) = (3.0, 0.8, 0.01, 0.5);
+    let e = dpd(0.0, gamma, kt, 1.0, s);
+    let r = Vector::<3>::new(0.0, 0.7, 0.0);
+    let n = 200_000;
+    let mut s2 = 0.0;
+    for step in 0..n {
+        let f = e.eval(&geom(r, Vector::<3>::zeros(), 1, 2), &ctx(step, dt));
+        s2 += f.random[1] * f.random[1];
+    }
+    let var = s2 / n as f64;
+    let want = 2.0 * gamma * kt * 0.3f64.powf(s) / dt;
+    assert!((var / want - 1.0).abs() < 4.0 * (2.0 / n as f64).sqrt(), "var {var} want {want}");
+}
+
 /// WCA: zero force and energy at 2^{1/6} σ, the LJ force inside.
 #[test]
 fn wca_is_shifted_lj_cut_at_the_minimum() {
