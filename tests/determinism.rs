@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)]
 //! The two promises: the same trajectory, bit for bit, for any thread count,
 //! and after a restart from a checkpoint.
 
