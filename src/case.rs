@@ -633,6 +633,21 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
             }
         }
     }
+    for (a, pa) in c.particles.iter().enumerate() {
+        for pb in &c.particles[a..] {
+            let named = rc.pairs.iter().any(|p| {
+                (p.between[0] == pa.species && p.between[1] == pb.species)
+                    || (p.between[1] == pa.species && p.between[0] == pb.species)
+            });
+            if !named {
+                log::warn!(
+                    "{f}: no [[pair]] between `{}` and `{}`: they do not interact and are not thermostatted against each other",
+                    pa.species,
+                    pb.species
+                );
+            }
+        }
+    }
     let rcut = rc.max_cutoff();
     if let Some((k, l)) = s.box_.iter().enumerate().find(|(_, l)| **l < 2.0 * rcut) {
         return err(

@@ -12,7 +12,10 @@
 //!
 //! Each step writes into scratch buffers and swaps them in only when the step
 //! is good, so that an unstable step leaves the last good state intact for the
-//! checkpoint. The random force of the evaluation that ends step s is keyed by
+//! checkpoint. (If the failing step had re-sorted the particles and rebuilt the
+//! list, the storage order and the list's reference positions are the failing
+//! step's: physics-neutral, since the list is checked against the positions
+//! before every use.) The random force of the evaluation that ends step s is keyed by
 //! step s (the initial evaluation by step 0).
 
 use crate::case::{IntegratorKind, PairPhysics, ResolvedCase};

@@ -240,3 +240,33 @@ fn momentum_is_conserved_with_unequal_masses() {
         }
     });
 }
+
+/// Groot–Warren velocity-Verlet with λ = ½ is velocity-Verlet with the
+/// dissipative force at the half step, up to rounding (noise-free here, kT = 0,
+/// so the comparison is not scrambled by chaos over 20 steps); λ = 0.65 is not.
+#[test]
+fn gw_vv_with_half_lambda_is_vv() {
+    let dir = temp_dir("gwvv");
+    let base = standard_fluid(6.0, 0.02, 20, 0, 4);
+    let frames: Vec<Vec<f64>> = [
+        vec!["system.kT=0", "integrator.kind=vv"],
+        vec!["system.kT=0", "integrator.kind=gw-vv", "integrator.lambda=0.5"],
+        vec!["system.kT=0", "integrator.kind=gw-vv", "integrator.lambda=0.65"],
+    ]
+    .iter()
+    .map(|sets| {
+        let case = case_from(&dir, &base, sets);
+        let mut e = build_engine(&case, None).expect("engine");
+        for _ in 0..20 {
+            e.advance().expect("stable");
+        }
+        let f = e.frame();
+        f.velocities
+    })
+    .collect();
+    let diff = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    let scale = frames[0].iter().map(|x| x.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.1, "nothing moved");
+    assert!(diff(&frames[0], &frames[1]) < 1e-9 * scale, "λ = ½: {}", diff(&frames[0], &frames[1]));
+    assert!(diff(&frames[0], &frames[2]) > 1e-6 * scale, "λ = 0.65 should differ");
+}
