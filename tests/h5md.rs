@@ -12,6 +12,8 @@
 //! `cargo test --test h5md -- --ignored --nocapture append_cost` times the
 //! appends for N = 3000 and N = 24000.
 
+mod common;
+use common::temp_dir;
 use fluctus::case::{ResolvedCase, load};
 use fluctus::io::h5md::TrajectoryWriter;
 use fluctus::run::{CHECKPOINT, RunOptions, TRAJECTORY, run};
@@ -20,14 +22,6 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
-
-/// A fresh, empty folder under the system temp dir.
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fluctus-h5md-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("create temp dir");
-    d
-}
 
 /// Writes a small DPD case (Groot–Warren parameters, vv, dt 0.04, 40 steps,
 /// a frame every 10 steps) with edge `l` in `dim` dimensions.
