@@ -236,6 +236,7 @@ fn momentum_is_conserved_with_unequal_masses() {
         let p1 = e.momentum();
         for k in 0..3 {
             let rel = (p1[k] - p0[k]).abs() / scale;
+            eprintln!("momentum component {k}: |ΔP|/Σm|v| = {rel:.2e}");
             assert!(rel < 1e-12, "component {k}: |ΔP|/Σm|v| = {rel:e}");
         }
     });
