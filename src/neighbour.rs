@@ -292,6 +292,9 @@ impl<const D: usize> Grid<D> {
         list.offsets.push(0);
         list.neigh.clear();
         list.local.clear();
+        // Without a skin the list is never reused (see `needs_rebuild`), so
+        // the sweep keeps only the bins.
+        let keep = self.skin > 0.0;
         let mut segs = Vec::new();
         let mut i = list.lo;
         while i < list.hi {
@@ -316,8 +319,10 @@ impl<const D: usize> Grid<D> {
                                 list.bins.push(b as u32);
                             }
                             let local = (pos[b] << BIN_SHIFT) | (j as u32 & (BIN as u32 - 1));
-                            list.neigh.push(j as u32);
-                            list.local.push(local);
+                            if keep {
+                                list.neigh.push(j as u32);
+                                list.local.push(local);
+                            }
                             visit(i, j, local as usize, d, r2);
                         }
                     }
@@ -345,11 +350,11 @@ impl<const D: usize> NeighbourList<D> {
         &self.grid.x_ref
     }
 
-    /// Whether some particle moved more than half the skin since the last build.
-    /// (A maximum is exact under any reduction order.)
+    /// Whether some particle moved more than half the skin since the last build
+    /// (a maximum is exact under any reduction order); always, without a skin.
     pub fn needs_rebuild(&self, x: &[Vector<D>]) -> bool {
         let g = &self.grid;
-        if g.x_ref.len() != x.len() {
+        if g.x_ref.len() != x.len() || g.skin == 0.0 {
             return true;
         }
         let lim2 = 0.25 * g.skin * g.skin;
@@ -444,7 +449,8 @@ impl<const D: usize> NeighbourList<D> {
         self.finish();
     }
 
-    /// Number of stored pairs (within cutoff + skin at the last build).
+    /// Number of stored pairs (within cutoff + skin at the last build; none
+    /// are stored without a skin).
     pub fn pairs(&self) -> usize {
         self.slabs.iter().map(|s| s.neigh.len()).sum()
     }
@@ -510,7 +516,7 @@ mod tests {
         check::<3>(3.7, 300, 0.2); // full cells, shifted
         check::<3>(7.0, 1200, 0.2); // half cells
         check::<3>(13.0, 3000, 0.3);
-        check::<3>(9.0, 2000, 0.0);
+        check::<3>(9.0, 2000, 0.01); // (no skin stores no list: the brute-force force test covers it)
         check::<2>(2.5, 100, 0.2);
         check::<2>(11.0, 2000, 0.3);
         check::<3>(60.0, 50, 0.2); // dilute: coarsened grid
