@@ -15,6 +15,7 @@ pub mod checkpoint;
 pub mod driver;
 pub mod error;
 pub mod io;
+pub mod kernel;
 pub mod neighbour;
 pub mod noise;
 pub mod pair;

@@ -1,0 +1,357 @@
+//! SPH smoothing kernels (../shared/physics.md §1): W(r) = C_D f(r/h) on the
+//! support r < h, zero beyond, normalised so that ∫ W dV = 1 in D dimensions.
+//!
+//! Each kernel is a zero-sized type with associated functions for its shape
+//! f(q), f′(q) and its normalisation; [`Smoothing`] binds one to a support
+//! radius h and a dimension D. Everything is static dispatch: a pair loop over
+//! `Smoothing<Lucy, 3>` compiles to the polynomial itself.
+//!
+//! | kernel | f(q), 0 ≤ q < 1 | C_1 h | C_2 h² | C_3 h³ |
+//! |---|---|---|---|---|
+//! | [`SeedCubic`] | (1−q)³ | 2 | 10/π | 15/π |
+//! | [`Lucy`] (Lucy 1977) | (1+3q)(1−q)³ | 5/4 | 5/π | 105/(16π) |
+//! | [`Quintic`] (Morris 1997), s = 3q | (3−s)⁵ − 6(2−s)⁵ [s<2] + 15(1−s)⁵ [s<1] | 1/40 | 63/(478π) | 27/(120π) |
+//! | [`WendlandC2`] (Wendland 1995; 2-/3-D form) | (1−q)⁴(1+4q) | 3/2 | 7/π | 21/(2π) |
+//! | [`WendlandC4`] (2-/3-D form) | (1−q)⁶(35q²+18q+3) | 9/16 | 3/π | 165/(32π) |
+//! | [`CubicSpline`] (Monaghan & Lattanzio 1985), t = 2q | 1 − 1.5t² + 0.75t³ [t<1], 0.25(2−t)³ [t<2] | 4/3 | 40/(7π) | 8/π |
+//! | [`Gaussian`], truncated at 3 widths | exp(−9q²) | see [`Gaussian`] | | |
+//!
+//! The 1-D constants of the Wendland kernels are those of the same 2-/3-D
+//! polynomials on a line (∫₀¹ f dq = 1/3 and 8/9), not of Wendland's 1-D
+//! functions. The seed lecture's quintic constants belong to s = r/h (support
+//! 3h); with support h they scale by 3^D, as tabulated. Every constant is
+//! checked by quadrature in this module's tests.
+
+use std::f64::consts::PI;
+
+/// A kernel shape on the unit support.
+pub trait Kernel: Copy + Send + Sync + 'static {
+    /// The name used in case files (`kernel = "lucy"`).
+    const NAME: &'static str;
+    /// f(q) and df/dq for 0 ≤ q < 1 (callers handle q ≥ 1).
+    fn shape(q: f64) -> (f64, f64);
+    /// C_D h^D: the normalisation in `dim` dimensions (1, 2 or 3).
+    fn norm(dim: usize) -> f64;
+}
+
+macro_rules! norm_table {
+    ($c1:expr, $c2:expr, $c3:expr) => {
+        fn norm(dim: usize) -> f64 {
+            match dim {
+                1 => $c1,
+                2 => $c2,
+                _ => $c3,
+            }
+        }
+    };
+}
+
+/// The seed lecture's cubic (1−q)³.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SeedCubic;
+impl Kernel for SeedCubic {
+    const NAME: &'static str = "cubic";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let u = 1.0 - q;
+        (u * u * u, -3.0 * u * u)
+    }
+    norm_table!(2.0, 10.0 / PI, 15.0 / PI);
+}
+
+/// Lucy's kernel (1+3q)(1−q)³ (the LAMMPS SPH/SDPD kernel).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Lucy;
+impl Kernel for Lucy {
+    const NAME: &'static str = "lucy";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let u = 1.0 - q;
+        // d/dq [(1+3q)u³] = 3u³ − 3(1+3q)u² = −12 q u².
+        ((1.0 + 3.0 * q) * u * u * u, -12.0 * q * u * u)
+    }
+    norm_table!(5.0 / 4.0, 5.0 / PI, 105.0 / (16.0 * PI));
+}
+
+/// Morris's quintic spline with s = 3q.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Quintic;
+impl Kernel for Quintic {
+    const NAME: &'static str = "quintic";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let s = 3.0 * q;
+        let (mut f, mut df) = (0.0, 0.0);
+        for (c, a) in [(1.0, 3.0), (-6.0, 2.0), (15.0, 1.0)] {
+            let u: f64 = a - s;
+            if u > 0.0 {
+                f += c * u.powi(5);
+                df -= 3.0 * 5.0 * c * u.powi(4);
+            }
+        }
+        (f, df)
+    }
+    norm_table!(1.0 / 40.0, 63.0 / (478.0 * PI), 27.0 / (120.0 * PI));
+}
+
+/// Wendland's C2 function (1−q)⁴(1+4q).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WendlandC2;
+impl Kernel for WendlandC2 {
+    const NAME: &'static str = "wendland-c2";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let u = 1.0 - q;
+        let u3 = u * u * u;
+        // d/dq [u⁴(1+4q)] = −4u³(1+4q) + 4u⁴ = −20 q u³.
+        (u3 * u * (1.0 + 4.0 * q), -20.0 * q * u3)
+    }
+    norm_table!(3.0 / 2.0, 7.0 / PI, 21.0 / (2.0 * PI));
+}
+
+/// Wendland's C4 function (1−q)⁶(35q²+18q+3).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct WendlandC4;
+impl Kernel for WendlandC4 {
+    const NAME: &'static str = "wendland-c4";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let u = 1.0 - q;
+        let u5 = u * u * u * u * u;
+        let p = 35.0 * q * q + 18.0 * q + 3.0;
+        // d/dq [u⁶ p] = −6u⁵ p + u⁶ (70q + 18) = −56 q (5q + 1) u⁵.
+        (u5 * u * p, -56.0 * q * (5.0 * q + 1.0) * u5)
+    }
+    norm_table!(9.0 / 16.0, 3.0 / PI, 165.0 / (32.0 * PI));
+}
+
+/// The cubic B-spline of Monaghan & Lattanzio, t = 2q.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CubicSpline;
+impl Kernel for CubicSpline {
+    const NAME: &'static str = "cubic-spline";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let t = 2.0 * q;
+        if t < 1.0 {
+            (1.0 - 1.5 * t * t + 0.75 * t * t * t, 2.0 * (-3.0 * t + 2.25 * t * t))
+        } else {
+            let u = 2.0 - t;
+            (0.25 * u * u * u, 2.0 * (-0.75 * u * u))
+        }
+    }
+    norm_table!(4.0 / 3.0, 40.0 / (7.0 * PI), 8.0 / PI);
+}
+
+/// A Gaussian exp(−(r/σ)²) with σ = h/3, truncated at r = h (it is then
+/// 1.2·10⁻⁴ of its peak; the value jumps to zero there). Normalised for the
+/// truncated support: C_D h^D = 3^D / N_D with N_1 = √π erf 3,
+/// N_2 = π(1 − e⁻⁹), N_3 = π^{3/2} erf 3 − 6π e⁻⁹.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Gaussian;
+/// erf(3), to double precision.
+const ERF3: f64 = 0.999_977_909_503_001_4;
+impl Kernel for Gaussian {
+    const NAME: &'static str = "gaussian";
+    #[inline(always)]
+    fn shape(q: f64) -> (f64, f64) {
+        let f = (-9.0 * q * q).exp();
+        (f, -18.0 * q * f)
+    }
+    fn norm(dim: usize) -> f64 {
+        let e9 = (-9.0f64).exp();
+        match dim {
+            1 => 3.0 / (PI.sqrt() * ERF3),
+            2 => 9.0 / (PI * (1.0 - e9)),
+            _ => 27.0 / (PI.powf(1.5) * ERF3 - 6.0 * PI * e9),
+        }
+    }
+}
+
+/// The names case files may use for `kernel`.
+pub const KERNEL_NAMES: [&str; 7] =
+    [SeedCubic::NAME, Lucy::NAME, Quintic::NAME, WendlandC2::NAME, WendlandC4::NAME, CubicSpline::NAME, Gaussian::NAME];
+
+/// A kernel with support radius h in D dimensions.
+#[derive(Clone, Copy, Debug)]
+pub struct Smoothing<K: Kernel, const D: usize> {
+    pub h: f64,
+    inv_h: f64,
+    /// C_D (the normalisation, h^−D included).
+    c: f64,
+    _k: std::marker::PhantomData<K>,
+}
+
+impl<K: Kernel, const D: usize> Smoothing<K, D> {
+    pub fn new(h: f64) -> Self {
+        Smoothing { h, inv_h: 1.0 / h, c: K::norm(D) / h.powi(D as i32), _k: std::marker::PhantomData }
+    }
+    /// W(r).
+    #[inline(always)]
+    pub fn w(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q < 1.0 { self.c * K::shape(q).0 } else { 0.0 }
+    }
+    /// dW/dr.
+    #[inline(always)]
+    pub fn dw(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q < 1.0 { self.c * self.inv_h * K::shape(q).1 } else { 0.0 }
+    }
+    /// F(r) = −W′(r)/r ≥ 0, the factor of r_ij in ∇_i W_ij = −F r_ij (r > 0).
+    #[inline(always)]
+    pub fn f(&self, r: f64) -> f64 {
+        -self.dw(r) / r
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Composite Simpson on [a, b] with n (even) intervals.
+    fn simpson(a: f64, b: f64, n: usize, f: impl Fn(f64) -> f64) -> f64 {
+        let h = (b - a) / n as f64;
+        let mut s = f(a) + f(b);
+        for k in 1..n {
+            s += f(a + k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        s * h / 3.0
+    }
+
+    /// Surface of the unit sphere in D dimensions, times r^{D−1}.
+    fn shell(d: usize, r: f64) -> f64 {
+        match d {
+            1 => 2.0,
+            2 => 2.0 * PI * r,
+            _ => 4.0 * PI * r * r,
+        }
+    }
+
+    fn normalisation<K: Kernel, const D: usize>() {
+        let k = Smoothing::<K, D>::new(1.7);
+        // The spline kernels have kinks inside the support: integrate piecewise
+        // (ending just inside h, where the truncated Gaussian jumps to zero).
+        let cuts = [0.0, 1.0 / 3.0, 0.5, 2.0 / 3.0, 1.0 - 1e-13];
+        let total: f64 = cuts.windows(2).map(|c| simpson(c[0] * k.h, c[1] * k.h, 2000, |r| k.w(r) * shell(D, r))).sum();
+        assert!((total - 1.0).abs() < 1e-9, "{} in {D}-D: ∫W dV = {total}", K::NAME);
+    }
+
+    fn gradient<K: Kernel, const D: usize>() {
+        let k = Smoothing::<K, D>::new(0.9);
+        for i in 1..40 {
+            let r = 0.9 * (i as f64 / 40.0 + 0.003);
+            let eps = 1e-6;
+            let fd = (k.w(r + eps) - k.w(r - eps)) / (2.0 * eps);
+            let scale = k.dw(r).abs().max(k.w(0.0) / k.h);
+            assert!((fd - k.dw(r)).abs() < 1e-6 * scale, "{} {D}-D r = {r}: dW {} vs fd {fd}", K::NAME, k.dw(r));
+            assert!(k.f(r) >= 0.0, "{}: F < 0 at {r}", K::NAME);
+        }
+        assert_eq!(k.w(0.9), 0.0);
+        assert_eq!(k.dw(1.0), 0.0);
+    }
+
+    /// First moment ∫ (r − r₀) W(|r − r₀|) dV by a Cartesian midpoint sum
+    /// around an off-grid centre: zero to the quadrature's accuracy, which a
+    /// kernel depending on anything but |r| would miss.
+    fn first_moment<K: Kernel, const D: usize>() {
+        let k = Smoothing::<K, D>::new(1.0);
+        let n = if D == 3 { 60 } else { 400 };
+        let dx = 2.4 / n as f64;
+        let centre = [0.0137, -0.0291, 0.0073];
+        let mut m = [0.0f64; 3];
+        let mut w0 = 0.0;
+        let idx: Vec<[usize; 3]> = match D {
+            1 => (0..n).map(|a| [a, 0, 0]).collect(),
+            2 => (0..n).flat_map(|a| (0..n).map(move |b| [a, b, 0])).collect(),
+            _ => (0..n).flat_map(|a| (0..n).flat_map(move |b| (0..n).map(move |c| [a, b, c]))).collect(),
+        };
+        for p in idx {
+            let mut r = [0.0f64; 3];
+            for ax in 0..D {
+                r[ax] = -1.2 + (p[ax] as f64 + 0.5) * dx - centre[ax];
+            }
+            let rn = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+            let wv = k.w(rn) * dx.powi(D as i32);
+            w0 += wv;
+            for ax in 0..D {
+                m[ax] += r[ax] * wv;
+            }
+        }
+        assert!((w0 - 1.0).abs() < 2e-3, "{} {D}-D: Σ W ΔV = {w0}", K::NAME);
+        for ax in 0..D {
+            assert!(m[ax].abs() < 1e-4, "{} {D}-D: first moment {ax} = {}", K::NAME, m[ax]);
+        }
+    }
+
+    /// The kernel estimate of f(x) = cos(k·x) is Ŵ(k) cos(k·x), with Ŵ the
+    /// kernel's Fourier transform (by radial quadrature); its error 1 − Ŵ(k)
+    /// must fall as h² (log–log slope within ±0.2 of 2).
+    fn estimate_order<K: Kernel, const D: usize>() -> f64 {
+        let kw = 2.0;
+        let err = |h: f64| -> f64 {
+            let s = Smoothing::<K, D>::new(h);
+            let what = match D {
+                1 => simpson(0.0, h, 4000, |r| s.w(r) * 2.0 * (kw * r).cos()),
+                2 => simpson(0.0, h, 4000, |r| {
+                    // J0(kr) by its integral representation.
+                    let j0 = simpson(0.0, PI, 200, |t| (kw * r * t.cos()).cos()) / PI;
+                    s.w(r) * 2.0 * PI * r * j0
+                }),
+                _ => simpson(0.0, h, 4000, |r| {
+                    let x = kw * r;
+                    let sinc = if x > 0.0 { x.sin() / x } else { 1.0 };
+                    s.w(r) * 4.0 * PI * r * r * sinc
+                }),
+            };
+            (1.0 - what).abs()
+        };
+        let (h1, h2) = (0.1, 0.05);
+        (err(h1) / err(h2)).ln() / (h1 / h2).ln()
+    }
+
+    fn all<K: Kernel>() {
+        normalisation::<K, 1>();
+        normalisation::<K, 2>();
+        normalisation::<K, 3>();
+        gradient::<K, 1>();
+        gradient::<K, 2>();
+        gradient::<K, 3>();
+        first_moment::<K, 1>();
+        first_moment::<K, 2>();
+        first_moment::<K, 3>();
+        for (d, slope) in [(1, estimate_order::<K, 1>()), (2, estimate_order::<K, 2>()), (3, estimate_order::<K, 3>())]
+        {
+            assert!((slope - 2.0).abs() < 0.2, "{} {d}-D: kernel-estimate error slope {slope}", K::NAME);
+        }
+    }
+
+    #[test]
+    fn seed_cubic() {
+        all::<SeedCubic>();
+    }
+    #[test]
+    fn lucy() {
+        all::<Lucy>();
+    }
+    #[test]
+    fn quintic() {
+        all::<Quintic>();
+    }
+    #[test]
+    fn wendland_c2() {
+        all::<WendlandC2>();
+    }
+    #[test]
+    fn wendland_c4() {
+        all::<WendlandC4>();
+    }
+    #[test]
+    fn cubic_spline() {
+        all::<CubicSpline>();
+    }
+    #[test]
+    fn gaussian() {
+        all::<Gaussian>();
+    }
+}
