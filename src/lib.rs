@@ -13,6 +13,7 @@
 pub mod case;
 pub mod checkpoint;
 pub mod driver;
+pub mod eos;
 pub mod error;
 pub mod io;
 pub mod kernel;
