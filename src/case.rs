@@ -186,6 +186,31 @@ fn two() -> f64 {
 }
 
 impl PairPhysics {
+    /// The kind's name as case and model files spell it.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PairPhysics::Dpd(_) => "dpd",
+            PairPhysics::DpdTstat(_) => "dpd-tstat",
+            PairPhysics::Lj(_) => "lj",
+            PairPhysics::Wca(_) => "wca",
+        }
+    }
+    /// γ of the DPD thermostat part, if there is one.
+    pub fn thermostat_gamma(&self) -> Option<f64> {
+        match self {
+            PairPhysics::Dpd(p) => Some(p.gamma),
+            PairPhysics::DpdTstat(p) => Some(p.gamma),
+            _ => None,
+        }
+    }
+    /// (ε, σ) of a Lennard-Jones part, if there is one.
+    pub fn lj_scales(&self) -> Option<(f64, f64)> {
+        match self {
+            PairPhysics::Lj(p) => Some((p.epsilon, p.sigma)),
+            PairPhysics::Wca(p) => Some((p.epsilon, p.sigma)),
+            _ => None,
+        }
+    }
     /// Largest range at which this physics acts.
     pub fn cutoff(&self) -> f64 {
         match self {

@@ -170,53 +170,33 @@ fn derived(rc: &ResolvedCase) -> String {
             "pair.{k} ({}, {}): kind = {}, cutoff = {rc_}, expected neighbours within cutoff ≈ {:.2} per particle",
             p.between[0],
             p.between[1],
-            match &p.physics {
-                PairPhysics::Dpd(_) => "dpd",
-                PairPhysics::DpdTstat(_) => "dpd-tstat",
-                PairPhysics::Lj(_) => "lj",
-                PairPhysics::Wca(_) => "wca",
-            },
+            p.physics.kind(),
             rho * ball(rc_)
         );
-        match &p.physics {
-            PairPhysics::Dpd(x) => {
-                s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * x.gamma * c.system.kt).sqrt())
-            }
-            PairPhysics::DpdTstat(x) => {
-                s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * x.gamma * c.system.kt).sqrt())
-            }
-            _ => s += "\n",
+        match p.physics.thermostat_gamma() {
+            Some(g) => s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * g * c.system.kt).sqrt()),
+            None => s += "\n",
         }
     }
     let dt = c.integrator.dt;
     s += &format!("# time-step advice (dt = {dt})\n");
     for p in &rc.pairs {
-        match &p.physics {
-            PairPhysics::Dpd(x) => {
-                s += &format!(
-                    "dpd (a = {}, gamma = {}): Groot & Warren (1997) use dt = 0.04–0.06 for a = 25, rho = 3; the kinetic temperature \
-                     then runs high by O(dt^2) (LAMMPS, lambda = 1/2: +0.4 % at dt = 0.01, +2.5 % at dt = 0.04). \
-                     Keep gamma * dt well below 1 (here {:.3}).\n",
-                    x.a,
-                    x.gamma,
-                    x.gamma * dt
-                );
-            }
-            PairPhysics::Lj(x) => {
-                s += &format!(
-                    "lj: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
-                    0.005 * x.sigma / x.epsilon.max(1e-300).sqrt()
-                );
-            }
-            PairPhysics::Wca(x) => {
-                s += &format!(
-                    "wca: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
-                    0.005 * x.sigma / x.epsilon.max(1e-300).sqrt()
-                );
-            }
-            PairPhysics::DpdTstat(x) => {
-                s += &format!("dpd-tstat: keep gamma * dt well below 1 (here {:.3})\n", x.gamma * dt);
-            }
+        let kind = p.physics.kind();
+        if let PairPhysics::Dpd(x) = &p.physics {
+            s += &format!(
+                "dpd (a = {}, gamma = {}): Groot & Warren (1997) use dt = 0.04–0.06 for a = 25, rho = 3; the kinetic temperature \
+                 then runs high by O(dt^2) (LAMMPS and fluctus, lambda = 1/2: +0.43 % at dt = 0.01, +2.8 % at dt = 0.04).\n",
+                x.a, x.gamma
+            );
+        }
+        if let Some(g) = p.physics.thermostat_gamma() {
+            s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt);
+        }
+        if let Some((eps, sigma)) = p.physics.lj_scales() {
+            s += &format!(
+                "{kind}: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
+                0.005 * sigma / eps.max(1e-300).sqrt()
+            );
         }
     }
     s

@@ -111,6 +111,8 @@ pub struct SlabList {
 pub struct NeighbourList<const D: usize> {
     pub grid: Grid<D>,
     pub slabs: Vec<SlabList>,
+    /// Cell ranges computed by the last `sort_permutation`, for the next build.
+    sorted_starts: Option<Vec<u32>>,
     /// Number of builds so far (diagnostic only).
     pub builds: u64,
 }
@@ -223,6 +225,21 @@ impl<const D: usize> Grid<D> {
             c[k] = ck.clamp(0, self.ncell[k] as isize - 1) as usize;
         }
         flatten(&c, &self.ncell)
+    }
+
+    /// The cell of each position and the start of each cell's range in a
+    /// cell-ordered storage (prefix sums of the counts).
+    fn cells_and_starts(&self, x: &[Vector<D>]) -> (Vec<u32>, Vec<u32>) {
+        let ncells = self.ncells();
+        let cells: Vec<u32> = x.par_iter().with_min_len(CHUNK).map(|p| self.cell_of(p) as u32).collect();
+        let mut start = vec![0u32; ncells + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..ncells {
+            start[c + 1] += start[c];
+        }
+        (cells, start)
     }
 
     /// The candidate segments of cell `c`, in a fixed order.
@@ -339,7 +356,7 @@ impl<const D: usize> NeighbourList<D> {
     /// validation clamps the skin).
     /// A list for `n` particles.
     pub fn new(cutoff: f64, skin: f64, sim_box: SimBox<D>, n: usize) -> Self {
-        NeighbourList { grid: Grid::new(cutoff, skin, sim_box, n), slabs: Vec::new(), builds: 0 }
+        NeighbourList { grid: Grid::new(cutoff, skin, sim_box, n), slabs: Vec::new(), sorted_starts: None, builds: 0 }
     }
 
     pub fn skin(&self) -> f64 {
@@ -364,22 +381,18 @@ impl<const D: usize> NeighbourList<D> {
 
     /// The stable counting-sort permutation that orders `x` by cell:
     /// new index k holds old index perm[k].
-    pub fn sort_permutation(&self, x: &[Vector<D>]) -> Vec<u32> {
-        let ncells = self.grid.ncells();
-        let cells: Vec<u32> = x.par_iter().with_min_len(CHUNK).map(|p| self.grid.cell_of(p) as u32).collect();
-        let mut start = vec![0u32; ncells + 1];
-        for &c in &cells {
-            start[c as usize + 1] += 1;
-        }
-        for c in 0..ncells {
-            start[c + 1] += start[c];
-        }
+    pub fn sort_permutation(&mut self, x: &[Vector<D>]) -> Vec<u32> {
+        let (cells, start) = self.grid.cells_and_starts(x);
+        let mut fill = start.clone();
         let mut perm = vec![0u32; x.len()];
         for (i, &c) in cells.iter().enumerate() {
-            let slot = &mut start[c as usize];
+            let slot = &mut fill[c as usize];
             perm[*slot as usize] = i as u32;
             *slot += 1;
         }
+        // Once `x` is permuted these are its cell ranges: the next
+        // `prepare` (which must get exactly those positions) reuses them.
+        self.sorted_starts = Some(start);
         perm
     }
 
@@ -392,17 +405,14 @@ impl<const D: usize> NeighbourList<D> {
         let n = x.len();
         g.x_ref.clear();
         g.x_ref.extend_from_slice(x);
-        let ncells = g.ncells();
-        let cells: Vec<u32> = x.par_iter().with_min_len(CHUNK).map(|p| g.cell_of(p) as u32).collect();
-        let mut start = vec![0u32; ncells + 1];
-        for &c in &cells {
-            start[c as usize + 1] += 1;
-        }
-        for c in 0..ncells {
-            start[c + 1] += start[c];
-        }
-        g.cell_start = start;
-        debug_assert!(cells.windows(2).all(|w| w[0] <= w[1]), "positions not in cell order");
+        g.cell_start = match self.sorted_starts.take() {
+            Some(start) => start,
+            None => g.cells_and_starts(x).1,
+        };
+        debug_assert!(
+            g.cells_and_starts(x).0.windows(2).all(|w| w[0] <= w[1]) && g.cell_start == g.cells_and_starts(x).1,
+            "positions not in cell order"
+        );
         g.slab = slab_size(n);
         let nslabs = n.div_ceil(g.slab);
         let slab = g.slab;

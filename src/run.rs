@@ -249,8 +249,8 @@ fn make_summary(
         state_digest: e.state_digest(),
         neighbour_builds: e.neighbour_builds(),
         observables: Observables {
-            temperature: block_average(&temps).into(),
-            pressure: block_average(&press).into(),
+            temperature: block_average(&temps),
+            pressure: block_average(&press),
             momentum: e.momentum(),
         },
     }

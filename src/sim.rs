@@ -86,7 +86,6 @@ pub struct Simulation<const D: usize, E: PairEvaluator<D>> {
     eval: E,
     sim_box: SimBox<D>,
     p: Particles<D>,
-    inv_mass: Vec<f64>,
     nl: NeighbourList<D>,
     step: u64,
     dt: f64,
@@ -119,11 +118,9 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         let cutoff = eval.max_cutoff();
         let nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
         let n = p.len();
-        let inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
         Simulation {
             eval,
             sim_box,
-            inv_mass,
             nl,
             step: 0,
             dt: c.integrator.dt,
@@ -151,7 +148,6 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         let mut s = Self::new_from(eval, case, p, effective_skin(case));
         let perm = s.nl.sort_permutation(&s.p.x);
         s.p.permute(&perm);
-        permute_vec(&mut s.inv_mass, &perm);
         let ctx = s.ctx(0);
         let inp = ForceInput {
             sim_box: &s.sim_box,
@@ -177,6 +173,7 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
             img: ck.img.chunks_exact(D).map(|c| std::array::from_fn(|k| c[k])).collect(),
             tag: ck.tag.clone(),
             species: ck.species.clone(),
+            inv_mass: ck.mass.iter().map(|m| 1.0 / m).collect(),
             mass: ck.mass.clone(),
         };
         if p.x.len() != n || p.img.len() != n {
@@ -245,7 +242,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
         let b = self.sim_box;
         // 1. Predict positions and the velocity the force is evaluated at.
         let bad: Option<usize> = {
-            let (x, v, f, im, img) = (&self.p.x, &self.p.v, &self.p.f, &self.inv_mass, &self.p.img);
+            let (x, v, f, im, img) = (&self.p.x, &self.p.v, &self.p.f, &self.p.inv_mass, &self.p.img);
             self.xn
                 .par_chunks_mut(CHUNK)
                 .zip(self.vt.par_chunks_mut(CHUNK))
@@ -276,19 +273,14 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
                     }
                     bad
                 })
-                .reduce(
-                    || None,
-                    |a, b| match (a, b) {
-                        (Some(a), Some(b)) => Some(a.min(b)),
-                        (a, b) => a.or(b),
-                    },
-                )
+                .flatten()
+                .min()
         };
         let next = self.step + 1;
         if let Some(i) = bad {
             let d = match kind {
                 IntegratorKind::Vv => self.vt[i] * dt,
-                IntegratorKind::GwVv => self.p.v[i] * dt + self.p.f[i] * self.inv_mass[i] * (hdt * dt),
+                IntegratorKind::GwVv => self.p.v[i] * dt + self.p.f[i] * self.p.inv_mass[i] * (hdt * dt),
             };
             let dn = d.norm();
             return Err(if dn.is_finite() {
@@ -309,7 +301,6 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             permute_vec(&mut self.xn, &perm);
             permute_vec(&mut self.vt, &perm);
             permute_vec(&mut self.imgn, &perm);
-            permute_vec(&mut self.inv_mass, &perm);
         }
         // 3. Forces at the predicted state.
         let ctx = self.ctx(next);
@@ -324,7 +315,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
         let tally = compute_forces(&self.eval, &ctx, &inp, &mut self.nl, rebuild, &mut self.scratch, &mut self.fnew);
         // 4. Final velocities, with a finiteness check.
         let bad: Option<usize> = {
-            let (v, f, fnew, vt, im) = (&self.p.v, &self.p.f, &self.fnew, &self.vt, &self.inv_mass);
+            let (v, f, fnew, vt, im) = (&self.p.v, &self.p.f, &self.fnew, &self.vt, &self.p.inv_mass);
             self.vn
                 .par_chunks_mut(CHUNK)
                 .enumerate()
@@ -344,13 +335,8 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
                     }
                     bad
                 })
-                .reduce(
-                    || None,
-                    |a, b| match (a, b) {
-                        (Some(a), Some(b)) => Some(a.min(b)),
-                        (a, b) => a.or(b),
-                    },
-                )
+                .flatten()
+                .min()
         };
         if let Some(i) = bad {
             return Err(format!("non-finite force or velocity on particle tag {}", self.p.tag[i]));
@@ -481,7 +467,16 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
     let vol: f64 = l.iter().product();
     let mut rng_x = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialPositions));
     let mut rng_v = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialVelocities));
-    let mut p = Particles { x: vec![], v: vec![], f: vec![], img: vec![], tag: vec![], species: vec![], mass: vec![] };
+    let mut p = Particles {
+        x: vec![],
+        v: vec![],
+        f: vec![],
+        img: vec![],
+        tag: vec![],
+        species: vec![],
+        mass: vec![],
+        inv_mass: vec![],
+    };
     for (s, spec) in c.particles.iter().enumerate() {
         let mut push = |x: Vector<D>| {
             p.tag.push(p.x.len() as u32);
@@ -537,6 +532,7 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
             *v *= scale;
         }
     }
+    p.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
     p.f = vec![Vector::<D>::zeros(); n];
     p.img = vec![[0; D]; n];
     p

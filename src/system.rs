@@ -72,6 +72,8 @@ pub struct Particles<const D: usize> {
     pub tag: Vec<u32>,
     pub species: Vec<u16>,
     pub mass: Vec<f64>,
+    /// 1/m, kept beside `mass` (and permuted with it) for the integrator.
+    pub inv_mass: Vec<f64>,
 }
 
 impl<const D: usize> Particles<D> {
@@ -93,6 +95,7 @@ impl<const D: usize> Particles<D> {
         apply(&mut self.tag, perm);
         apply(&mut self.species, perm);
         apply(&mut self.mass, perm);
+        apply(&mut self.inv_mass, perm);
     }
     /// Storage index of each tag (tags are 0..N).
     pub fn index_of_tags(&self) -> Vec<u32> {

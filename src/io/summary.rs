@@ -6,36 +6,12 @@ use crate::stats::MeanEstimate;
 use serde::Serialize;
 use std::path::Path;
 
-/// `{mean, stderr, samples}` plus how the error was obtained.
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct Estimate {
-    pub mean: f64,
-    pub stderr: f64,
-    pub samples: usize,
-    /// Flyvbjerg–Petersen blocking level of the reported error.
-    pub block_level: u32,
-    /// False when the blocking curve reached no plateau.
-    pub converged: bool,
-}
-
-impl From<MeanEstimate> for Estimate {
-    fn from(m: MeanEstimate) -> Self {
-        Estimate {
-            mean: m.mean,
-            stderr: m.stderr,
-            samples: m.samples,
-            block_level: m.block_level,
-            converged: m.converged,
-        }
-    }
-}
-
 #[derive(Clone, Debug, Serialize)]
 pub struct Observables {
     /// Kinetic temperature, D N − D degrees of freedom, post-equilibration steps.
-    pub temperature: Estimate,
+    pub temperature: MeanEstimate,
     /// Kinetic plus the virial of all pair-force parts (as LAMMPS pair dpd).
-    pub pressure: Estimate,
+    pub pressure: MeanEstimate,
     /// Total momentum Σ m v at the last step.
     pub momentum: Vec<f64>,
 }
