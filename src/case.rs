@@ -51,6 +51,13 @@ pub struct ParticleSpec {
     pub lattice: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spacing: Option<f64>,
+    /// A flow added to the thermal velocities: "taylor-green" (2-D:
+    /// u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_flow: Option<String>,
+    /// U of `initial_flow`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_amplitude: Option<f64>,
 }
 
 fn one() -> f64 {
@@ -101,7 +108,7 @@ impl Default for OutputSpec {
 }
 
 /// Neighbour-list settings (an extension of the core contract).
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct NeighbourSpec {
     /// Verlet skin beyond the largest cutoff. The default 0 rebuilds the list
@@ -111,19 +118,9 @@ pub struct NeighbourSpec {
     /// (measured, N = 24 000, 2 threads: skin 0 / 0.1 / 0.2 / 0.3 give 3.73 /
     /// 3.23 / 2.76 / 2.45 M particle-steps/s at Δt = 0.04 and 3.71 / 3.40 /
     /// 3.67 / 3.76 M at Δt = 0.01). Slow, dense or long-ranged physics wants
-    /// a skin.
-    #[serde(default = "default_skin")]
-    pub skin: f64,
-}
-
-fn default_skin() -> f64 {
-    0.0
-}
-
-impl Default for NeighbourSpec {
-    fn default() -> Self {
-        NeighbourSpec { skin: default_skin() }
-    }
+    /// a skin: SPH/SDPD pairs default to 0.2 h (see [`PairPhysics::default_skin`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin: Option<f64>,
 }
 
 /// The physics of one `[[pair]]` entry once its model is resolved.
@@ -138,6 +135,124 @@ pub enum PairPhysics {
     Lj(LjSpec),
     /// Weeks–Chandler–Andersen: LJ cut at 2^{1/6} σ and shifted.
     Wca(WcaSpec),
+    /// SDPD (Español & Revenga 2003): SPH with thermal fluctuations at kT.
+    Sdpd(SphSpec),
+    /// Deterministic SPH (no fluctuations, whatever kT).
+    Sph(SphSpec),
+}
+
+/// SPH/SDPD parameters (../shared/physics.md §§2–3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphSpec {
+    /// Kernel name ([`crate::kernel::KERNEL_NAMES`]).
+    #[serde(default = "lucy")]
+    pub kernel: String,
+    /// Kernel support radius (W = 0 for r ≥ h; LAMMPS's `h`).
+    pub h: f64,
+    /// Shear viscosity η.
+    pub eta: f64,
+    /// Bulk viscosity ζ (`general` form only).
+    #[serde(default)]
+    pub zeta: f64,
+    /// "ideal" (p = c0² ρ) or "tait" (p = c0² ρ0/γ [(ρ/ρ0)^γ − 1] + background).
+    #[serde(default = "tait")]
+    pub eos: String,
+    /// Sound speed (at ρ0 for Tait).
+    pub c0: f64,
+    /// Reference density (Tait) and initial density (continuity).
+    #[serde(default = "onef")]
+    pub rho0: f64,
+    #[serde(default = "seven")]
+    pub tait_gamma: f64,
+    #[serde(default)]
+    pub background_pressure: f64,
+    /// "general", "morris" or "central" ([`crate::sph::ViscousForm`]).
+    #[serde(default = "general")]
+    pub viscous_form: String,
+    /// "summation" or "continuity".
+    #[serde(default = "summation")]
+    pub density: String,
+    /// Set to true to run above the time-step limits' refusal factor.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub allow_large_dt: bool,
+}
+
+fn lucy() -> String {
+    "lucy".into()
+}
+fn tait() -> String {
+    "tait".into()
+}
+fn general() -> String {
+    "general".into()
+}
+fn summation() -> String {
+    "summation".into()
+}
+fn onef() -> f64 {
+    1.0
+}
+fn seven() -> f64 {
+    7.0
+}
+
+/// `run` refuses a time step this many times above the smallest SPH limit
+/// (unless `allow_large_dt`); above 1× it warns.
+pub const DT_REFUSE_FACTOR: f64 = 4.0;
+
+/// One time-step limit: its name, the formula as printed, and its value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DtLimit {
+    pub name: &'static str,
+    pub formula: String,
+    pub value: f64,
+}
+
+impl SphSpec {
+    /// The explicit-integration limits of Morris, Fox & Zhu (J. Comput.
+    /// Phys. 136, 214 (1997), eqs. 23–25) with *their* smoothing length
+    /// h_s = h/2 (their cubic spline has support 2 h_s; our `h` is the
+    /// support radius): Δt ≤ 0.25 h_s/c0 (acoustic CFL), Δt ≤ 0.125 h_s²/ν
+    /// (viscous, ν = η/ρ0), Δt ≤ 0.25 √(h_s/|a|max) (force, when the largest
+    /// acceleration is known).
+    pub fn time_step_limits(&self, max_accel: Option<f64>) -> Vec<DtLimit> {
+        let hs = 0.5 * self.h;
+        let mut v = vec![DtLimit {
+            name: "acoustic (CFL)",
+            formula: format!("0.25 h_s / c0 = 0.25 × {hs} / {}", self.c0),
+            value: 0.25 * hs / self.c0,
+        }];
+        let nu = self.eta / self.rho0;
+        if nu > 0.0 {
+            v.push(DtLimit {
+                name: "viscous",
+                formula: format!("0.125 h_s² / ν = 0.125 × {hs}² / {nu}"),
+                value: 0.125 * hs * hs / nu,
+            });
+        }
+        if let Some(a) = max_accel.filter(|a| *a > 0.0 && a.is_finite()) {
+            v.push(DtLimit {
+                name: "force",
+                formula: format!("0.25 √(h_s / |a|max) = 0.25 √({hs} / {a:.4e})"),
+                value: 0.25 * (hs / a).sqrt(),
+            });
+        }
+        v
+    }
+
+    pub fn eos(&self) -> crate::eos::Eos {
+        match self.eos.as_str() {
+            "ideal" => crate::eos::Eos::Ideal { c: self.c0 },
+            _ => crate::eos::Eos::tait(self.c0, self.rho0, self.tait_gamma, self.background_pressure),
+        }
+    }
+    pub fn form(&self) -> crate::sph::ViscousForm {
+        crate::sph::ViscousForm::parse(&self.viscous_form).unwrap_or(crate::sph::ViscousForm::General)
+    }
+    pub fn density_mode(&self) -> crate::sph::DensityMode {
+        crate::sph::DensityMode::parse(&self.density).unwrap_or(crate::sph::DensityMode::Summation)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -193,6 +308,25 @@ impl PairPhysics {
             PairPhysics::DpdTstat(_) => "dpd-tstat",
             PairPhysics::Lj(_) => "lj",
             PairPhysics::Wca(_) => "wca",
+            PairPhysics::Sdpd(_) => "sdpd",
+            PairPhysics::Sph(_) => "sph",
+        }
+    }
+    /// The SPH parameters and whether fluctuations are on, for SPH/SDPD.
+    pub fn sph(&self) -> Option<(&SphSpec, bool)> {
+        match self {
+            PairPhysics::Sdpd(p) => Some((p, true)),
+            PairPhysics::Sph(p) => Some((p, false)),
+            _ => None,
+        }
+    }
+    /// The neighbour skin used when the case gives none: 0 for DPD-like
+    /// physics (see [`NeighbourSpec`]), 0.2 h for SPH/SDPD, whose particles
+    /// move ≈ 0.01 h per step (measured in `bench/`, README).
+    pub fn default_skin(&self) -> f64 {
+        match self.sph() {
+            Some((p, _)) => 0.2 * p.h,
+            None => 0.0,
         }
     }
     /// γ of the DPD thermostat part, if there is one.
@@ -218,12 +352,13 @@ impl PairPhysics {
             PairPhysics::DpdTstat(p) => p.cutoff,
             PairPhysics::Lj(p) => p.cutoff,
             PairPhysics::Wca(p) => 2f64.powf(1.0 / 6.0) * p.sigma,
+            PairPhysics::Sdpd(p) | PairPhysics::Sph(p) => p.h,
         }
     }
 }
 
 /// Pair kinds that exist without a model file.
-pub const BUILTIN_KINDS: [&str; 4] = ["dpd", "dpd-tstat", "lj", "wca"];
+pub const BUILTIN_KINDS: [&str; 6] = ["dpd", "dpd-tstat", "lj", "wca", "sdpd", "sph"];
 
 /// One resolved `[[pair]]`.
 #[derive(Clone, Debug, Serialize)]
@@ -292,6 +427,37 @@ impl ResolvedCase {
             })
             .sum()
     }
+}
+
+/// Checks `integrator.dt` against the SPH/SDPD limits: a warning per limit
+/// exceeded, an input error above [`DT_REFUSE_FACTOR`] times the smallest
+/// (unless the pair sets `allow_large_dt = true`).
+pub fn check_time_step(rc: &ResolvedCase, max_accel: Option<f64>) -> Result<Vec<String>> {
+    let dt = rc.case.integrator.dt;
+    let mut warnings = Vec::new();
+    for (n, p) in rc.pairs.iter().enumerate() {
+        let Some((spec, _)) = p.physics.sph() else { continue };
+        let limits = spec.time_step_limits(max_accel);
+        let list: Vec<String> = limits.iter().map(|l| format!("{} {} = {:.4e}", l.name, l.formula, l.value)).collect();
+        let min = limits.iter().map(|l| l.value).fold(f64::INFINITY, f64::min);
+        if dt > DT_REFUSE_FACTOR * min && !spec.allow_large_dt {
+            return Err(Error::input(
+                &rc.file,
+                "integrator.dt",
+                format!(
+                    "{dt} is more than {DT_REFUSE_FACTOR}× the smallest time-step limit of pair.{n} ({min:.4e}): {}; reduce dt, or set pair.{n}.allow_large_dt = true to run anyway",
+                    list.join("; ")
+                ),
+            ));
+        }
+        for l in limits.iter().filter(|l| dt > l.value) {
+            warnings.push(format!(
+                "integrator.dt = {dt} is above the {} limit of pair.{n}: {} = {:.4e}",
+                l.name, l.formula, l.value
+            ));
+        }
+    }
+    Ok(warnings)
 }
 
 /// Sites per axis of a simple-cubic (square in 2-D) lattice of spacing `a`
@@ -412,14 +578,14 @@ fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf])
             return Err(Error::input(
                 file,
                 key("model"),
-                "must be a string: a model in models/ or one of dpd, dpd-tstat, lj, wca",
+                "must be a string: a model in models/ or one of dpd, dpd-tstat, lj, wca, sdpd, sph",
             ));
         }
         None => {
             return Err(Error::input(
                 file,
                 key("model"),
-                "missing: a model in models/ or one of dpd, dpd-tstat, lj, wca",
+                "missing: a model in models/ or one of dpd, dpd-tstat, lj, wca, sdpd, sph",
             ));
         }
     };
@@ -483,6 +649,8 @@ fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf])
         "dpd" => PairPhysics::Dpd(typed(v, file, &prefix)?),
         "dpd-tstat" => PairPhysics::DpdTstat(typed(v, file, &prefix)?),
         "lj" => PairPhysics::Lj(typed(v, file, &prefix)?),
+        "sdpd" => PairPhysics::Sdpd(typed(v, file, &prefix)?),
+        "sph" => PairPhysics::Sph(typed(v, file, &prefix)?),
         _ => PairPhysics::Wca(typed(v, file, &prefix)?),
     };
     Ok(ResolvedPair { between, model, model_file, physics })
@@ -495,6 +663,20 @@ fn check_kind_keys(kind: &str, t: &toml::Table, file: &str, prefix: &str) -> Res
         "dpd" => &["a", "gamma", "cutoff", "s", "noise"],
         "dpd-tstat" => &["gamma", "cutoff", "s", "noise"],
         "lj" => &["epsilon", "sigma", "cutoff", "shift"],
+        "sdpd" | "sph" => &[
+            "kernel",
+            "h",
+            "eta",
+            "zeta",
+            "eos",
+            "c0",
+            "rho0",
+            "tait_gamma",
+            "background_pressure",
+            "viscous_form",
+            "density",
+            "allow_large_dt",
+        ],
         _ => &["epsilon", "sigma"],
     };
     for k in t.keys() {
@@ -636,6 +818,18 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
                 pos("epsilon", d.epsilon, false)?;
                 pos("sigma", d.sigma, true)?;
             }
+            PairPhysics::Sdpd(d) | PairPhysics::Sph(d) => {
+                validate_sph(d, s.dimension, f, &k)?;
+                if rc.pairs.len() != 1 || c.particles.len() != 1 {
+                    return err(
+                        &k("model"),
+                        format!(
+                            "a `{}` pair must be the only [[pair]] and act on the only species (one fluid); this version has no SPH mixtures",
+                            p.physics.kind()
+                        ),
+                    );
+                }
+            }
         }
         // The same species pair may combine physics (e.g. wca + dpd-tstat) but
         // not hold the same part twice.
@@ -699,8 +893,29 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     if it.equilibration > it.steps {
         return err("integrator.equilibration", format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration));
     }
-    if !(c.neighbour.skin.is_finite() && c.neighbour.skin >= 0.0) {
-        return err("neighbour.skin", format!("must be ≥ 0 (got {})", c.neighbour.skin));
+    if let Some(skin) = c.neighbour.skin
+        && !(skin.is_finite() && skin >= 0.0)
+    {
+        return err("neighbour.skin", format!("must be ≥ 0 (got {skin})"));
+    }
+    for (n, p) in c.particles.iter().enumerate() {
+        let k = |x: &str| format!("particles.{n}.{x}");
+        match (&p.initial_flow, p.flow_amplitude) {
+            (None, None) => {}
+            (None, Some(_)) => return err(&k("flow_amplitude"), "only allowed with initial_flow".into()),
+            (Some(f), u) => {
+                if f != "taylor-green" {
+                    return err(&k("initial_flow"), format!("unknown flow `{f}`: allowed is \"taylor-green\""));
+                }
+                if s.dimension != 2 || (s.box_[0] - s.box_[1]).abs() > 1e-12 * s.box_[0] {
+                    return err(&k("initial_flow"), "\"taylor-green\" needs a square 2-D box".into());
+                }
+                match u {
+                    Some(u) if u.is_finite() => {}
+                    _ => return err(&k("flow_amplitude"), "required with initial_flow: a finite U".into()),
+                }
+            }
+        }
     }
     let n = rc.particle_count();
     if n < 2 {
@@ -712,12 +927,65 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     Ok(())
 }
 
+/// SPH/SDPD parameters: names, ranges, and the combinations that exist.
+fn validate_sph(d: &SphSpec, dim: usize, file: &str, k: &dyn Fn(&str) -> String) -> Result<()> {
+    use crate::sph::{DensityMode, ViscousForm};
+    let fail = |key: &str, m: String| -> Result<()> { Err(Error::input(file, k(key), m)) };
+    if !crate::kernel::KERNEL_NAMES.contains(&d.kernel.as_str()) {
+        return fail(
+            "kernel",
+            format!("unknown kernel `{}`: allowed are {}", d.kernel, crate::kernel::KERNEL_NAMES.join(", ")),
+        );
+    }
+    for (key, v, lo, strict) in [
+        ("h", d.h, 0.0, true),
+        ("eta", d.eta, 0.0, false),
+        ("zeta", d.zeta, 0.0, false),
+        ("c0", d.c0, 0.0, true),
+        ("rho0", d.rho0, 0.0, true),
+        ("tait_gamma", d.tait_gamma, 1.0, false),
+    ] {
+        if !v.is_finite() || v < lo || (strict && v == lo) {
+            let rel = if strict { ">" } else { "≥" };
+            return fail(key, format!("must be {rel} {lo} (got {v})"));
+        }
+    }
+    if !d.background_pressure.is_finite() {
+        return fail("background_pressure", format!("must be finite (got {})", d.background_pressure));
+    }
+    if d.eos != "ideal" && d.eos != "tait" {
+        return fail("eos", format!("unknown equation of state `{}`: allowed are ideal, tait", d.eos));
+    }
+    let Some(form) = ViscousForm::parse(&d.viscous_form) else {
+        return fail(
+            "viscous_form",
+            format!("unknown form `{}`: allowed are {}", d.viscous_form, ViscousForm::NAMES.join(", ")),
+        );
+    };
+    if DensityMode::parse(&d.density).is_none() {
+        return fail("density", format!("unknown mode `{}`: allowed are {}", d.density, DensityMode::NAMES.join(", ")));
+    }
+    if d.zeta != 0.0 && form != ViscousForm::General {
+        return fail(
+            "zeta",
+            format!("bulk viscosity needs viscous_form = \"general\" (`{}` is incompressible)", d.viscous_form),
+        );
+    }
+    // The friction matrix a 1 + b e e must stay positive: a = (D+2)η/D − ζ ≥ 0.
+    let zmax = (dim as f64 + 2.0) * d.eta / dim as f64;
+    if d.zeta > zmax {
+        return fail("zeta", format!("must be ≤ (D+2)η/D = {zmax} in {dim}-D (got {})", d.zeta));
+    }
+    Ok(())
+}
+
 /// The force parts a physics contributes (for duplicate detection).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Part {
     Soft,
     Thermostat,
     Lj,
+    Sph,
 }
 
 impl PairPhysics {
@@ -726,6 +994,7 @@ impl PairPhysics {
             PairPhysics::Dpd(_) => vec![Part::Soft, Part::Thermostat],
             PairPhysics::DpdTstat(_) => vec![Part::Thermostat],
             PairPhysics::Lj(_) | PairPhysics::Wca(_) => vec![Part::Lj],
+            PairPhysics::Sdpd(_) | PairPhysics::Sph(_) => vec![Part::Sph],
         }
     }
 }

@@ -43,6 +43,8 @@ pub struct Checkpoint {
     pub builds: u64,
     /// The resolved case the run used (for the restart's consistency check).
     pub case_text: String,
+    /// The force field's per-particle state (SPH: ρ then ρ̇), storage order.
+    pub field_state: Vec<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -116,6 +118,7 @@ impl Checkpoint {
             out.extend(t.to_bits().to_le_bytes());
             out.extend(p.to_bits().to_le_bytes());
         }
+        put_f64(&mut out, &self.field_state);
         out
     }
 
@@ -148,6 +151,8 @@ impl Checkpoint {
             let p = f64::from_bits(r.u64().ok_or_else(t)?);
             samples.push((s, a, p));
         }
+        // Absent in checkpoints of fields without state.
+        let field_state = if r.pos < r.b.len() { r.f64s().ok_or_else(t)? } else { Vec::new() };
         let ck = Checkpoint {
             dimension: meta.dimension,
             step: meta.step,
@@ -169,6 +174,7 @@ impl Checkpoint {
             cutoff: f64::from_bits(meta.cutoff_bits),
             builds: meta.builds,
             case_text: meta.case_text,
+            field_state,
         };
         let n = meta.particles;
         let d = meta.dimension;
@@ -180,6 +186,7 @@ impl Checkpoint {
             || ck.tag.len() != n
             || ck.species.len() != n
             || ck.mass.len() != n
+            || !ck.field_state.len().is_multiple_of(n.max(1))
         {
             return Err(bad("array lengths disagree with the header"));
         }
@@ -269,6 +276,7 @@ mod tests {
             cutoff: 1.0,
             builds: 12,
             case_text: "x".into(),
+            field_state: vec![1.0, 0.98, -0.5, 0.25],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
         assert_eq!(back, ck);

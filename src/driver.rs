@@ -1,14 +1,19 @@
 //! The generic neighbour-loop driver: one loop for every pair physics,
-//! monomorphised per evaluator ([`PairEvaluator`]), no dynamic dispatch inside.
+//! monomorphised per visitor ([`PairVisitor`]), no dynamic dispatch inside.
+//!
+//! [`sweep`] visits every pair of the half list once and accumulates a
+//! per-particle quantity of any type ([`Accum`]: a force, a density, a force
+//! and a density rate together). [`compute_forces`] is the sweep of a
+//! [`PairEvaluator`]: +F to i, −F to j, and the tallies of each force part.
 //!
 //! # Determinism
 //! Pass A runs over the slabs of the neighbour list in parallel: each slab
-//! evaluates its pairs in list order, adding +F to i and −F to j in a buffer of
-//! its own. Pass B sums, for every particle, the buffers of the slabs that
-//! touched it, in slab order ([`crate::neighbour`] explains the bins). Every
-//! particle's force is therefore summed in one fixed order, and the per-slab
-//! tallies (virial, energy) are added in slab order: the result is bitwise
-//! identical for any number of threads.
+//! visits its pairs in list order, adding the pair's contributions to i and
+//! to j in a buffer of its own. Pass B sums, for every particle, the buffers
+//! of the slabs that touched it, in slab order ([`crate::neighbour`] explains
+//! the bins). Every particle's sum therefore runs in one fixed order, and the
+//! per-slab tallies (virial, energy) are added in slab order: the result is
+//! bitwise identical for any number of threads.
 //!
 //! # Pressure convention
 //! The virial of each force part is kept separately,
@@ -19,7 +24,7 @@
 //! reports it (its `ev_tally` uses the total pair force).
 
 use crate::neighbour::{BIN, NeighbourList};
-use crate::pair::{PairEvaluator, PairGeom, StepContext, Vector};
+use crate::pair::{PairEvaluator, PairForce, PairGeom, StepContext, Vector};
 use crate::system::SimBox;
 use rayon::prelude::*;
 
@@ -35,16 +40,186 @@ pub struct ForceTally {
 }
 
 impl ForceTally {
-    fn add(&mut self, o: &ForceTally) {
+    pub fn add(&mut self, o: &ForceTally) {
         for k in 0..3 {
             self.virial[k] += o.virial[k];
         }
         self.energy += o.energy;
         self.interacting_pairs += o.interacting_pairs;
     }
+    /// Adds the virials of one pair's force parts (r_ij · F per part).
+    #[inline(always)]
+    pub fn add_pair<const D: usize>(&mut self, rij: &Vector<D>, pf: &PairForce<D>) {
+        self.virial[0] += rij.dot(&pf.conservative);
+        self.virial[1] += rij.dot(&pf.dissipative);
+        self.virial[2] += rij.dot(&pf.random);
+        self.energy += pf.energy;
+        self.interacting_pairs += 1;
+    }
     pub fn virial_total(&self) -> f64 {
         self.virial[0] + self.virial[1] + self.virial[2]
     }
+}
+
+/// A per-particle sum the driver can accumulate.
+pub trait Accum: Copy + Send + Sync {
+    fn zero() -> Self;
+    fn add(&mut self, o: &Self);
+}
+
+impl<const D: usize> Accum for Vector<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Vector::<D>::zeros()
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        *self += *o;
+    }
+}
+
+impl Accum for f64 {
+    #[inline(always)]
+    fn zero() -> Self {
+        0.0
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        *self += *o;
+    }
+}
+
+/// What a sweep does with one pair (i, j) (storage indices, i < j in the
+/// half list; r_ij = r_i − r_j under the minimum image, r² = |r_ij|²).
+pub trait PairVisitor<const D: usize>: Sync {
+    type Acc: Accum;
+    /// Pairs at r² ≥ this are skipped before [`PairVisitor::visit`].
+    fn range2(&self) -> f64;
+    /// The contributions to i and to j, or `None` for a pair that adds
+    /// nothing; pair sums (virials, energies) go into `tally`.
+    fn visit(
+        &self,
+        i: usize,
+        j: usize,
+        rij: Vector<D>,
+        r2: f64,
+        tally: &mut ForceTally,
+    ) -> Option<(Self::Acc, Self::Acc)>;
+}
+
+/// Scratch space of the driver, kept between sweeps to avoid reallocation.
+#[derive(Clone, Debug)]
+pub struct SweepScratch<T> {
+    slab_bufs: Vec<Vec<T>>,
+}
+
+impl<T> Default for SweepScratch<T> {
+    fn default() -> Self {
+        SweepScratch { slab_bufs: Vec::new() }
+    }
+}
+
+/// The scratch of force sweeps.
+pub type ForceScratch<const D: usize> = SweepScratch<Vector<D>>;
+
+/// Visits every pair once and sums the contributions per particle into `out`.
+/// With `rebuild`, the list is first rebuilt at `x` (which must be in cell
+/// order) in the same sweep; otherwise the stored list is used.
+pub fn sweep<const D: usize, V: PairVisitor<D>>(
+    visitor: &V,
+    sim_box: &SimBox<D>,
+    x: &[Vector<D>],
+    nl: &mut NeighbourList<D>,
+    rebuild: bool,
+    scratch: &mut SweepScratch<V::Acc>,
+    out: &mut [V::Acc],
+) -> ForceTally {
+    let n = x.len();
+    debug_assert_eq!(out.len(), n);
+    if rebuild {
+        nl.prepare(x);
+    }
+    let range2 = visitor.range2();
+    scratch.slab_bufs.resize_with(nl.slabs.len(), Vec::new);
+    let grid = &nl.grid;
+    let zero = V::Acc::zero();
+
+    // Pass A: each pair once, i's and j's parts in the slab's buffer.
+    let partials: Vec<ForceTally> = scratch
+        .slab_bufs
+        .par_iter_mut()
+        .zip(nl.slabs.par_iter_mut())
+        .map(|(buf, list)| {
+            buf.clear();
+            let bins = if rebuild { list.hi.div_ceil(BIN) - list.lo / BIN } else { list.bins.len() };
+            buf.resize(bins * BIN, zero);
+            let mut tally = ForceTally::default();
+            let lo = list.lo;
+            // j's part into its buffer slot, i's part returned.
+            let mut pair = |i: usize, j: usize, local: usize, rij: Vector<D>, r2: f64| -> Option<V::Acc> {
+                if r2 >= range2 {
+                    return None;
+                }
+                let (ai, aj) = visitor.visit(i, j, rij, r2, &mut tally)?;
+                if local >= buf.len() {
+                    // A bin the rebuild sweep has just met.
+                    buf.resize((local / BIN + 1) * BIN, zero);
+                }
+                buf[local].add(&aj);
+                Some(ai)
+            };
+            // The parts of i are summed in a register, in list order, then
+            // added to i's slot (which earlier i's of the slab may have touched).
+            let mut own = vec![zero; list.hi - lo];
+            if rebuild {
+                grid.sweep_slab(list, |i, j, local, rij, r2| {
+                    if let Some(a) = pair(i, j, local, rij, r2) {
+                        own[i - lo].add(&a);
+                    }
+                });
+            } else {
+                for i in list.lo..list.hi {
+                    let xi = x[i];
+                    let mut acc = zero;
+                    for k in list.offsets[i - lo] as usize..list.offsets[i - lo + 1] as usize {
+                        let j = list.neigh[k] as usize;
+                        let rij = sim_box.min_image(xi - x[j]);
+                        if let Some(a) = pair(i, j, list.local[k] as usize, rij, rij.norm_squared()) {
+                            acc.add(&a);
+                        }
+                    }
+                    own[i - lo] = acc;
+                }
+            }
+            buf.resize(list.bins.len() * BIN, zero);
+            for (b, o) in buf.iter_mut().zip(&own) {
+                b.add(o);
+            }
+            tally
+        })
+        .collect();
+    if rebuild {
+        nl.finish();
+    }
+    let grid = &nl.grid;
+
+    // Pass B: each particle's sum over the slabs, in slab order.
+    let bufs = &scratch.slab_bufs;
+    out.par_chunks_mut(BIN).enumerate().for_each(|(b, oc)| {
+        oc.iter_mut().for_each(|x| *x = zero);
+        for &(s, k) in &grid.bin_users[grid.bin_users_off[b] as usize..grid.bin_users_off[b + 1] as usize] {
+            let src = &bufs[s as usize][k as usize * BIN..];
+            for (x, y) in oc.iter_mut().zip(src) {
+                x.add(y);
+            }
+        }
+    });
+
+    let mut total = ForceTally::default();
+    for p in &partials {
+        total.add(p);
+    }
+    total
 }
 
 /// Read-only inputs of one force evaluation.
@@ -58,10 +233,53 @@ pub struct ForceInput<'a, const D: usize> {
     pub n_species: usize,
 }
 
-/// Scratch space of the driver, kept between steps to avoid reallocation.
-#[derive(Clone, Debug, Default)]
-pub struct ForceScratch<const D: usize> {
-    slab_bufs: Vec<Vec<Vector<D>>>,
+impl<const D: usize> ForceInput<'_, D> {
+    /// The geometry of pair (i, j) as evaluators see it.
+    #[inline(always)]
+    pub fn geom(&self, i: usize, j: usize, rij: Vector<D>, r2: f64) -> PairGeom<D> {
+        let r = r2.sqrt();
+        PairGeom {
+            rij,
+            r2,
+            r,
+            inv_r: 1.0 / r,
+            vij: self.v[i] - self.v[j],
+            tag_i: self.tag[i],
+            tag_j: self.tag[j],
+            kind: self.species[i] as usize * self.n_species + self.species[j] as usize,
+        }
+    }
+}
+
+/// The sweep of a pair evaluator: +F on i, −F on j, each part's virial.
+struct ForceVisitor<'a, const D: usize, E> {
+    eval: &'a E,
+    ctx: &'a StepContext,
+    inp: &'a ForceInput<'a, D>,
+    range2: f64,
+}
+
+impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for ForceVisitor<'_, D, E> {
+    type Acc = Vector<D>;
+    #[inline(always)]
+    fn range2(&self) -> f64 {
+        self.range2
+    }
+    #[inline(always)]
+    fn visit(
+        &self,
+        i: usize,
+        j: usize,
+        rij: Vector<D>,
+        r2: f64,
+        tally: &mut ForceTally,
+    ) -> Option<(Vector<D>, Vector<D>)> {
+        let g = self.inp.geom(i, j, rij, r2);
+        let pf = self.eval.eval(&g, self.ctx);
+        let ft = pf.total();
+        tally.add_pair(&rij, &pf);
+        Some((ft, -ft))
+    }
 }
 
 /// Computes the force on every particle into `f` and returns the tallies.
@@ -77,106 +295,6 @@ pub fn compute_forces<const D: usize, E: PairEvaluator<D>>(
     scratch: &mut ForceScratch<D>,
     f: &mut [Vector<D>],
 ) -> ForceTally {
-    let n = inp.x.len();
-    debug_assert_eq!(f.len(), n);
-    if rebuild {
-        nl.prepare(inp.x);
-    }
-    let rc_max2 = eval.max_cutoff().powi(2);
-    scratch.slab_bufs.resize_with(nl.slabs.len(), Vec::new);
-    let grid = &nl.grid;
-
-    // Pass A: each pair once, +F on i and −F on j in the slab's buffer.
-    let partials: Vec<ForceTally> = scratch
-        .slab_bufs
-        .par_iter_mut()
-        .zip(nl.slabs.par_iter_mut())
-        .map(|(buf, list)| {
-            buf.clear();
-            let bins = if rebuild { list.hi.div_ceil(BIN) - list.lo / BIN } else { list.bins.len() };
-            buf.resize(bins * BIN, Vector::<D>::zeros());
-            let mut tally = ForceTally::default();
-            let lo = list.lo;
-            // The force of one pair: −F into j's buffer slot, +F returned for i.
-            let mut pair = |i: usize, j: usize, local: usize, rij: Vector<D>, r2: f64| -> Option<Vector<D>> {
-                if r2 >= rc_max2 {
-                    return None;
-                }
-                let r = r2.sqrt();
-                let g = PairGeom {
-                    rij,
-                    r2,
-                    r,
-                    inv_r: 1.0 / r,
-                    vij: inp.v[i] - inp.v[j],
-                    tag_i: inp.tag[i],
-                    tag_j: inp.tag[j],
-                    kind: inp.species[i] as usize * inp.n_species + inp.species[j] as usize,
-                };
-                let pf = eval.eval(&g, ctx);
-                let ft = pf.total();
-                if local >= buf.len() {
-                    // A bin the rebuild sweep has just met.
-                    buf.resize((local / BIN + 1) * BIN, Vector::<D>::zeros());
-                }
-                buf[local] -= ft;
-                tally.virial[0] += rij.dot(&pf.conservative);
-                tally.virial[1] += rij.dot(&pf.dissipative);
-                tally.virial[2] += rij.dot(&pf.random);
-                tally.energy += pf.energy;
-                tally.interacting_pairs += 1;
-                Some(ft)
-            };
-            // Forces on i are summed in a register, in list order, then added
-            // to i's slot (which earlier i's of the slab may have touched).
-            let mut own = vec![Vector::<D>::zeros(); list.hi - lo];
-            if rebuild {
-                grid.sweep_slab(list, |i, j, local, rij, r2| {
-                    if let Some(ft) = pair(i, j, local, rij, r2) {
-                        own[i - lo] += ft;
-                    }
-                });
-            } else {
-                for i in list.lo..list.hi {
-                    let xi = inp.x[i];
-                    let mut fi = Vector::<D>::zeros();
-                    for k in list.offsets[i - lo] as usize..list.offsets[i - lo + 1] as usize {
-                        let j = list.neigh[k] as usize;
-                        let rij = inp.sim_box.min_image(xi - inp.x[j]);
-                        if let Some(ft) = pair(i, j, list.local[k] as usize, rij, rij.norm_squared()) {
-                            fi += ft;
-                        }
-                    }
-                    own[i - lo] = fi;
-                }
-            }
-            buf.resize(list.bins.len() * BIN, Vector::<D>::zeros());
-            for (b, o) in buf.iter_mut().zip(&own) {
-                *b += *o;
-            }
-            tally
-        })
-        .collect();
-    if rebuild {
-        nl.finish();
-    }
-    let grid = &nl.grid;
-
-    // Pass B: each particle's force, summed over the slabs in slab order.
-    let bufs = &scratch.slab_bufs;
-    f.par_chunks_mut(BIN).enumerate().for_each(|(b, fc)| {
-        fc.iter_mut().for_each(|x| *x = Vector::<D>::zeros());
-        for &(s, k) in &grid.bin_users[grid.bin_users_off[b] as usize..grid.bin_users_off[b + 1] as usize] {
-            let src = &bufs[s as usize][k as usize * BIN..];
-            for (x, y) in fc.iter_mut().zip(src) {
-                *x += *y;
-            }
-        }
-    });
-
-    let mut total = ForceTally::default();
-    for p in &partials {
-        total.add(p);
-    }
-    total
+    let visitor = ForceVisitor { eval, ctx, inp, range2: eval.max_cutoff().powi(2) };
+    sweep(&visitor, inp.sim_box, inp.x, nl, rebuild, scratch, f)
 }

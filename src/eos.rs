@@ -28,6 +28,18 @@ impl Eos {
         }
     }
 
+    /// Internal energy per unit mass, u(ρ) with du/dρ = p/ρ² (up to a
+    /// constant): ideal c² ln ρ; Tait p₀ρ^(γ−1)/((γ−1)ρ_r^γ) + (p₀ − p_b)/ρ.
+    /// Σ m u(ρ) plus the kinetic energy is conserved by inviscid SPH.
+    pub fn internal_energy(&self, rho: f64) -> f64 {
+        match *self {
+            Eos::Ideal { c } => c * c * rho.ln(),
+            Eos::Tait { p0, rho_r, gamma, background } => {
+                p0 * (rho / rho_r).powf(gamma) / ((gamma - 1.0) * rho) + (p0 - background) / rho
+            }
+        }
+    }
+
     /// The sound speed c(ρ) = √(dp/dρ).
     pub fn sound_speed(&self, rho: f64) -> f64 {
         match *self {
@@ -50,6 +62,18 @@ mod tests {
         approx::assert_relative_eq!(e.pressure(1.01), 100.0 / 7.0 * (1.01f64.powi(7) - 1.0), max_relative = 1e-14);
         let b = Eos::tait(10.0, 1.0, 7.0, 2.5);
         approx::assert_relative_eq!(b.pressure(1.0), 2.5);
+    }
+
+    /// du/dρ = p/ρ², against a central difference, for both forms.
+    #[test]
+    fn internal_energy_is_the_integral() {
+        for e in [Eos::Ideal { c: 3.0 }, Eos::tait(12.0, 1.3, 7.0, 1.0), Eos::tait(5.0, 0.8, 1.4, 0.0)] {
+            for rho in [0.7, 1.0, 1.3, 2.0] {
+                let h = 1e-6 * rho;
+                let fd = (e.internal_energy(rho + h) - e.internal_energy(rho - h)) / (2.0 * h);
+                approx::assert_relative_eq!(e.pressure(rho) / (rho * rho), fd, max_relative = 1e-6, epsilon = 1e-9);
+            }
+        }
     }
 
     /// c² = dp/dρ, against a central difference, for both forms.

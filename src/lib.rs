@@ -15,6 +15,7 @@ pub mod checkpoint;
 pub mod driver;
 pub mod eos;
 pub mod error;
+pub mod field;
 pub mod io;
 pub mod kernel;
 pub mod neighbour;
@@ -22,6 +23,7 @@ pub mod noise;
 pub mod pair;
 pub mod run;
 pub mod sim;
+pub mod sph;
 pub mod stats;
 pub mod system;
 

@@ -192,6 +192,22 @@ fn derived(rc: &ResolvedCase) -> String {
         if let Some(g) = p.physics.thermostat_gamma() {
             s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt);
         }
+        if let Some((spec, noisy)) = p.physics.sph() {
+            let accel = fluctus::sim::build_engine(rc, None).ok().map(|e| e.max_acceleration());
+            s += &format!(
+                "{kind} ({} kernel, h = {}, {} viscous form, {} density{}): time-step limits (Morris, Fox & Zhu 1997, h_s = h/2; run refuses dt > {}× the smallest):\n",
+                spec.kernel,
+                spec.h,
+                spec.viscous_form,
+                spec.density,
+                if noisy { ", thermal noise" } else { "" },
+                fluctus::case::DT_REFUSE_FACTOR
+            );
+            for l in spec.time_step_limits(accel) {
+                let flag = if dt > l.value { "  <- exceeded" } else { "" };
+                s += &format!("  {}: {} = {:.4e}{flag}\n", l.name, l.formula, l.value);
+            }
+        }
         if let Some((eps, sigma)) = p.physics.lj_scales() {
             s += &format!(
                 "{kind}: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",

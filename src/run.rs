@@ -6,7 +6,7 @@ use crate::case::ResolvedCase;
 use crate::checkpoint::Checkpoint;
 use crate::error::{Error, Result};
 use crate::io::h5md::TrajectoryWriter;
-use crate::io::summary::{Observables, Summary};
+use crate::io::summary::{DecayRate, Observables, Summary};
 use crate::io::thermo::ThermoWriter;
 use crate::sim::{Engine, Thermo, build_engine};
 use crate::stats::block_average;
@@ -127,6 +127,9 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     };
     let start_step = restart.as_ref().map_or(0, |ck| ck.step);
     let mut engine = build_engine(case, restart.as_ref())?;
+    for w in crate::case::check_time_step(case, Some(engine.max_acceleration()))? {
+        log::warn!("{}: {w}", case.file);
+    }
     let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
     let mut traj = if c.output.trajectory_every > 0 {
         let path = out.join(TRAJECTORY);
@@ -252,8 +255,30 @@ fn make_summary(
             temperature: block_average(&temps),
             pressure: block_average(&press),
             momentum: e.momentum(),
+            kinetic_energy_decay_rate: decay_rate(case, s, c.integrator.dt),
+            density: e.mean_density(),
         },
     }
+}
+
+/// For a case started with a Taylor–Green flow: the kinetic-energy decay
+/// rate, −d ln KE/dt by least squares over the post-equilibration samples
+/// (KE ∝ kT), beside the analytic 4 ν k² (ν = η/ρ0, k = 2π/L).
+fn decay_rate(case: &ResolvedCase, s: &[(u64, f64, f64)], dt: f64) -> Option<DecayRate> {
+    let c = &case.case;
+    c.particles.iter().find(|p| p.initial_flow.as_deref() == Some("taylor-green"))?;
+    let (spec, _) = case.pairs.iter().find_map(|p| p.physics.sph())?;
+    let k = 2.0 * std::f64::consts::PI / c.system.box_[0];
+    let analytic = 4.0 * spec.eta / spec.rho0 * k * k;
+    let pts: Vec<(f64, f64)> = s.iter().filter(|x| x.1 > 0.0).map(|&(step, t, _)| (step as f64 * dt, t.ln())).collect();
+    if pts.len() < 2 {
+        return Some(DecayRate { value: f64::NAN, analytic });
+    }
+    let n = pts.len() as f64;
+    let (mt, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
+    Some(DecayRate { value: -sxy / sxx, analytic })
 }
 
 /// The default output folder of a case: `out/<case-file-stem>`.

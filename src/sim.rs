@@ -18,15 +18,19 @@
 //! before every use.) The random force of the evaluation that ends step s is keyed by
 //! step s (the initial evaluation by step 0).
 
-use crate::case::{IntegratorKind, PairPhysics, ResolvedCase};
+use crate::case::{IntegratorKind, PairPhysics, ResolvedCase, SphSpec};
 use crate::checkpoint::Checkpoint;
-use crate::driver::{ForceInput, ForceScratch, ForceTally, compute_forces};
+use crate::driver::{ForceInput, ForceTally};
 use crate::error::{Error, Result};
+use crate::field::{ForceField, Pairwise};
+use crate::kernel::{CubicSpline, Gaussian, Kernel, Lucy, Quintic, SeedCubic, WendlandC2, WendlandC4};
 use crate::neighbour::{CHUNK, NeighbourList};
 use crate::noise::{NoiseKind, StepKey, Stream, stream_seed};
 use crate::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
 use crate::pair::lj::{LennardJones, LjParams};
 use crate::pair::{PairEvaluator, PairTable, StepContext, Sum, Vector};
+use crate::sph::Sdpd;
+use crate::sph::field::SphField;
 use crate::system::{Particles, SimBox};
 use rand::{RngExt, SeedableRng};
 use rand_distr::{Distribution, StandardNormal};
@@ -80,10 +84,14 @@ pub trait Engine: Send {
     /// Post-equilibration samples (step, kT, P).
     fn samples(&self) -> &[(u64, f64, f64)];
     fn neighbour_builds(&self) -> u64;
+    /// Mean particle density (SPH fields only).
+    fn mean_density(&self) -> Option<f64>;
+    /// Largest |f|/m at the current step.
+    fn max_acceleration(&self) -> f64;
 }
 
-pub struct Simulation<const D: usize, E: PairEvaluator<D>> {
-    eval: E,
+pub struct Simulation<const D: usize, F: ForceField<D>> {
+    field: F,
     sim_box: SimBox<D>,
     p: Particles<D>,
     nl: NeighbourList<D>,
@@ -104,22 +112,24 @@ pub struct Simulation<const D: usize, E: PairEvaluator<D>> {
     vn: Vec<Vector<D>>,
     fnew: Vec<Vector<D>>,
     imgn: Vec<[i32; D]>,
-    scratch: ForceScratch<D>,
 }
 
-impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
+impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
     fn ctx(&self, step: u64) -> StepContext {
-        StepContext { noise: StepKey::new(self.seed, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / self.dt.sqrt() }
+        StepContext {
+            noise: StepKey::new(self.seed, self.field.noise_stream(), step, 0),
+            inv_sqrt_dt: 1.0 / self.dt.sqrt(),
+        }
     }
 
-    fn new_from(eval: E, case: &ResolvedCase, p: Particles<D>, skin: f64) -> Self {
+    fn new_from(field: F, case: &ResolvedCase, p: Particles<D>, skin: f64) -> Self {
         let c = &case.case;
         let sim_box = SimBox::new(Vector::<D>::from_iterator(c.system.box_.iter().copied()));
-        let cutoff = eval.max_cutoff();
+        let cutoff = field.max_cutoff();
         let nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
         let n = p.len();
         Simulation {
-            eval,
+            field,
             sim_box,
             nl,
             step: 0,
@@ -137,17 +147,18 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
             vn: vec![Vector::<D>::zeros(); n],
             fnew: vec![Vector::<D>::zeros(); n],
             imgn: vec![[0; D]; n],
-            scratch: ForceScratch::default(),
             p,
         }
     }
 
     /// A fresh start: particles placed and velocities drawn from the case's seed.
-    pub fn create(eval: E, case: &ResolvedCase) -> Self {
+    pub fn create(field: F, case: &ResolvedCase) -> Self {
         let p = initial_particles::<D>(case);
-        let mut s = Self::new_from(eval, case, p, effective_skin(case));
+        let mut s = Self::new_from(field, case, p, effective_skin(case));
         let perm = s.nl.sort_permutation(&s.p.x);
         s.p.permute(&perm);
+        s.field.permute(&perm);
+        s.field.predict(0.0);
         let ctx = s.ctx(0);
         let inp = ForceInput {
             sim_box: &s.sim_box,
@@ -157,12 +168,13 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
             species: &s.p.species,
             n_species: s.n_species,
         };
-        s.tally = compute_forces(&s.eval, &ctx, &inp, &mut s.nl, true, &mut s.scratch, &mut s.p.f);
+        s.tally = s.field.forces(&ctx, &inp, &s.p.mass, &mut s.nl, true, &mut s.p.f);
+        s.field.commit(0.0);
         s
     }
 
     /// Continues exactly from a checkpoint.
-    pub fn restore(eval: E, case: &ResolvedCase, ck: &Checkpoint) -> Result<Self> {
+    pub fn restore(field: F, case: &ResolvedCase, ck: &Checkpoint) -> Result<Self> {
         let n = ck.tag.len();
         let vecs =
             |flat: &[f64]| -> Vec<Vector<D>> { flat.chunks_exact(D).map(Vector::<D>::from_column_slice).collect() };
@@ -179,7 +191,8 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
         if p.x.len() != n || p.img.len() != n {
             return Err(Error::Other("checkpoint arrays have inconsistent lengths".into()));
         }
-        let mut s = Self::new_from(eval, case, p, ck.skin);
+        let mut s = Self::new_from(field, case, p, ck.skin);
+        s.field.restore_state(&ck.field_state).map_err(|e| Error::Other(format!("checkpoint: {e}")))?;
         s.step = ck.step;
         s.samples = ck.samples.clone();
         s.tally = ForceTally { virial: ck.virial, energy: ck.energy, interacting_pairs: 0 };
@@ -208,18 +221,24 @@ impl<const D: usize, E: PairEvaluator<D>> Simulation<D, E> {
     }
 }
 
-/// The skin, clamped so that cutoff + skin stays within half the shortest edge.
+/// The skin (the case's, or its physics' default), clamped so that
+/// cutoff + skin stays within half the shortest edge.
 pub fn effective_skin(case: &ResolvedCase) -> f64 {
     let rc = case.max_cutoff();
     let lmin = case.case.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
-    let skin = case.case.neighbour.skin.min(0.5 * lmin - rc).max(0.0);
-    if skin < case.case.neighbour.skin {
-        log::warn!("neighbour skin reduced from {} to {skin} to fit the box", case.case.neighbour.skin);
+    let asked = case
+        .case
+        .neighbour
+        .skin
+        .unwrap_or_else(|| case.pairs.iter().map(|p| p.physics.default_skin()).fold(0.0, f64::max));
+    let skin = asked.min(0.5 * lmin - rc).max(0.0);
+    if skin < asked {
+        log::warn!("neighbour skin reduced from {asked} to {skin} to fit the box");
     }
     skin
 }
 
-impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
+impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
     fn dimension(&self) -> usize {
         D
     }
@@ -301,8 +320,10 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             permute_vec(&mut self.xn, &perm);
             permute_vec(&mut self.vt, &perm);
             permute_vec(&mut self.imgn, &perm);
+            self.field.permute(&perm);
         }
-        // 3. Forces at the predicted state.
+        // 3. Forces at the predicted state (and field state).
+        self.field.predict(dt);
         let ctx = self.ctx(next);
         let inp = ForceInput {
             sim_box: &self.sim_box,
@@ -312,7 +333,10 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             species: &self.p.species,
             n_species: self.n_species,
         };
-        let tally = compute_forces(&self.eval, &ctx, &inp, &mut self.nl, rebuild, &mut self.scratch, &mut self.fnew);
+        let tally = self.field.forces(&ctx, &inp, &self.p.mass, &mut self.nl, rebuild, &mut self.fnew);
+        if let Some((i, why)) = self.field.bad_particle() {
+            return Err(format!("particle tag {}: {why}", self.p.tag[i]));
+        }
         // 4. Final velocities, with a finiteness check.
         let bad: Option<usize> = {
             let (v, f, fnew, vt, im) = (&self.p.v, &self.p.f, &self.fnew, &self.vt, &self.p.inv_mass);
@@ -345,6 +369,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
         std::mem::swap(&mut self.p.v, &mut self.vn);
         std::mem::swap(&mut self.p.f, &mut self.fnew);
         std::mem::swap(&mut self.p.img, &mut self.imgn);
+        self.field.commit(dt);
         self.step = next;
         self.tally = tally;
         if self.step > self.equilibration {
@@ -365,7 +390,7 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             temperature: mv2 / dof,
             pressure: (mv2 + w) / (D as f64 * self.sim_box.volume()),
             kinetic_energy: 0.5 * mv2,
-            potential_energy: self.tally.energy,
+            potential_energy: self.tally.energy + self.field.field_energy(&self.p.mass),
             virial: self.tally.virial,
         }
     }
@@ -401,9 +426,12 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
     }
 
     /// SHA-256 over, in tag order, the exact bit patterns of each particle's
-    /// wrapped position, image counts and velocity (little-endian).
+    /// wrapped position, image counts and velocity, then of its field state
+    /// (SPH: ρ, ρ̇), little-endian.
     fn state_digest(&self) -> String {
         let mut h = Sha256::new();
+        let state = self.field.state();
+        let n = self.p.len().max(1);
         for i in self.tag_order() {
             let i = i as usize;
             for k in 0..D {
@@ -414,6 +442,9 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             }
             for k in 0..D {
                 h.update(self.p.v[i][k].to_bits().to_le_bytes());
+            }
+            for c in state.chunks_exact(n) {
+                h.update(c[i].to_bits().to_le_bytes());
             }
         }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
@@ -439,7 +470,8 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
             mass: self.p.mass.clone(),
             samples: self.samples.clone(),
             box_edges: self.sim_box.l.iter().copied().collect(),
-            cutoff: self.eval.max_cutoff(),
+            cutoff: self.field.max_cutoff(),
+            field_state: self.field.state(),
             builds: self.nl.builds,
             case_text: String::new(),
         }
@@ -451,6 +483,14 @@ impl<const D: usize, E: PairEvaluator<D>> Engine for Simulation<D, E> {
 
     fn neighbour_builds(&self) -> u64 {
         self.nl.builds
+    }
+
+    fn mean_density(&self) -> Option<f64> {
+        self.field.mean_density()
+    }
+
+    fn max_acceleration(&self) -> f64 {
+        self.p.f.par_iter().zip(self.p.inv_mass.par_iter()).map(|(f, im)| f.norm() * im).reduce(|| 0.0, f64::max)
     }
 }
 
@@ -532,6 +572,18 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
             *v *= scale;
         }
     }
+    for (s, spec) in c.particles.iter().enumerate() {
+        if spec.initial_flow.as_deref() == Some("taylor-green") && D == 2 {
+            // u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L.
+            let u = spec.flow_amplitude.unwrap_or(0.0);
+            let k = 2.0 * std::f64::consts::PI / l[0];
+            for i in (0..n).filter(|&i| p.species[i] as usize == s) {
+                let (x, y) = (p.x[i][0], p.x[i][1]);
+                p.v[i][0] += u * (k * x).sin() * (k * y).cos();
+                p.v[i][1] -= u * (k * x).cos() * (k * y).sin();
+            }
+        }
+    }
     p.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
     p.f = vec![Vector::<D>::zeros(); n];
     p.img = vec![[0; D]; n];
@@ -578,6 +630,8 @@ fn build_parts(case: &ResolvedCase) -> Parts {
                 lj.set(a, b, LjParams::new(d.epsilon, d.sigma, 2f64.powf(1.0 / 6.0) * d.sigma, true));
                 has_lj = true;
             }
+            // Built by `sph_engine`.
+            PairPhysics::Sdpd(_) | PairPhysics::Sph(_) => {}
         }
     }
     Parts {
@@ -585,6 +639,18 @@ fn build_parts(case: &ResolvedCase) -> Parts {
         tstat: has_tstat.then(|| DpdThermostat::new(tstat, tstat_noise)),
         lj: has_lj.then_some(LennardJones { table: lj }),
     }
+}
+
+/// The engine of one force field, fresh or from a checkpoint.
+pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
+    field: F,
+    case: &ResolvedCase,
+    restart: Option<&Checkpoint>,
+) -> Result<Box<dyn Engine>> {
+    Ok(match restart {
+        Some(ck) => Box::new(Simulation::<D, F>::restore(field, case, ck)?),
+        None => Box::new(Simulation::<D, F>::create(field, case)),
+    })
 }
 
 /// Builds the engine of a case (fresh, or from a checkpoint), choosing the
@@ -602,10 +668,10 @@ fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -
         case: &ResolvedCase,
         restart: Option<&Checkpoint>,
     ) -> Result<Box<dyn Engine>> {
-        Ok(match restart {
-            Some(ck) => Box::new(Simulation::<D, E>::restore(e, case, ck)?),
-            None => Box::new(Simulation::<D, E>::create(e, case)),
-        })
+        engine_of(Pairwise::new(e), case, restart)
+    }
+    if let Some((spec, noisy)) = case.pairs.iter().find_map(|p| p.physics.sph()) {
+        return sph_engine::<D>(spec, noisy, case, restart);
     }
     let parts = build_parts(case);
     match (parts.soft, parts.tstat, parts.lj) {
@@ -617,5 +683,36 @@ fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -
         (Some(s), None, None) => make::<D, _>(s, case, restart),
         (Some(s), None, Some(l)) => make::<D, _>(Sum(s, l), case, restart),
         (None, None, None) => Err(Error::Other("the case names no pair physics".into())),
+    }
+}
+
+/// The SPH/SDPD engine of a case: the kernel is a type parameter (one
+/// monomorphised force loop per kernel); `noisy` is false for `sph`.
+fn sph_engine<const D: usize>(
+    spec: &SphSpec,
+    noisy: bool,
+    case: &ResolvedCase,
+    restart: Option<&Checkpoint>,
+) -> Result<Box<dyn Engine>> {
+    fn go<K: Kernel, const D: usize>(
+        spec: &SphSpec,
+        kt: f64,
+        case: &ResolvedCase,
+        restart: Option<&Checkpoint>,
+    ) -> Result<Box<dyn Engine>> {
+        let pair = Sdpd::<K, D>::new(spec.h, spec.form(), spec.eta, spec.zeta, kt);
+        let n = case.particle_count() as usize;
+        engine_of(SphField::new(pair, spec.eos(), spec.density_mode(), n, spec.rho0), case, restart)
+    }
+    let kt = if noisy { case.case.system.kt } else { 0.0 };
+    match spec.kernel.as_str() {
+        "cubic" => go::<SeedCubic, D>(spec, kt, case, restart),
+        "lucy" => go::<Lucy, D>(spec, kt, case, restart),
+        "quintic" => go::<Quintic, D>(spec, kt, case, restart),
+        "wendland-c2" => go::<WendlandC2, D>(spec, kt, case, restart),
+        "wendland-c4" => go::<WendlandC4, D>(spec, kt, case, restart),
+        "cubic-spline" => go::<CubicSpline, D>(spec, kt, case, restart),
+        "gaussian" => go::<Gaussian, D>(spec, kt, case, restart),
+        k => Err(Error::Other(format!("unknown kernel `{k}`"))),
     }
 }

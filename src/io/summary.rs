@@ -14,6 +14,18 @@ pub struct Observables {
     pub pressure: MeanEstimate,
     /// Total momentum Σ m v at the last step.
     pub momentum: Vec<f64>,
+    /// Taylor–Green cases only: the measured kinetic-energy decay rate and 4νk².
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kinetic_energy_decay_rate: Option<DecayRate>,
+    /// SPH/SDPD only: the mean particle density at the last step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub density: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct DecayRate {
+    pub value: f64,
+    pub analytic: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]

@@ -58,3 +58,18 @@ thermo_every = 0
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool").install(f)
 }
+
+/// Runs a case into `out` on `threads` threads, optionally from a checkpoint.
+pub fn run_on(
+    case: &ResolvedCase,
+    out: &std::path::Path,
+    threads: usize,
+    restart: Option<PathBuf>,
+) -> fluctus::Result<fluctus::io::summary::Summary> {
+    with_threads(threads, || {
+        fluctus::run::run(
+            case,
+            fluctus::run::RunOptions { out_dir: out.to_path_buf(), threads, restart, progress: &mut |_| {} },
+        )
+    })
+}

@@ -1,0 +1,91 @@
+//! Force fields: what the integrator asks for the forces. A force field may
+//! carry per-particle state of its own (SPH's density), which it predicts at
+//! the start of a step, commits at the end of a good step, permutes with the
+//! particles and stores in checkpoints. [`Pairwise`] is the stateless field
+//! of a [`PairEvaluator`] (DPD, LJ, …); [`crate::sph::field::SphField`] is
+//! SPH/SDPD.
+
+use crate::driver::{ForceInput, ForceScratch, ForceTally, compute_forces};
+use crate::neighbour::NeighbourList;
+use crate::noise::Stream;
+use crate::pair::{PairEvaluator, StepContext, Vector};
+
+pub trait ForceField<const D: usize>: Send + Sync {
+    /// The interaction range (the neighbour list's cutoff).
+    fn max_cutoff(&self) -> f64;
+    /// The counter-based stream the field's pair noise is drawn from.
+    fn noise_stream(&self) -> Stream;
+    /// Forces at the predicted state (storage order) into `f`. With
+    /// `rebuild`, the list is rebuilt at `inp.x` in the first sweep.
+    fn forces(
+        &mut self,
+        ctx: &StepContext,
+        inp: &ForceInput<'_, D>,
+        mass: &[f64],
+        nl: &mut NeighbourList<D>,
+        rebuild: bool,
+        f: &mut [Vector<D>],
+    ) -> ForceTally;
+    /// Start of a step of length `dt`: the field state at which the next
+    /// forces are evaluated.
+    fn predict(&mut self, _dt: f64) {}
+    /// End of a good step: the field state at the new time.
+    fn commit(&mut self, _dt: f64) {}
+    /// The particles were re-ordered: new index k holds old index perm[k].
+    fn permute(&mut self, _perm: &[u32]) {}
+    /// The field's per-particle state, flattened, in storage order (for
+    /// checkpoints and the state digest); empty if it has none.
+    fn state(&self) -> Vec<f64> {
+        Vec::new()
+    }
+    /// Restores [`ForceField::state`].
+    fn restore_state(&mut self, state: &[f64]) -> std::result::Result<(), String> {
+        if state.is_empty() { Ok(()) } else { Err("the checkpoint holds field state this physics has none of".into()) }
+    }
+    /// After [`ForceField::forces`]: a particle whose field state is
+    /// unphysical, with the reason.
+    fn bad_particle(&self) -> Option<(usize, String)> {
+        None
+    }
+    /// Energy held by the field state (SPH: Σ m u(ρ)); pair potentials are
+    /// tallied by the sweep instead.
+    fn field_energy(&self, _mass: &[f64]) -> f64 {
+        0.0
+    }
+    /// Mean density, for fields that have one.
+    fn mean_density(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// The force field of a pure pair evaluator.
+pub struct Pairwise<const D: usize, E> {
+    pub eval: E,
+    scratch: ForceScratch<D>,
+}
+
+impl<const D: usize, E> Pairwise<D, E> {
+    pub fn new(eval: E) -> Self {
+        Pairwise { eval, scratch: ForceScratch::default() }
+    }
+}
+
+impl<const D: usize, E: PairEvaluator<D>> ForceField<D> for Pairwise<D, E> {
+    fn max_cutoff(&self) -> f64 {
+        self.eval.max_cutoff()
+    }
+    fn noise_stream(&self) -> Stream {
+        Stream::DpdPair
+    }
+    fn forces(
+        &mut self,
+        ctx: &StepContext,
+        inp: &ForceInput<'_, D>,
+        _mass: &[f64],
+        nl: &mut NeighbourList<D>,
+        rebuild: bool,
+        f: &mut [Vector<D>],
+    ) -> ForceTally {
+        compute_forces(&self.eval, ctx, inp, nl, rebuild, &mut self.scratch, f)
+    }
+}

@@ -1,0 +1,262 @@
+//! The SPH/SDPD force field: per-particle density state, a density pass
+//! (summation) and the force pass, on the generic driver ([`crate::driver::sweep`]).
+//!
+//! # Time integration of the density
+//! * `summation`: ρ_i = Σ_j m_j W_ij (j = i included) at the predicted
+//!   positions, in a sweep of its own before the force sweep (seed eq. 37).
+//! * `continuity`: the half-step scheme of LAMMPS `fix sph`:
+//!   ρ(t + ½Δt) = ρ(t) + ½Δt ρ̇(t) is the density the forces at t + Δt see,
+//!   and ρ(t + Δt) = ρ(t + ½Δt) + ½Δt ρ̇(t + Δt) with ρ̇ from the force sweep.
+//!   The initial density is the case's ρ₀ on every particle (LAMMPS
+//!   `set ... sph/rho`).
+
+use super::{DensityMode, Sdpd, SphPoint};
+use crate::driver::{Accum, ForceInput, ForceTally, PairVisitor, SweepScratch, sweep};
+use crate::eos::Eos;
+use crate::field::ForceField;
+use crate::kernel::Kernel;
+use crate::neighbour::{CHUNK, NeighbourList};
+use crate::noise::Stream;
+use crate::pair::{StepContext, Vector};
+use rayon::prelude::*;
+
+/// Force and density rate of one particle.
+#[derive(Clone, Copy, Debug)]
+struct SphAcc<const D: usize> {
+    f: Vector<D>,
+    drho: f64,
+}
+
+impl<const D: usize> Accum for SphAcc<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        SphAcc { f: Vector::<D>::zeros(), drho: 0.0 }
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        self.f += o.f;
+        self.drho += o.drho;
+    }
+}
+
+struct DensityVisitor<'a, K: Kernel, const D: usize> {
+    pair: &'a Sdpd<K, D>,
+    mass: &'a [f64],
+    range2: f64,
+}
+
+impl<K: Kernel, const D: usize> PairVisitor<D> for DensityVisitor<'_, K, D> {
+    type Acc = f64;
+    #[inline(always)]
+    fn range2(&self) -> f64 {
+        self.range2
+    }
+    #[inline(always)]
+    fn visit(&self, i: usize, j: usize, _rij: Vector<D>, r2: f64, tally: &mut ForceTally) -> Option<(f64, f64)> {
+        let w = self.pair.kernel.w(r2.sqrt());
+        tally.interacting_pairs += 1;
+        Some((self.mass[j] * w, self.mass[i] * w))
+    }
+}
+
+struct ForceVisitor<'a, K: Kernel, const D: usize> {
+    pair: &'a Sdpd<K, D>,
+    inp: &'a ForceInput<'a, D>,
+    pts: &'a [SphPoint],
+    ctx: &'a StepContext,
+    range2: f64,
+}
+
+impl<K: Kernel, const D: usize> PairVisitor<D> for ForceVisitor<'_, K, D> {
+    type Acc = SphAcc<D>;
+    #[inline(always)]
+    fn range2(&self) -> f64 {
+        self.range2
+    }
+    #[inline(always)]
+    fn visit(
+        &self,
+        i: usize,
+        j: usize,
+        rij: Vector<D>,
+        r2: f64,
+        tally: &mut ForceTally,
+    ) -> Option<(SphAcc<D>, SphAcc<D>)> {
+        let g = self.inp.geom(i, j, rij, r2);
+        let out = self.pair.eval(&g, &self.pts[i], &self.pts[j], self.ctx);
+        let ft = out.force.total();
+        tally.add_pair(&rij, &out.force);
+        Some((SphAcc { f: ft, drho: out.drho_i }, SphAcc { f: -ft, drho: out.drho_j }))
+    }
+}
+
+/// SPH/SDPD on one fluid.
+pub struct SphField<K: Kernel, const D: usize> {
+    pub pair: Sdpd<K, D>,
+    pub eos: Eos,
+    pub mode: DensityMode,
+    /// ρ and ρ̇ at the current time (committed).
+    rho: Vec<f64>,
+    drho: Vec<f64>,
+    /// ρ and ρ̇ at the trial state of the step in progress.
+    rho_t: Vec<f64>,
+    drho_t: Vec<f64>,
+    pts: Vec<SphPoint>,
+    acc: Vec<SphAcc<D>>,
+    dscratch: SweepScratch<f64>,
+    fscratch: SweepScratch<SphAcc<D>>,
+}
+
+impl<K: Kernel, const D: usize> SphField<K, D> {
+    /// `rho0` is the initial density of every particle (continuity mode).
+    pub fn new(pair: Sdpd<K, D>, eos: Eos, mode: DensityMode, n: usize, rho0: f64) -> Self {
+        SphField {
+            pair,
+            eos,
+            mode,
+            rho: vec![rho0; n],
+            drho: vec![0.0; n],
+            rho_t: vec![rho0; n],
+            drho_t: vec![0.0; n],
+            pts: vec![SphPoint::default(); n],
+            acc: vec![SphAcc::zero(); n],
+            dscratch: SweepScratch::default(),
+            fscratch: SweepScratch::default(),
+        }
+    }
+
+    /// The committed densities (storage order).
+    pub fn density(&self) -> &[f64] {
+        &self.rho
+    }
+}
+
+impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
+    fn max_cutoff(&self) -> f64 {
+        self.pair.kernel.h
+    }
+
+    fn noise_stream(&self) -> Stream {
+        Stream::SdpdPair
+    }
+
+    fn forces(
+        &mut self,
+        ctx: &StepContext,
+        inp: &ForceInput<'_, D>,
+        mass: &[f64],
+        nl: &mut NeighbourList<D>,
+        rebuild: bool,
+        f: &mut [Vector<D>],
+    ) -> ForceTally {
+        let h = self.pair.kernel.h;
+        let range2 = h * h;
+        let mut rebuild = rebuild;
+        if self.mode == DensityMode::Summation {
+            let dv = DensityVisitor { pair: &self.pair, mass, range2 };
+            sweep(&dv, inp.sim_box, inp.x, nl, rebuild, &mut self.dscratch, &mut self.rho_t);
+            let w0 = self.pair.kernel.w(0.0);
+            self.rho_t.par_iter_mut().zip(mass.par_iter()).with_min_len(CHUNK).for_each(|(r, m)| *r += m * w0);
+            // Without a skin no list is stored: the force sweep walks the
+            // cells again (one build, counted once).
+            if rebuild && nl.skin() == 0.0 {
+                nl.builds -= 1;
+            } else {
+                rebuild = false;
+            }
+        }
+        let eos = self.eos;
+        self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
+            |((p, &rho), &m)| {
+                *p = SphPoint { rho, p_rho2: eos.pressure(rho) / (rho * rho), mass: m };
+            },
+        );
+        let fv = ForceVisitor { pair: &self.pair, inp, pts: &self.pts, ctx, range2 };
+        let tally = sweep(&fv, inp.sim_box, inp.x, nl, rebuild, &mut self.fscratch, &mut self.acc);
+        f.par_iter_mut().zip(self.acc.par_iter()).zip(self.drho_t.par_iter_mut()).with_min_len(CHUNK).for_each(
+            |((f, a), d)| {
+                *f = a.f;
+                *d = a.drho;
+            },
+        );
+        tally
+    }
+
+    fn predict(&mut self, dt: f64) {
+        if self.mode == DensityMode::Continuity {
+            let hdt = 0.5 * dt;
+            self.rho_t
+                .par_iter_mut()
+                .zip(self.rho.par_iter().zip(self.drho.par_iter()))
+                .with_min_len(CHUNK)
+                .for_each(|(t, (r, d))| *t = r + hdt * d);
+        }
+    }
+
+    fn commit(&mut self, dt: f64) {
+        if self.mode == DensityMode::Continuity {
+            let hdt = 0.5 * dt;
+            self.rho
+                .par_iter_mut()
+                .zip(self.rho_t.par_iter().zip(self.drho_t.par_iter()))
+                .with_min_len(CHUNK)
+                .for_each(|(r, (t, d))| *r = t + hdt * d);
+        } else {
+            self.rho.copy_from_slice(&self.rho_t);
+        }
+        self.drho.copy_from_slice(&self.drho_t);
+    }
+
+    fn permute(&mut self, perm: &[u32]) {
+        for v in [&mut self.rho, &mut self.drho, &mut self.rho_t, &mut self.drho_t] {
+            *v = crate::system::permuted(v, perm);
+        }
+    }
+
+    /// ρ then ρ̇, each in storage order.
+    fn state(&self) -> Vec<f64> {
+        let mut s = self.rho.clone();
+        s.extend_from_slice(&self.drho);
+        s
+    }
+
+    fn restore_state(&mut self, state: &[f64]) -> std::result::Result<(), String> {
+        let n = self.rho.len();
+        if state.len() != 2 * n {
+            return Err(format!("the checkpoint holds {} density values, the SPH state needs {}", state.len(), 2 * n));
+        }
+        self.rho.copy_from_slice(&state[..n]);
+        self.drho.copy_from_slice(&state[n..]);
+        self.rho_t.copy_from_slice(&self.rho);
+        self.drho_t.copy_from_slice(&self.drho);
+        Ok(())
+    }
+
+    fn bad_particle(&self) -> Option<(usize, String)> {
+        let bad = self
+            .rho_t
+            .par_iter()
+            .enumerate()
+            .with_min_len(CHUNK)
+            .filter(|(_, r)| !(r.is_finite() && **r > 0.0))
+            .map(|(i, _)| i)
+            .min()?;
+        Some((bad, format!("density {} is not positive and finite", self.rho_t[bad])))
+    }
+
+    fn field_energy(&self, mass: &[f64]) -> f64 {
+        let eos = self.eos;
+        let parts: Vec<f64> = self
+            .rho
+            .par_chunks(CHUNK)
+            .zip(mass.par_chunks(CHUNK))
+            .map(|(r, m)| r.iter().zip(m).map(|(r, m)| m * eos.internal_energy(*r)).sum::<f64>())
+            .collect();
+        parts.iter().sum()
+    }
+
+    fn mean_density(&self) -> Option<f64> {
+        let parts: Vec<f64> = self.rho.par_chunks(CHUNK).map(|c| c.iter().sum::<f64>()).collect();
+        Some(parts.iter().sum::<f64>() / self.rho.len().max(1) as f64)
+    }
+}

@@ -1,0 +1,169 @@
+//! SPH/SDPD runs: thread-count and restart determinism, SDPD at kT = 0 is
+//! SPH bit for bit, momentum conservation, and the Taylor–Green decay rate.
+
+mod common;
+use common::*;
+use fluctus::sim::build_engine;
+
+/// An SDPD fluid on a lattice (the LAMMPS parameters: Lucy, Tait γ = 7,
+/// ρ0 = 1, c0 = 10, η = 1, h = 2.5), box L^D.
+fn sdpd_fluid(dim: usize, l: u32, extra: &str, steps: u64) -> String {
+    let edges = vec![format!("{l}.0"); dim].join(", ");
+    format!(
+        r#"
+[system]
+dimension = {dim}
+box = [{edges}]
+kT = 1.0
+seed = 91
+
+[[particles]]
+species = "fluid"
+mass = 1.0
+lattice = "sc"
+spacing = 1.0
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "sdpd-water"
+{extra}
+
+[integrator]
+kind = "gw-vv"
+lambda = 1.0
+dt = 0.01
+steps = {steps}
+
+[output]
+thermo_every = 0
+"#
+    )
+}
+
+fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> String {
+    with_threads(threads, || {
+        let mut e = build_engine(case, None).expect("engine");
+        for _ in 0..case.case.integrator.steps {
+            e.advance().expect("stable");
+        }
+        e.state_digest()
+    })
+}
+
+/// Several slabs each (N = 1728 in 3-D, 1024 in 2-D), both density modes,
+/// the general and the central form, with and without a skin.
+#[test]
+fn state_digest_is_the_same_for_1_2_and_3_threads() {
+    let dir = temp_dir("sph-threads");
+    let cases = [
+        sdpd_fluid(3, 12, "", 60),
+        sdpd_fluid(3, 12, "density = \"summation\"\nviscous_form = \"central\"", 60),
+        sdpd_fluid(2, 32, "", 100),
+    ];
+    for text in &cases {
+        for skin in ["neighbour.skin=0", "neighbour.skin=0.5"] {
+            let case = case_from(&dir, text, &[skin]);
+            let d1 = digest_after(&case, 1);
+            assert_eq!(d1, digest_after(&case, 2), "{skin}");
+            assert_eq!(d1, digest_after(&case, 3), "{skin}");
+        }
+    }
+}
+
+/// The run interrupted at step 70 and continued on another thread count
+/// ends where the uninterrupted run ends (the density state is in the
+/// checkpoint), with the same statistics.
+#[test]
+fn restart_continues_bit_for_bit() {
+    let dir = temp_dir("sph-restart");
+    for (k, extra) in ["", "density = \"summation\""].iter().enumerate() {
+        let text = sdpd_fluid(3, 12, extra, 150).replace("[output]", "[output]\ncheckpoint_every = 0");
+        let full_dir = dir.join(format!("full{k}"));
+        let part_dir = dir.join(format!("part{k}"));
+        let case = case_from(&dir, &text, &["integrator.equilibration=20"]);
+        let full = run_on(&case, &full_dir, 2, None).expect("full run");
+        let first = case_from(&dir, &text, &["integrator.equilibration=20", "integrator.steps=70"]);
+        run_on(&first, &part_dir, 1, None).expect("first leg");
+        let second = run_on(&case, &part_dir, 3, Some(part_dir.join("checkpoint.bin"))).expect("second leg");
+        assert_eq!(full.state_digest, second.state_digest, "{extra}");
+        assert_eq!(full.neighbour_builds, second.neighbour_builds);
+        assert_eq!(full.observables.temperature.mean.to_bits(), second.observables.temperature.mean.to_bits());
+        assert_eq!(full.observables.density.map(f64::to_bits), second.observables.density.map(f64::to_bits));
+    }
+}
+
+/// SDPD at kT = 0 draws nothing: the same trajectory as `sph`, bit for bit
+/// (a Taylor–Green flow, so that the viscous force acts).
+#[test]
+fn sdpd_at_zero_temperature_is_sph() {
+    let dir = temp_dir("sph-kt0");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/taylor-green-2d.toml");
+    let text = std::fs::read_to_string(path).expect("case");
+    let sph = case_from(&dir, &text, &["integrator.steps=40"]);
+    let sdpd = case_from(&dir, &text.replace("model = \"sph\"", "model = \"sdpd\""), &["integrator.steps=40"]);
+    assert_eq!(sdpd.pairs[0].physics.kind(), "sdpd");
+    assert_eq!(digest_after(&sph, 2), digest_after(&sdpd, 2));
+    // …and with kT > 0 the noise does change the trajectory.
+    let hot = case_from(
+        &dir,
+        &text.replace("model = \"sph\"", "model = \"sdpd\""),
+        &["integrator.steps=40", "system.kT=1e-6"],
+    );
+    assert_ne!(digest_after(&sph, 2), digest_after(&hot, 2));
+}
+
+/// Total momentum stays zero to round-off (every part is antisymmetric by
+/// construction), for each viscous form with noise.
+#[test]
+fn momentum_is_conserved() {
+    let dir = temp_dir("sph-momentum");
+    for form in ["general", "morris", "central"] {
+        let case = case_from(&dir, &sdpd_fluid(3, 8, &format!("viscous_form = \"{form}\""), 200), &[]);
+        let mut e = build_engine(&case, None).expect("engine");
+        let p0 = e.momentum();
+        for _ in 0..200 {
+            e.advance().expect("stable");
+        }
+        let p1 = e.momentum();
+        let frame = e.frame();
+        let scale: f64 = frame.velocities.iter().map(|v| v.abs()).sum();
+        for k in 0..3 {
+            let rel = (p1[k] - p0[k]).abs() / scale;
+            println!("{form}: |dP_{k}| / sum m|v| = {rel:.2e}");
+            assert!(rel < 1e-12, "{form}: momentum drift {rel:e}");
+        }
+    }
+}
+
+/// Taylor–Green vortex (cases/taylor-green-2d.toml): the kinetic-energy
+/// decay rate within 5 % of 4νk² at the case's 32², and closer at 64².
+#[test]
+fn taylor_green_decay_rate() {
+    let dir = temp_dir("sph-tg");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/taylor-green-2d.toml");
+    let text = std::fs::read_to_string(path).expect("case");
+    let fine = [
+        "particles.0.spacing=0.015625",
+        "particles.0.mass=0.000244140625",
+        "pair.0.h=0.046875",
+        "integrator.dt=0.0005",
+        "integrator.steps=200",
+    ];
+    let mut errs = Vec::new();
+    for (k, sets) in [&[][..], &fine[..]].iter().enumerate() {
+        let case = case_from(&dir, &text, sets);
+        let s = run_on(&case, &dir.join(format!("r{k}")), 2, None).expect("run");
+        let d = s.observables.kinetic_energy_decay_rate.expect("decay rate reported");
+        let err = (d.value / d.analytic - 1.0).abs();
+        println!(
+            "{} particles: rate {:.4}, analytic {:.4}, error {:.3} %",
+            s.particles,
+            d.value,
+            d.analytic,
+            100.0 * err
+        );
+        errs.push(err);
+    }
+    assert!(errs[0] < 0.05, "32²: {:.3} %", 100.0 * errs[0]);
+    assert!(errs[1] < errs[0], "the error did not shrink: {errs:?}");
+}
