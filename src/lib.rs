@@ -10,6 +10,7 @@
 // chains; clippy's preference for the latter is not taken.
 #![allow(clippy::needless_range_loop)]
 
+pub mod approx;
 pub mod case;
 pub mod checkpoint;
 pub mod driver;
