@@ -173,6 +173,9 @@ pub struct SphSpec {
     /// "summation" or "continuity".
     #[serde(default = "summation")]
     pub density: String,
+    /// "gaussian" (default) or "uniform" Wiener increments (same covariance).
+    #[serde(default)]
+    pub noise: NoiseKind,
     /// Set to true to run above the time-step limits' refusal factor.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub allow_large_dt: bool,
@@ -675,6 +678,7 @@ fn check_kind_keys(kind: &str, t: &toml::Table, file: &str, prefix: &str) -> Res
             "background_pressure",
             "viscous_form",
             "density",
+            "noise",
             "allow_large_dt",
         ],
         _ => &["epsilon", "sigma"],

@@ -87,11 +87,52 @@ impl StepKey {
         rand_philox::philox4x32_10([lo, hi, self.step_lo, self.step_hi | draw as u32], self.key)
     }
 
+    /// Blocks `first .. first + N` of the pair (`a`, `b`) computed together,
+    /// so that the ten rounds of the N independent blocks interleave
+    /// (Philox4x32-10 of Salmon et al. 2011, the rounds written out here;
+    /// word for word [`rand_philox::philox4x32_10`], tested).
+    #[inline(always)]
+    pub fn blocks<const N: usize>(&self, a: u32, b: u32, first: u16) -> [[u32; 4]; N] {
+        const M0: u64 = 0xD251_1F53;
+        const M1: u64 = 0xCD9E_8D57;
+        const W0: u32 = 0x9E37_79B9;
+        const W1: u32 = 0xBB67_AE85;
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let mut c: [[u32; 4]; N] =
+            std::array::from_fn(|k| [lo, hi, self.step_lo, self.step_hi | (first as u32 + k as u32)]);
+        let mut key = self.key;
+        for r in 0..10 {
+            if r > 0 {
+                key[0] = key[0].wrapping_add(W0);
+                key[1] = key[1].wrapping_add(W1);
+            }
+            for x in c.iter_mut() {
+                let p0 = M0 * x[0] as u64;
+                let p1 = M1 * x[2] as u64;
+                *x = [(p1 >> 32) as u32 ^ x[1] ^ key[0], p1 as u32, (p0 >> 32) as u32 ^ x[3] ^ key[1], p0 as u32];
+            }
+        }
+        c
+    }
+
     /// The random generator of one pair at this step.
     #[inline(always)]
     pub fn pair(&self, a: u32, b: u32) -> PairRng {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        PairRng { key: *self, lo, hi, draw: 0, buf: [0; 4], pos: 4 }
+        PairRng { key: *self, lo, hi, draw: 0, buf: [0; 16], len: 4, pos: 4 }
+    }
+
+    /// The same generator as [`StepKey::pair`], with its first `N` ≤ 4
+    /// blocks computed up front (interleaved): for a pair that is known to
+    /// need that many words.
+    #[inline(always)]
+    pub fn pair_prefetch<const N: usize>(&self, a: u32, b: u32) -> PairRng {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let mut buf = [0; 16];
+        for (k, blk) in self.blocks::<N>(lo, hi, 0).iter().enumerate() {
+            buf[4 * k..4 * k + 4].copy_from_slice(blk);
+        }
+        PairRng { key: *self, lo, hi, draw: N as u16, buf, len: 4 * N, pos: 0 }
     }
 
     /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
@@ -115,15 +156,20 @@ pub struct PairRng {
     key: StepKey,
     lo: u32,
     hi: u32,
+    /// The next block to compute.
     draw: u16,
-    buf: [u32; 4],
+    /// Blocks already computed, four words each; `len` words are valid.
+    buf: [u32; 16],
+    len: usize,
     pos: usize,
 }
 
 impl PairRng {
     #[inline]
     fn refill(&mut self) {
-        self.buf = self.key.block(self.lo, self.hi, self.draw);
+        let b = self.key.block(self.lo, self.hi, self.draw);
+        self.buf[..4].copy_from_slice(&b);
+        self.len = 4;
         // 65 536 blocks per pair and step is far beyond any use; wrapping would
         // repeat numbers, so it is a hard error in debug builds.
         debug_assert!(self.draw < u16::MAX);
@@ -136,16 +182,21 @@ impl rand_core::TryRng for PairRng {
     type Error = Infallible;
     #[inline]
     fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        if self.pos >= 4 {
+        if self.pos >= self.len {
             self.refill();
         }
         let w = self.buf[self.pos];
         self.pos += 1;
         Ok(w)
     }
+    /// Two words of one block (a u64 never straddles two blocks: the last
+    /// word of a block is skipped when it is the next one).
     #[inline]
     fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        if self.pos > 2 {
+        if self.pos % 4 == 3 {
+            self.pos += 1;
+        }
+        if self.pos >= self.len {
             self.refill();
         }
         let w = (self.buf[self.pos] as u64) | ((self.buf[self.pos + 1] as u64) << 32);
@@ -186,6 +237,27 @@ mod tests {
         ];
         for (ctr, key, out) in kat {
             assert_eq!(rand_philox::philox4x32_10(ctr, key), out);
+        }
+    }
+
+    /// The interleaved blocks are rand_philox's, word for word, and a
+    /// prefetched generator yields the plain generator's stream.
+    #[test]
+    fn interleaved_blocks_equal_the_reference() {
+        use rand_core::Rng;
+        let k = StepKey::new(0x0000_1234_89AB_CDEF, Stream::SdpdPair, 0x0000_0005_0000_0007, 0);
+        let b: [[u32; 4]; 3] = k.blocks(9, 2, 5);
+        for (d, blk) in b.iter().enumerate() {
+            assert_eq!(*blk, k.block(2, 9, 5 + d as u16));
+        }
+        let mut a = k.pair(4, 1);
+        let mut p = k.pair_prefetch::<3>(1, 4);
+        for n in 0..40 {
+            if n % 3 == 0 {
+                assert_eq!(a.next_u32(), p.next_u32());
+            } else {
+                assert_eq!(a.next_u64(), p.next_u64());
+            }
         }
     }
 

@@ -700,7 +700,7 @@ fn sph_engine<const D: usize>(
         case: &ResolvedCase,
         restart: Option<&Checkpoint>,
     ) -> Result<Box<dyn Engine>> {
-        let pair = Sdpd::<K, D>::new(spec.h, spec.form(), spec.eta, spec.zeta, kt);
+        let pair = Sdpd::<K, D>::new(spec.h, spec.form(), spec.eta, spec.zeta, kt).with_noise(spec.noise);
         let n = case.particle_count() as usize;
         engine_of(SphField::new(pair, spec.eos(), spec.density_mode(), n, spec.rho0), case, restart)
     }

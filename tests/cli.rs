@@ -256,3 +256,93 @@ fn lattice_spacing_must_fit_the_box() {
     assert_eq!(code, 2);
     assert!(err.contains("particles.1.lattice") && err.contains("already on a lattice"), "{err}");
 }
+
+const SDPD: &str = r#"
+[system]
+dimension = 3
+box = [6.0, 6.0, 6.0]
+kT = 1.0
+seed = 5
+
+[[particles]]
+species = "fluid"
+mass = 1.0
+lattice = "sc"
+spacing = 1.0
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "sdpd-water"
+
+[integrator]
+kind = "gw-vv"
+lambda = 1.0
+dt = 0.01
+steps = 20
+"#;
+
+/// SPH/SDPD keys: each bad value exits 2 naming the key and what is allowed.
+#[test]
+fn bad_sph_input_exits_2_naming_the_key() {
+    let dir = temp_dir("cli-sph-bad");
+    std::fs::write(dir.join("case.toml"), SDPD).unwrap();
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("pair.0.kernel=\"spline\"", "pair.0.kernel", &["unknown kernel `spline`", "lucy", "wendland-c2"]),
+        ("pair.0.eos=\"vdw\"", "pair.0.eos", &["ideal, tait"]),
+        ("pair.0.viscous_form=\"stokes\"", "pair.0.viscous_form", &["general, morris, central"]),
+        ("pair.0.density=\"sph\"", "pair.0.density", &["summation, continuity"]),
+        ("pair.0.h=0", "pair.0.h", &["must be > 0"]),
+        ("pair.0.c0=-10", "pair.0.c0", &["must be > 0"]),
+        ("pair.0.eta=-1", "pair.0.eta", &["must be ≥ 0"]),
+        ("pair.0.zeta=3", "pair.0.zeta", &["≤ (D+2)η/D"]),
+        ("pair.0.noise=\"pink\"", "pair.0.noise", &["unknown variant", "gaussian"]),
+        ("pair.0.gamma=4.5", "pair.0.gamma", &["unknown key", "kernel", "viscous_form"]),
+        ("integrator.dt=0.2", "integrator.dt", &["acoustic (CFL)", "viscous", "allow_large_dt"]),
+    ];
+    for (set, key, words) in cases {
+        let (code, _out, err) = fluctus(&["run", "case.toml", "--set", set, "--out", "o"], &dir);
+        assert_eq!(code, 2, "--set {set}: exit {code}, stderr {err}");
+        let line = err.trim();
+        assert_eq!(line.lines().count(), 1, "one message expected for {set}: {line}");
+        assert!(line.contains("case.toml") && line.contains(key), "{set}: {line}");
+        for w in *words {
+            assert!(line.contains(w), "{set}: `{w}` missing from: {line}");
+        }
+    }
+    // ζ needs the general form; SPH is one fluid.
+    let (code, _, err) =
+        fluctus(&["check", "case.toml", "--set", "pair.0.zeta=0.5", "--set", "pair.0.viscous_form=\"morris\""], &dir);
+    assert!(code == 2 && err.contains("pair.0.zeta") && err.contains("needs viscous_form = \"general\""), "{err}");
+    std::fs::write(
+        dir.join("two.toml"),
+        SDPD.replace("[[pair]]", "[[particles]]\nspecies = \"b\"\ncount = 3\n\n[[pair]]"),
+    )
+    .unwrap();
+    let (code, _, err) = fluctus(&["check", "two.toml"], &dir);
+    assert!(code == 2 && err.contains("pair.0.model") && err.contains("no SPH mixtures"), "{err}");
+}
+
+/// `check` lists the time-step limits; `run` above them only warns, and far
+/// above them refuses unless `allow_large_dt`; a run that then blows up
+/// stops with exit 3 and a checkpoint.
+#[test]
+fn sph_time_step_limits_warn_refuse_and_can_be_overridden() {
+    let dir = temp_dir("cli-sph-dt");
+    std::fs::write(dir.join("case.toml"), SDPD).unwrap();
+    let (code, out, _) = fluctus(&["check", "case.toml"], &dir);
+    assert_eq!(code, 0);
+    for w in ["acoustic (CFL): 0.25 h_s / c0", "viscous: 0.125 h_s² / ν", "force: 0.25 √(h_s / |a|max)"] {
+        assert!(out.contains(w), "`{w}` missing from check:\n{out}");
+    }
+    let (code, _, err) = fluctus(&["run", "case.toml", "--set", "integrator.dt=0.05", "--out", "w"], &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("above the acoustic (CFL) limit"), "no warning: {err}");
+    let (code, _, err) = fluctus(
+        &["run", "case.toml", "--set", "integrator.dt=2.0", "--set", "pair.0.allow_large_dt=true", "--out", "u"],
+        &dir,
+    );
+    assert_eq!(code, 3, "{err}");
+    assert!(dir.join("u/checkpoint.bin").is_file());
+    let summary = std::fs::read_to_string(dir.join("u/summary.json")).unwrap();
+    assert!(summary.contains("\"unstable\"") && summary.contains("unstable at step"), "{summary}");
+}

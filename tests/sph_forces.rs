@@ -4,7 +4,7 @@
 //! conserve angular momentum.
 
 use fluctus::kernel::{Kernel, Lucy, Smoothing, WendlandC2};
-use fluctus::noise::{StepKey, Stream};
+use fluctus::noise::{NoiseKind, StepKey, Stream};
 use fluctus::pair::{PairGeom, StepContext, Vector};
 use fluctus::sph::{Sdpd, SphPoint, ViscousForm};
 use rand::{RngExt, SeedableRng};
@@ -93,7 +93,8 @@ fn forces_at_zero_temperature_are_the_equations() {
     }
 }
 
-/// ⟨f_R f_Rᵀ⟩ Δt = 2 kT F′ (a 1 + b e eᵀ) for every form, 2-D and 3-D:
+/// ⟨f_R f_Rᵀ⟩ Δt = 2 kT F′ (a 1 + b e eᵀ) for every form, 2-D and 3-D,
+/// Gaussian and uniform increments alternating over the forms:
 /// each of the D² entries within 4 standard errors of its estimator
 /// (n = 200 000 steps of one pair).
 fn fdt<const D: usize>() {
@@ -103,8 +104,9 @@ fn fdt<const D: usize>() {
     let vij = Vector::<D>::zeros();
     let (pi, pj) = (point(&mut rng), point(&mut rng));
     let e = rij / rij.norm();
-    for (form, zeta) in forms() {
-        let s = Sdpd::<Lucy, D>::new(2.0, form, eta, zeta, kt);
+    for ((form, zeta), noise) in forms().into_iter().zip([NoiseKind::Gaussian, NoiseKind::Uniform].into_iter().cycle())
+    {
+        let s = Sdpd::<Lucy, D>::new(2.0, form, eta, zeta, kt).with_noise(noise);
         let (a, b) = s.coefficients();
         let fp = s.kernel.f(rij.norm()) * pi.mass * pj.mass / (pi.rho * pj.rho);
         let mut sum = [[0.0; D]; D];
@@ -125,7 +127,7 @@ fn fdt<const D: usize>() {
                 let want = 2.0 * kt * fp * (a * (x == y) as u8 as f64 + b * e[x] * e[y]);
                 assert!(
                     (mean - want).abs() < 4.0 * se,
-                    "{D}-D {form:?} zeta {zeta}: <f{x} f{y}> dt = {mean:.5} ± {se:.5}, want {want:.5}"
+                    "{D}-D {form:?} zeta {zeta} {noise:?}: <f{x} f{y}> dt = {mean:.5} ± {se:.5}, want {want:.5}"
                 );
             }
         }

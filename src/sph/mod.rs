@@ -55,6 +55,7 @@
 pub mod field;
 
 use crate::kernel::{Kernel, Smoothing};
+use crate::noise::NoiseKind;
 use crate::pair::{PairForce, PairGeom, StepContext, Vector};
 use rand_distr::{Distribution, StandardNormal};
 
@@ -153,6 +154,9 @@ pub struct Sdpd<K: Kernel, const D: usize> {
     a: f64,
     b: f64,
     noise: Noise,
+    kind: NoiseKind,
+    /// Philox blocks one pair's increments take.
+    blocks: usize,
 }
 
 /// One pair's force on i and its contributions to dρ_i/dt and dρ_j/dt.
@@ -164,7 +168,8 @@ pub struct SphPairOut<const D: usize> {
 }
 
 impl<K: Kernel, const D: usize> Sdpd<K, D> {
-    /// `kt` = 0 gives deterministic SPH.
+    /// `kt` = 0 gives deterministic SPH. The Wiener increments are standard
+    /// normals; see [`Sdpd::with_noise`] for uniform ones.
     pub fn new(h: f64, form: ViscousForm, eta: f64, zeta: f64, kt: f64) -> Self {
         let (a, b) = form.coefficients(D, eta, zeta);
         let d = D as f64;
@@ -183,7 +188,31 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
                 ViscousForm::Central => Noise::Central { s: (2.0 * kt * b).sqrt() },
             }
         };
-        Sdpd { kernel: Smoothing::new(h), form, a, b, noise }
+        let mut s = Sdpd { kernel: Smoothing::new(h), form, a, b, noise, kind: NoiseKind::Gaussian, blocks: 1 };
+        s.blocks = s.blocks_needed();
+        s
+    }
+
+    fn blocks_needed(&self) -> usize {
+        let draws = match self.form {
+            ViscousForm::General => D * (D + 1) / 2,
+            ViscousForm::Morris => D * D,
+            ViscousForm::Central => 1,
+        };
+        match self.kind {
+            NoiseKind::Gaussian => draws.div_ceil(2),
+            NoiseKind::Uniform => draws.div_ceil(4),
+        }
+    }
+
+    /// The distribution of the unit-variance increments: Gaussian, or
+    /// uniform √3(2u − 1) (one 32-bit word each; the same covariance, hence
+    /// the same fluctuation–dissipation balance, at a third of the
+    /// generator cost: Groot & Warren's choice for DPD).
+    pub fn with_noise(mut self, kind: NoiseKind) -> Self {
+        self.kind = kind;
+        self.blocks = self.blocks_needed();
+        self
     }
 
     /// The viscous coefficients (a, b).
@@ -220,8 +249,23 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
 
     #[inline(always)]
     fn random(&self, g: &PairGeom<D>, fp: f64, e: Vector<D>, ctx: &StepContext) -> Vector<D> {
-        let mut rng = ctx.noise.pair(g.tag_i, g.tag_j);
-        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        // The blocks a pair needs (a Gaussian takes two words, a uniform one;
+        // a rare ziggurat rejection draws more blocks on demand).
+        let mut rng = match self.blocks {
+            1 => ctx.noise.pair_prefetch::<1>(g.tag_i, g.tag_j),
+            2 => ctx.noise.pair_prefetch::<2>(g.tag_i, g.tag_j),
+            3 => ctx.noise.pair_prefetch::<3>(g.tag_i, g.tag_j),
+            _ => ctx.noise.pair_prefetch::<4>(g.tag_i, g.tag_j),
+        };
+        let kind = self.kind;
+        let mut normal = || -> f64 {
+            match kind {
+                NoiseKind::Gaussian => StandardNormal.sample(&mut rng),
+                NoiseKind::Uniform => {
+                    3f64.sqrt() * (2.0 * rand_philox::u32_to_unit_f64(rand_core::Rng::next_u32(&mut rng)) - 1.0)
+                }
+            }
+        };
         let scale = fp.sqrt() * ctx.inv_sqrt_dt;
         match self.noise {
             Noise::Off => Vector::<D>::zeros(),
