@@ -1,0 +1,114 @@
+//! SDPD fluid at rest against LAMMPS `sdpd/taitwater/isothermal` + `fix sph`
+//! (Lucy kernel, Tait γ = 7, ρ0 = 1, c0 = 10, η = 1, kT = 1, h = 2.5, unit
+//! lattice start, λ = 1 velocity prediction and the half-step continuity
+//! update exactly as `fix sph`), and the kinetic temperature at the
+//! recommended Δt.
+//!
+//! The continuity density is not stationary — in LAMMPS as here it rises
+//! steadily (≈ 1e-4 per time unit at Δt = 0.01 in 3-D, ∝ Δt^2.3), and P with
+//! it — so P is compared under the reference's protocol: 1000 equilibration
+//! steps from the lattice, then the first 5000 (3-D) or 10 000 (2-D)
+//! production steps ("Q1" in bench/lammps/sdpd-reference.md: 4 seeds,
+//! errors from the seed scatter). LAMMPS's `press` includes all pair forces
+//! with newton on; the reference also records P_cons (kinetic + pressure-force
+//! virial), which is less noisy and is what is compared here.
+
+mod common;
+use common::*;
+use fluctus::sim::build_engine;
+use fluctus::stats::{MeanEstimate, block_average};
+
+/// Runs `case` and returns kT and P_cons = (Σ m v² + W_C)/(D V) over the
+/// post-equilibration steps.
+fn sample(case: &fluctus::case::ResolvedCase) -> (MeanEstimate, MeanEstimate) {
+    let c = &case.case;
+    let d = c.system.dimension as f64;
+    let vol: f64 = c.system.box_.iter().product();
+    with_threads(2, || {
+        let mut e = build_engine(case, None).expect("engine");
+        let (mut kt, mut pc) = (Vec::new(), Vec::new());
+        for step in 1..=c.integrator.steps {
+            e.advance().expect("stable");
+            if step > c.integrator.equilibration {
+                let t = e.thermo();
+                kt.push(t.temperature);
+                pc.push((2.0 * t.kinetic_energy + t.virial[0]) / (d * vol));
+            }
+        }
+        (block_average(&kt), block_average(&pc))
+    })
+}
+
+/// |ours − reference| < 3 σ_combined + 1 % of the reference (the issue's
+/// tolerance: the 1 % bounds protocol differences such as the drifting
+/// density's sampling).
+fn agree(what: &str, ours: &MeanEstimate, reference: (f64, f64)) {
+    let s = (ours.stderr.powi(2) + reference.1.powi(2)).sqrt();
+    let diff = (ours.mean - reference.0).abs();
+    eprintln!(
+        "{what}: fluctus {:.5} ± {:.5}, LAMMPS {} ± {}: {:.1} σ",
+        ours.mean,
+        ours.stderr,
+        reference.0,
+        reference.1,
+        diff / s
+    );
+    assert!(diff < 3.0 * s + 0.01 * reference.0.abs(), "{what}: {} vs {}", ours.mean, reference.0);
+}
+
+fn shipped(name: &str) -> String {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases").join(name);
+    std::fs::read_to_string(p).expect("case")
+}
+
+/// 3-D, L = 16 (N = 4096), Δt = 0.01 (the recommended step of
+/// cases/sdpd-equilibrium.toml): kT within 1 % of 1, and kT and P_cons as LAMMPS.
+#[test]
+fn sdpd_3d_matches_lammps_and_holds_its_temperature() {
+    let dir = temp_dir("sdpd-3d");
+    let case = case_from(&dir, &shipped("sdpd-equilibrium.toml"), &[]);
+    assert_eq!((case.case.integrator.equilibration, case.case.integrator.steps), (1000, 6000));
+    let (kt, pc) = sample(&case);
+    agree("3-D kT", &kt, (0.99457, 0.00055));
+    agree("3-D P_cons", &pc, (4.3563, 0.0031));
+    assert!((kt.mean - 1.0).abs() < 0.01 && kt.stderr < 0.003, "kT {} ± {}", kt.mean, kt.stderr);
+}
+
+/// 2-D, L = 32 (N = 1024), Δt = 0.01, continuity, with the viscous
+/// coefficients LAMMPS uses in 2-D: it keeps the 3-D (5η/3)(v_ij + (e·v_ij)e),
+/// which in fluctus's 2-D general form is a = 2η − ζ = 5/3, b = 4ζ = 5/3, i.e.
+/// η = 25/24, ζ = 5/12 (and then A = B, the symmetric-matrix noise LAMMPS
+/// draws). Same equations, same statistics.
+#[test]
+fn sdpd_2d_matches_lammps() {
+    let dir = temp_dir("sdpd-2d-lammps");
+    let case = case_from(
+        &dir,
+        &shipped("sdpd-equilibrium-2d.toml"),
+        &[
+            "pair.0.density=\"continuity\"",
+            "pair.0.eta=1.0416666666666667",
+            "pair.0.zeta=0.4166666666666667",
+            "integrator.dt=0.01",
+            "integrator.steps=11000",
+            "integrator.equilibration=1000",
+        ],
+    );
+    let (kt, pc) = sample(&case);
+    agree("2-D kT", &kt, (1.01620, 0.00097));
+    agree("2-D P_cons", &pc, (5.7440, 0.0035));
+}
+
+/// The shipped 2-D case (η = 1, ζ = 0: a = 2η, b = 0; summation density,
+/// Δt = 0.005, its recommended step): kT within 1 % of 1. (At Δt = 0.01 the
+/// 2-D fluid runs 1.4 % cold with summation and 3.4 % hot with continuity
+/// density, measured; README.)
+#[test]
+fn sdpd_2d_holds_its_temperature() {
+    let dir = temp_dir("sdpd-2d");
+    let case = case_from(&dir, &shipped("sdpd-equilibrium-2d.toml"), &[]);
+    assert_eq!(case.case.integrator.dt, 0.005);
+    let (kt, _) = sample(&case);
+    eprintln!("2-D kT {:.5} ± {:.5}", kt.mean, kt.stderr);
+    assert!((kt.mean - 1.0).abs() < 0.01 && kt.stderr < 0.003, "kT {} ± {}", kt.mean, kt.stderr);
+}
