@@ -122,6 +122,15 @@ impl StepKey {
         PairRng { key: *self, lo, hi, draw: 0, buf: [0; 16], len: 4, pos: 4 }
     }
 
+    /// The same stream as [`StepKey::pair`], its first `N` blocks computed
+    /// up front (interleaved) and read in place: for a pair known to need
+    /// about that many words. Past them it continues block by block.
+    #[inline(always)]
+    pub fn pair_blocks<const N: usize>(&self, a: u32, b: u32) -> BlockRng<N> {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        BlockRng { blocks: self.blocks::<N>(lo, hi, 0), pos: 0, key: *self, lo, hi, rest: None }
+    }
+
     /// The same generator as [`StepKey::pair`], with its first `N` ≤ 4
     /// blocks computed up front (interleaved): for a pair that is known to
     /// need that many words.
@@ -212,6 +221,69 @@ impl rand_core::TryRng for PairRng {
     }
 }
 
+/// The generator of [`StepKey::pair_blocks`]: `N` blocks held in place,
+/// then [`PairRng`] from block `N` on. Word for word the stream of
+/// [`StepKey::pair`] (tested).
+#[derive(Clone, Debug)]
+pub struct BlockRng<const N: usize> {
+    blocks: [[u32; 4]; N],
+    /// Next word within the held blocks (4 per block).
+    pos: usize,
+    key: StepKey,
+    lo: u32,
+    hi: u32,
+    /// The continuation from block N, once needed.
+    rest: Option<PairRng>,
+}
+
+impl<const N: usize> BlockRng<N> {
+    #[cold]
+    fn rest(&mut self) -> &mut PairRng {
+        self.rest.get_or_insert(PairRng {
+            key: self.key,
+            lo: self.lo,
+            hi: self.hi,
+            draw: N as u16,
+            buf: [0; 16],
+            len: 4,
+            pos: 4,
+        })
+    }
+}
+
+impl<const N: usize> rand_core::TryRng for BlockRng<N> {
+    type Error = Infallible;
+    #[inline(always)]
+    fn try_next_u32(&mut self) -> Result<u32, Infallible> {
+        if self.pos < 4 * N {
+            let w = self.blocks[self.pos / 4][self.pos % 4];
+            self.pos += 1;
+            return Ok(w);
+        }
+        Ok(self.rest().next_u32())
+    }
+    #[inline(always)]
+    fn try_next_u64(&mut self) -> Result<u64, Infallible> {
+        if self.pos % 4 == 3 {
+            self.pos += 1;
+        }
+        if self.pos < 4 * N {
+            let b = &self.blocks[self.pos / 4];
+            let k = self.pos % 4;
+            self.pos += 2;
+            return Ok((b[k] as u64) | ((b[k + 1] as u64) << 32));
+        }
+        Ok(self.rest().next_u64())
+    }
+    fn try_fill_bytes(&mut self, dst: &mut [u8]) -> Result<(), Infallible> {
+        for chunk in dst.chunks_mut(4) {
+            let w = self.next_u32().to_le_bytes();
+            chunk.copy_from_slice(&w[..chunk.len()]);
+        }
+        Ok(())
+    }
+}
+
 /// Seed for a non-pair stream (initial positions, velocities): mixes the
 /// seed and the stream id through SplitMix64 for `Xoshiro256PlusPlus::seed_from_u64`.
 pub fn stream_seed(seed: u64, stream: Stream) -> u64 {
@@ -252,11 +324,16 @@ mod tests {
         }
         let mut a = k.pair(4, 1);
         let mut p = k.pair_prefetch::<3>(1, 4);
+        let mut q = k.pair_blocks::<2>(1, 4);
         for n in 0..40 {
             if n % 3 == 0 {
-                assert_eq!(a.next_u32(), p.next_u32());
+                let w = a.next_u32();
+                assert_eq!(w, p.next_u32());
+                assert_eq!(w, q.next_u32());
             } else {
-                assert_eq!(a.next_u64(), p.next_u64());
+                let w = a.next_u64();
+                assert_eq!(w, p.next_u64());
+                assert_eq!(w, q.next_u64());
             }
         }
     }

@@ -21,7 +21,7 @@ fn ctx(step: u64, dt: f64) -> StepContext {
 
 fn point(rng: &mut Xoshiro256PlusPlus) -> SphPoint {
     let rho = 0.9 + 0.2 * rng.random::<f64>();
-    SphPoint { rho, p_rho2: (rng.random::<f64>() - 0.3) / (rho * rho), mass: 0.5 + rng.random::<f64>() }
+    SphPoint::new(rho, rng.random::<f64>() - 0.3, 0.5 + rng.random::<f64>())
 }
 
 /// The forms (with ζ where the form has one) every test runs over.
@@ -83,7 +83,7 @@ fn forces_at_zero_temperature_are_the_equations() {
         let e = rij / r;
         let fc = e * (pi.mass * pj.mass * (pi.p_rho2 + pj.p_rho2) * (-dwdr));
         approx::assert_relative_eq!(out.force.conservative, fc, max_relative = 1e-7, epsilon = 1e-10);
-        let fp = pi.mass * pj.mass * (-dwdr / r) / (pi.rho * pj.rho);
+        let fp = pi.mass * pj.mass * (-dwdr / r) * pi.inv_rho * pj.inv_rho;
         let fd = -(vij * (5.0 * eta / 3.0 - zeta) + e * (5.0 * (zeta + eta / 3.0) * e.dot(&vij))) * fp;
         approx::assert_relative_eq!(out.force.dissipative, fd, max_relative = 1e-7, epsilon = 1e-10);
         let grad_i = e * dwdr;
@@ -108,7 +108,7 @@ fn fdt<const D: usize>() {
     {
         let s = Sdpd::<Lucy, D>::new(2.0, form, eta, zeta, kt).with_noise(noise);
         let (a, b) = s.coefficients();
-        let fp = s.kernel.f(rij.norm()) * pi.mass * pj.mass / (pi.rho * pj.rho);
+        let fp = s.kernel.f(rij.norm()) * pi.mass * pj.mass * pi.inv_rho * pj.inv_rho;
         let mut sum = [[0.0; D]; D];
         let mut sum2 = [[0.0; D]; D];
         for step in 0..n {

@@ -168,7 +168,7 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         let eos = self.eos;
         self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
             |((p, &rho), &m)| {
-                *p = SphPoint { rho, p_rho2: eos.pressure(rho) / (rho * rho), mass: m };
+                *p = SphPoint::new(rho, eos.pressure(rho), m);
             },
         );
         let fv = ForceVisitor { pair: &self.pair, inp, pts: &self.pts, ctx, range2 };

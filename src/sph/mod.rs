@@ -121,10 +121,19 @@ impl DensityMode {
 /// What the pair force reads of one particle.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SphPoint {
-    pub rho: f64,
+    /// 1/ρ.
+    pub inv_rho: f64,
     /// p/ρ².
     pub p_rho2: f64,
     pub mass: f64,
+}
+
+impl SphPoint {
+    /// From the density, the pressure and the mass.
+    pub fn new(rho: f64, p: f64, mass: f64) -> Self {
+        let inv_rho = 1.0 / rho;
+        SphPoint { inv_rho, p_rho2: p * inv_rho * inv_rho, mass }
+    }
 }
 
 /// The amplitudes of the random force, per √(F′/Δt).
@@ -227,7 +236,8 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
         let fk = self.kernel.f(g.r);
         let mm = pi.mass * pj.mass;
         let conservative = g.rij * (mm * (pi.p_rho2 + pj.p_rho2) * fk);
-        let fp = fk * mm / (pi.rho * pj.rho);
+        // (1/ρ_i)(1/ρ_j) first: the product is symmetric in i and j, bit for bit.
+        let fp = fk * mm * (pi.inv_rho * pj.inv_rho);
         let rv = g.rij.dot(&g.vij);
         let e = g.rij * g.inv_r;
         let ev = rv * g.inv_r;
@@ -251,19 +261,22 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
     fn random(&self, g: &PairGeom<D>, fp: f64, e: Vector<D>, ctx: &StepContext) -> Vector<D> {
         // The blocks a pair needs (a Gaussian takes two words, a uniform one;
         // a rare ziggurat rejection draws more blocks on demand).
-        let mut rng = match self.blocks {
-            1 => ctx.noise.pair_prefetch::<1>(g.tag_i, g.tag_j),
-            2 => ctx.noise.pair_prefetch::<2>(g.tag_i, g.tag_j),
-            3 => ctx.noise.pair_prefetch::<3>(g.tag_i, g.tag_j),
-            _ => ctx.noise.pair_prefetch::<4>(g.tag_i, g.tag_j),
-        };
+        match self.blocks {
+            1 => self.increments(&mut ctx.noise.pair_blocks::<1>(g.tag_i, g.tag_j), fp, e, ctx),
+            2 => self.increments(&mut ctx.noise.pair_blocks::<2>(g.tag_i, g.tag_j), fp, e, ctx),
+            3 => self.increments(&mut ctx.noise.pair_blocks::<3>(g.tag_i, g.tag_j), fp, e, ctx),
+            _ => self.increments(&mut ctx.noise.pair_blocks::<4>(g.tag_i, g.tag_j), fp, e, ctx),
+        }
+    }
+
+    /// The random force from the pair's generator.
+    #[inline(always)]
+    fn increments<R: rand_core::Rng>(&self, rng: &mut R, fp: f64, e: Vector<D>, ctx: &StepContext) -> Vector<D> {
         let kind = self.kind;
         let mut normal = || -> f64 {
             match kind {
-                NoiseKind::Gaussian => StandardNormal.sample(&mut rng),
-                NoiseKind::Uniform => {
-                    3f64.sqrt() * (2.0 * rand_philox::u32_to_unit_f64(rand_core::Rng::next_u32(&mut rng)) - 1.0)
-                }
+                NoiseKind::Gaussian => StandardNormal.sample(rng),
+                NoiseKind::Uniform => 3f64.sqrt() * (2.0 * rand_philox::u32_to_unit_f64(rng.next_u32()) - 1.0),
             }
         };
         let scale = fp.sqrt() * ctx.inv_sqrt_dt;
@@ -332,7 +345,7 @@ mod tests {
             tag_j: 2,
             kind: 0,
         };
-        let p = SphPoint { rho: 1.0, p_rho2: 0.3, mass: 1.0 };
+        let p = SphPoint::new(1.0, 0.3, 1.0);
         let ctx = StepContext {
             noise: crate::noise::StepKey::new(1, crate::noise::Stream::SdpdPair, 1, 0),
             inv_sqrt_dt: 10.0,
