@@ -921,6 +921,15 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
             }
         }
     }
+    if let Some((spec, true)) = rc.pairs.iter().find_map(|p| p.physics.sph())
+        && s.kt > 0.0
+        && spec.density_mode() == crate::sph::DensityMode::Continuity
+        && (it.kind != IntegratorKind::GwVv || it.lambda != Some(1.0))
+    {
+        log::warn!(
+            "{f}: continuity density with a half-step (λ < 1) velocity went unstable after ≈ 5000 steps at Δt = 0.01 in the measured 3-D SDPD fluid; LAMMPS fix sph (and cases/sdpd-equilibrium.toml) use gw-vv with lambda = 1"
+        );
+    }
     let n = rc.particle_count();
     if n < 2 {
         return err("particles", format!("the case creates {n} particle(s); at least 2 are needed"));

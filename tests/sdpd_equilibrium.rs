@@ -87,6 +87,8 @@ fn sdpd_2d_matches_lammps() {
         &shipped("sdpd-equilibrium-2d.toml"),
         &[
             "pair.0.density=\"continuity\"",
+            "integrator.kind=\"gw-vv\"",
+            "integrator.lambda=1.0",
             "pair.0.eta=1.0416666666666667",
             "pair.0.zeta=0.4166666666666667",
             "integrator.dt=0.01",
@@ -100,14 +102,14 @@ fn sdpd_2d_matches_lammps() {
 }
 
 /// The shipped 2-D case (η = 1, ζ = 0: a = 2η, b = 0; summation density,
-/// Δt = 0.005, its recommended step): kT within 1 % of 1. (At Δt = 0.01 the
-/// 2-D fluid runs 1.4 % cold with summation and 3.4 % hot with continuity
-/// density, measured; README.)
+/// velocity-Verlet λ = ½, Δt = 0.01, its recommended step): kT within 1 %
+/// of 1. (With λ = 1 the 2-D fluid runs 1.4 % cold with summation and 3.4 %
+/// hot with continuity density at this Δt, measured; README.)
 #[test]
 fn sdpd_2d_holds_its_temperature() {
     let dir = temp_dir("sdpd-2d");
     let case = case_from(&dir, &shipped("sdpd-equilibrium-2d.toml"), &[]);
-    assert_eq!(case.case.integrator.dt, 0.005);
+    assert_eq!(case.case.integrator.dt, 0.01);
     let (kt, _) = sample(&case);
     eprintln!("2-D kT {:.5} ± {:.5}", kt.mean, kt.stderr);
     assert!((kt.mean - 1.0).abs() < 0.01 && kt.stderr < 0.003, "kT {} ± {}", kt.mean, kt.stderr);
