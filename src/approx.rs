@@ -134,9 +134,8 @@ mod tests {
     use std::f64::consts::PI;
 
     /// A periodic n × n lattice on the unit square, each site moved by up to
-    /// ±jitter·Δ per axis; volumes Δ² (lattice) or 1/Σ_j W_ij (jittered:
-    /// the summation-density volume).
-    fn particles2<K: Kernel>(n: usize, jitter: f64, k: &Smoothing<K, 2>) -> (Vec<Vector<2>>, Vec<f64>) {
+    /// ±jitter·Δ per axis; volumes Δ² (the mean volume per particle).
+    fn particles2(n: usize, jitter: f64) -> (Vec<Vector<2>>, Vec<f64>) {
         let dx = 1.0 / n as f64;
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(n as u64);
         let x: Vec<Vector<2>> = (0..n * n)
@@ -145,7 +144,6 @@ mod tests {
                 (Vector::<2>::new((k % n) as f64 + 0.5, (k / n) as f64 + 0.5) * dx + d).map(|c| c.rem_euclid(1.0))
             })
             .collect();
-        let _ = k;
         (x, vec![dx * dx; n * n])
     }
 
@@ -154,7 +152,7 @@ mod tests {
     /// 𝐀 = (sin 2πx cos 2πy, cos 2πx sin 2πy), plus the eq. 69 residuals.
     fn errors<K: Kernel>(n: usize, h: f64, jitter: f64) -> [f64; 7] {
         let k = Smoothing::<K, 2>::new(h);
-        let (x, v) = particles2(n, jitter, &k);
+        let (x, v) = particles2(n, jitter);
         let ps = ParticleSet { x: &x, volume: &v, sim_box: Some(SimBox::new(Vector::<2>::repeat(1.0))) };
         let w = 2.0 * PI;
         let a: Vec<f64> = x.iter().map(|p| (w * p[0]).sin() * (w * p[1]).cos()).collect();

@@ -930,6 +930,18 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
             "{f}: continuity density with a half-step (λ < 1) velocity went unstable after ≈ 5000 steps at Δt = 0.01 in the measured 3-D SDPD fluid; LAMMPS fix sph (and cases/sdpd-equilibrium.toml) use gw-vv with lambda = 1"
         );
     }
+    if let Some((spec, _)) = rc.pairs.iter().find_map(|p| p.physics.sph())
+        && spec.density_mode() == crate::sph::DensityMode::Continuity
+    {
+        let vol: f64 = s.box_.iter().product();
+        let mass_density = c.particles[0].mass * rc.particle_count() as f64 / vol;
+        if (mass_density / spec.rho0 - 1.0).abs() > 1e-3 {
+            log::warn!(
+                "{f}: continuity density starts every particle at rho0 = {} but the particles fill the box at a mass density of {mass_density:.6}; set pair.0.rho0 or the particles' mass",
+                spec.rho0
+            );
+        }
+    }
     let n = rc.particle_count();
     if n < 2 {
         return err("particles", format!("the case creates {n} particle(s); at least 2 are needed"));
@@ -956,7 +968,7 @@ fn validate_sph(d: &SphSpec, dim: usize, file: &str, k: &dyn Fn(&str) -> String)
         ("zeta", d.zeta, 0.0, false),
         ("c0", d.c0, 0.0, true),
         ("rho0", d.rho0, 0.0, true),
-        ("tait_gamma", d.tait_gamma, 1.0, false),
+        ("tait_gamma", d.tait_gamma, 1.0, true),
     ] {
         if !v.is_finite() || v < lo || (strict && v == lo) {
             let rel = if strict { ">" } else { "≥" };

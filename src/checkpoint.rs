@@ -7,7 +7,9 @@
 //!
 //! File layout (little-endian): the 8 bytes `FLUCTCK1`, a u64 length and that
 //! many bytes of JSON metadata, then the arrays, each as a u64 element count
-//! followed by the raw elements. Written to a temporary file and renamed, so a
+//! followed by the raw elements; the last, the force field's state (SPH: ρ
+//! and ρ̇), is optional (absent in files of stateless physics, which read as
+//! empty). Written to a temporary file and renamed, so a
 //! crash while writing never leaves a torn checkpoint.
 
 use crate::error::{Error, Result};

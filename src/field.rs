@@ -42,9 +42,10 @@ pub trait ForceField<const D: usize>: Send + Sync {
     fn restore_state(&mut self, state: &[f64]) -> std::result::Result<(), String> {
         if state.is_empty() { Ok(()) } else { Err("the checkpoint holds field state this physics has none of".into()) }
     }
-    /// After [`ForceField::forces`]: a particle whose field state is
+    /// After [`ForceField::forces`]: a particle whose field state at the
+    /// trial point or after [`ForceField::commit`] with `dt` would be
     /// unphysical, with the reason.
-    fn bad_particle(&self) -> Option<(usize, String)> {
+    fn bad_particle(&self, _dt: f64) -> Option<(usize, String)> {
         None
     }
     /// Energy held by the field state (SPH: Σ m u(ρ)); pair potentials are

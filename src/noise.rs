@@ -47,7 +47,7 @@ pub enum Stream {
     InitialPositions = 2,
     /// Initial Maxwell–Boltzmann velocities (non-pair stream, seeded into xoshiro).
     InitialVelocities = 3,
-    /// Reserved for the SDPD Wiener matrices (issue "SPH and SDPD").
+    /// The SDPD Wiener increments of a pair ([`crate::sph`]).
     SdpdPair = 4,
 }
 
@@ -119,7 +119,7 @@ impl StepKey {
     #[inline(always)]
     pub fn pair(&self, a: u32, b: u32) -> PairRng {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        PairRng { key: *self, lo, hi, draw: 0, buf: [0; 16], len: 4, pos: 4 }
+        PairRng { key: *self, lo, hi, draw: 0, buf: [0; 4], pos: 4 }
     }
 
     /// The same stream as [`StepKey::pair`], its first `N` blocks computed
@@ -129,19 +129,6 @@ impl StepKey {
     pub fn pair_blocks<const N: usize>(&self, a: u32, b: u32) -> BlockRng<N> {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
         BlockRng { blocks: self.blocks::<N>(lo, hi, 0), pos: 0, key: *self, lo, hi, rest: None }
-    }
-
-    /// The same generator as [`StepKey::pair`], with its first `N` ≤ 4
-    /// blocks computed up front (interleaved): for a pair that is known to
-    /// need that many words.
-    #[inline(always)]
-    pub fn pair_prefetch<const N: usize>(&self, a: u32, b: u32) -> PairRng {
-        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
-        let mut buf = [0; 16];
-        for (k, blk) in self.blocks::<N>(lo, hi, 0).iter().enumerate() {
-            buf[4 * k..4 * k + 4].copy_from_slice(blk);
-        }
-        PairRng { key: *self, lo, hi, draw: N as u16, buf, len: 4 * N, pos: 0 }
     }
 
     /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
@@ -167,18 +154,14 @@ pub struct PairRng {
     hi: u32,
     /// The next block to compute.
     draw: u16,
-    /// Blocks already computed, four words each; `len` words are valid.
-    buf: [u32; 16],
-    len: usize,
+    buf: [u32; 4],
     pos: usize,
 }
 
 impl PairRng {
     #[inline]
     fn refill(&mut self) {
-        let b = self.key.block(self.lo, self.hi, self.draw);
-        self.buf[..4].copy_from_slice(&b);
-        self.len = 4;
+        self.buf = self.key.block(self.lo, self.hi, self.draw);
         // 65 536 blocks per pair and step is far beyond any use; wrapping would
         // repeat numbers, so it is a hard error in debug builds.
         debug_assert!(self.draw < u16::MAX);
@@ -191,7 +174,7 @@ impl rand_core::TryRng for PairRng {
     type Error = Infallible;
     #[inline]
     fn try_next_u32(&mut self) -> Result<u32, Infallible> {
-        if self.pos >= self.len {
+        if self.pos >= 4 {
             self.refill();
         }
         let w = self.buf[self.pos];
@@ -202,10 +185,7 @@ impl rand_core::TryRng for PairRng {
     /// word of a block is skipped when it is the next one).
     #[inline]
     fn try_next_u64(&mut self) -> Result<u64, Infallible> {
-        if self.pos % 4 == 3 {
-            self.pos += 1;
-        }
-        if self.pos >= self.len {
+        if self.pos > 2 {
             self.refill();
         }
         let w = (self.buf[self.pos] as u64) | ((self.buf[self.pos + 1] as u64) << 32);
@@ -244,8 +224,7 @@ impl<const N: usize> BlockRng<N> {
             lo: self.lo,
             hi: self.hi,
             draw: N as u16,
-            buf: [0; 16],
-            len: 4,
+            buf: [0; 4],
             pos: 4,
         })
     }
@@ -312,8 +291,8 @@ mod tests {
         }
     }
 
-    /// The interleaved blocks are rand_philox's, word for word, and a
-    /// prefetched generator yields the plain generator's stream.
+    /// The interleaved blocks are rand_philox's, word for word, and
+    /// `BlockRng` yields the plain generator's stream, past its held blocks too.
     #[test]
     fn interleaved_blocks_equal_the_reference() {
         use rand_core::Rng;
@@ -323,17 +302,12 @@ mod tests {
             assert_eq!(*blk, k.block(2, 9, 5 + d as u16));
         }
         let mut a = k.pair(4, 1);
-        let mut p = k.pair_prefetch::<3>(1, 4);
         let mut q = k.pair_blocks::<2>(1, 4);
         for n in 0..40 {
             if n % 3 == 0 {
-                let w = a.next_u32();
-                assert_eq!(w, p.next_u32());
-                assert_eq!(w, q.next_u32());
+                assert_eq!(a.next_u32(), q.next_u32());
             } else {
-                let w = a.next_u64();
-                assert_eq!(w, p.next_u64());
-                assert_eq!(w, q.next_u64());
+                assert_eq!(a.next_u64(), q.next_u64());
             }
         }
     }

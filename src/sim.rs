@@ -1,5 +1,6 @@
 //! The simulation state of one case: particles, neighbour list, integrator,
-//! the force field (a concrete [`PairEvaluator`] type), and the samples of the
+//! the force field (a concrete [`ForceField`] type: a pair evaluator, or SPH
+//! with its density state), and the samples of the
 //! summary's observables.
 //!
 //! # Integrators (../shared/physics.md §5)
@@ -334,7 +335,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             n_species: self.n_species,
         };
         let tally = self.field.forces(&ctx, &inp, &self.p.mass, &mut self.nl, rebuild, &mut self.fnew);
-        if let Some((i, why)) = self.field.bad_particle() {
+        if let Some((i, why)) = self.field.bad_particle(dt) {
             return Err(format!("particle tag {}: {why}", self.p.tag[i]));
         }
         // 4. Final velocities, with a finiteness check.
@@ -706,13 +707,13 @@ fn sph_engine<const D: usize>(
     }
     let kt = if noisy { case.case.system.kt } else { 0.0 };
     match spec.kernel.as_str() {
-        "cubic" => go::<SeedCubic, D>(spec, kt, case, restart),
-        "lucy" => go::<Lucy, D>(spec, kt, case, restart),
-        "quintic" => go::<Quintic, D>(spec, kt, case, restart),
-        "wendland-c2" => go::<WendlandC2, D>(spec, kt, case, restart),
-        "wendland-c4" => go::<WendlandC4, D>(spec, kt, case, restart),
-        "cubic-spline" => go::<CubicSpline, D>(spec, kt, case, restart),
-        "gaussian" => go::<Gaussian, D>(spec, kt, case, restart),
+        k if k == SeedCubic::NAME => go::<SeedCubic, D>(spec, kt, case, restart),
+        k if k == Lucy::NAME => go::<Lucy, D>(spec, kt, case, restart),
+        k if k == Quintic::NAME => go::<Quintic, D>(spec, kt, case, restart),
+        k if k == WendlandC2::NAME => go::<WendlandC2, D>(spec, kt, case, restart),
+        k if k == WendlandC4::NAME => go::<WendlandC4, D>(spec, kt, case, restart),
+        k if k == CubicSpline::NAME => go::<CubicSpline, D>(spec, kt, case, restart),
+        k if k == Gaussian::NAME => go::<Gaussian, D>(spec, kt, case, restart),
         k => Err(Error::Other(format!("unknown kernel `{k}`"))),
     }
 }

@@ -52,9 +52,8 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for DensityVisitor<'_, K, D> {
         self.range2
     }
     #[inline(always)]
-    fn visit(&self, i: usize, j: usize, _rij: Vector<D>, r2: f64, tally: &mut ForceTally) -> Option<(f64, f64)> {
+    fn visit(&self, i: usize, j: usize, _rij: Vector<D>, r2: f64, _tally: &mut ForceTally) -> Option<(f64, f64)> {
         let w = self.pair.kernel.w(r2.sqrt());
-        tally.interacting_pairs += 1;
         Some((self.mass[j] * w, self.mass[i] * w))
     }
 }
@@ -149,6 +148,9 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         rebuild: bool,
         f: &mut [Vector<D>],
     ) -> ForceTally {
+        debug_assert_eq!(self.rho.len(), inp.x.len(), "field sized for another particle count");
+        // Without a skin no list is stored, so every sweep must walk the cells.
+        debug_assert!(rebuild || nl.skin() > 0.0);
         let h = self.pair.kernel.h;
         let range2 = h * h;
         let mut rebuild = rebuild;
@@ -207,8 +209,11 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         self.drho.copy_from_slice(&self.drho_t);
     }
 
+    /// The trial arrays need no permuting: `predict` and `forces` rewrite
+    /// them (a re-sort happens between the two, but `predict` only reads the
+    /// committed arrays, and is called after it).
     fn permute(&mut self, perm: &[u32]) {
-        for v in [&mut self.rho, &mut self.drho, &mut self.rho_t, &mut self.drho_t] {
+        for v in [&mut self.rho, &mut self.drho] {
             *v = crate::system::permuted(v, perm);
         }
     }
@@ -232,16 +237,21 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         Ok(())
     }
 
-    fn bad_particle(&self) -> Option<(usize, String)> {
+    fn bad_particle(&self, dt: f64) -> Option<(usize, String)> {
+        // The trial density, and (continuity) the one `commit` will store.
+        let hdt = if self.mode == DensityMode::Continuity { 0.5 * dt } else { 0.0 };
+        let ok = |r: f64| r.is_finite() && r > 0.0;
         let bad = self
             .rho_t
             .par_iter()
+            .zip(self.drho_t.par_iter())
             .enumerate()
             .with_min_len(CHUNK)
-            .filter(|(_, r)| !(r.is_finite() && **r > 0.0))
+            .filter(|(_, (r, d))| !(ok(**r) && ok(**r + hdt * **d)))
             .map(|(i, _)| i)
             .min()?;
-        Some((bad, format!("density {} is not positive and finite", self.rho_t[bad])))
+        let (r, d) = (self.rho_t[bad], self.drho_t[bad]);
+        Some((bad, format!("density {r} (rate {d}) is not positive and finite")))
     }
 
     fn field_energy(&self, mass: &[f64]) -> f64 {

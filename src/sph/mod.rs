@@ -208,6 +208,7 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
             ViscousForm::Morris => D * D,
             ViscousForm::Central => 1,
         };
+        // At most 5 (3-D `morris`, Gaussian: 9 normals), the largest arm of `random`.
         match self.kind {
             NoiseKind::Gaussian => draws.div_ceil(2),
             NoiseKind::Uniform => draws.div_ceil(4),
@@ -265,7 +266,8 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
             1 => self.increments(&mut ctx.noise.pair_blocks::<1>(g.tag_i, g.tag_j), fp, e, ctx),
             2 => self.increments(&mut ctx.noise.pair_blocks::<2>(g.tag_i, g.tag_j), fp, e, ctx),
             3 => self.increments(&mut ctx.noise.pair_blocks::<3>(g.tag_i, g.tag_j), fp, e, ctx),
-            _ => self.increments(&mut ctx.noise.pair_blocks::<4>(g.tag_i, g.tag_j), fp, e, ctx),
+            4 => self.increments(&mut ctx.noise.pair_blocks::<4>(g.tag_i, g.tag_j), fp, e, ctx),
+            _ => self.increments(&mut ctx.noise.pair_blocks::<5>(g.tag_i, g.tag_j), fp, e, ctx),
         }
     }
 
