@@ -981,6 +981,9 @@ fn validate_sph(d: &SphSpec, dim: usize, file: &str, k: &dyn Fn(&str) -> String)
     if d.eos != "ideal" && d.eos != "tait" {
         return fail("eos", format!("unknown equation of state `{}`: allowed are ideal, tait", d.eos));
     }
+    if d.eos == "ideal" && d.background_pressure != 0.0 {
+        return fail("background_pressure", "only with eos = \"tait\" (the ideal p = c0² ρ has none)".into());
+    }
     let Some(form) = ViscousForm::parse(&d.viscous_form) else {
         return fail(
             "viscous_form",

@@ -13,6 +13,7 @@
 pub mod approx;
 pub mod case;
 pub mod checkpoint;
+pub mod correlator;
 pub mod driver;
 pub mod eos;
 pub mod error;

@@ -289,6 +289,7 @@ fn bad_sph_input_exits_2_naming_the_key() {
     let cases: &[(&str, &str, &[&str])] = &[
         ("pair.0.kernel=\"spline\"", "pair.0.kernel", &["unknown kernel `spline`", "lucy", "wendland-c2"]),
         ("pair.0.eos=\"vdw\"", "pair.0.eos", &["ideal, tait"]),
+        ("pair.0.tait_gamma=1", "pair.0.tait_gamma", &["must be > 1"]),
         ("pair.0.viscous_form=\"stokes\"", "pair.0.viscous_form", &["general, morris, central"]),
         ("pair.0.density=\"sph\"", "pair.0.density", &["summation, continuity"]),
         ("pair.0.h=0", "pair.0.h", &["must be > 0"]),

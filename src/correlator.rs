@@ -1,0 +1,299 @@
+//! Time correlations over long windows at small cost (issue "NVT
+//! statistics"): a multiple-tau correlator, the running integral of a
+//! correlation on its lag grid (Green–Kubo), and the mean-squared
+//! displacement with every time origin by FFT.
+//!
+//! # Multiple-tau correlator (Ramírez, Sukumaran, Vorselaars & Likhtman,
+//! J. Chem. Phys. 133, 154103 (2010))
+//! Level 0 keeps the last p samples and correlates each new sample with them
+//! (lags 0 … p−1). Every m samples of level k are averaged into one sample of
+//! level k+1, which does the same at lags j·m^{k+1}, j = p/m … p−1. A window of
+//! p·m^{L−1} samples costs L·p products per sample and channel. The averaging
+//! smooths: for a correlation time τ a level-k point (block b = m^k) carries a
+//! relative bias ≈ (b/τ)²/12 at lags ≳ b (derived here for an exponential:
+//! the correlation of two block means is e^{−t/τ} [sinh(b/2τ)/(b/2τ)]²), which
+//! p/m ≥ 8 keeps below 0.2 % at lags ≤ τ.
+//!
+//! # MSD with all time origins (Kneller et al., Comput. Phys. Commun. 91, 191
+//! (1995); "nMoldyn")
+//! MSD(n) = 1/(T−n) Σ_k (x_{k+n} − x_k)² = S1(n) − 2 S2(n), with
+//! S2(n) = 1/(T−n) Σ_k x_k x_{k+n} from one zero-padded FFT and S1 by a running
+//! sum, O(T log T) per coordinate.
+
+use rustfft::FftPlanner;
+use rustfft::num_complex::Complex;
+
+/// Multiple-tau autocorrelation of `channels` scalar series sampled
+/// together; the result is the mean over channels of ⟨x(0) x(t)⟩.
+#[derive(Clone, Debug)]
+pub struct MultiTau {
+    channels: usize,
+    p: usize,
+    m: usize,
+    levels: usize,
+    /// Shift registers, [level][slot][channel].
+    shift: Vec<f64>,
+    /// Newest slot and number of filled slots per level.
+    head: Vec<usize>,
+    filled: Vec<usize>,
+    /// Σ over channels of products, and their count, [level][lag index].
+    corr: Vec<f64>,
+    count: Vec<u64>,
+    /// The running block sum feeding the next level, [level][channel].
+    acc: Vec<f64>,
+    nacc: Vec<usize>,
+    scratch: Vec<f64>,
+}
+
+impl MultiTau {
+    /// `p` points per level (a multiple of `m`), averaging factor `m` ≥ 2,
+    /// `levels` ≥ 1: the longest lag is (p − 1)·m^{levels−1} samples.
+    pub fn new(channels: usize, p: usize, m: usize, levels: usize) -> Self {
+        assert!(m >= 2 && p >= m && p.is_multiple_of(m) && levels >= 1 && channels >= 1, "bad multiple-tau shape");
+        MultiTau {
+            channels,
+            p,
+            m,
+            levels,
+            shift: vec![0.0; levels * p * channels],
+            head: vec![0; levels],
+            filled: vec![0; levels],
+            corr: vec![0.0; levels * p],
+            count: vec![0; levels * p],
+            acc: vec![0.0; levels * channels],
+            nacc: vec![0; levels],
+            scratch: vec![0.0; channels],
+        }
+    }
+
+    /// Adds one sample of every channel.
+    pub fn push(&mut self, x: &[f64]) {
+        debug_assert_eq!(x.len(), self.channels);
+        let (p, c) = (self.p, self.channels);
+        self.scratch.copy_from_slice(x);
+        for k in 0..self.levels {
+            let h = (self.head[k] + 1) % p;
+            self.head[k] = h;
+            self.filled[k] = (self.filled[k] + 1).min(p);
+            let base = k * p * c;
+            self.shift[base + h * c..base + (h + 1) * c].copy_from_slice(&self.scratch);
+            for j in 0..self.filled[k] {
+                let slot = (h + p - j) % p;
+                let old = &self.shift[base + slot * c..base + (slot + 1) * c];
+                self.corr[k * p + j] += old.iter().zip(&self.scratch).map(|(a, b)| a * b).sum::<f64>();
+                self.count[k * p + j] += 1;
+            }
+            // Feed the next level with the mean of m samples.
+            let acc = &mut self.acc[k * c..(k + 1) * c];
+            for (a, v) in acc.iter_mut().zip(&self.scratch) {
+                *a += v;
+            }
+            self.nacc[k] += 1;
+            if self.nacc[k] < self.m {
+                break;
+            }
+            let inv = 1.0 / self.m as f64;
+            for (s, a) in self.scratch.iter_mut().zip(acc.iter_mut()) {
+                *s = *a * inv;
+                *a = 0.0;
+            }
+            self.nacc[k] = 0;
+        }
+    }
+
+    /// (lag in samples, mean over channels of ⟨x(0) x(lag)⟩) for every lag
+    /// with at least one product, in increasing lag order.
+    pub fn result(&self) -> Vec<(u64, f64)> {
+        let mut out = Vec::new();
+        for k in 0..self.levels {
+            let first = if k == 0 { 0 } else { self.p / self.m };
+            let scale = (self.m as u64).pow(k as u32);
+            for j in first..self.p {
+                let n = self.count[k * self.p + j];
+                if n > 0 {
+                    out.push((j as u64 * scale, self.corr[k * self.p + j] / (n as f64 * self.channels as f64)));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The running integral ∫₀^t C(s) ds of a correlation on a (non-uniform,
+/// increasing) lag grid by the trapezoid rule: one value per grid point,
+/// the first 0.
+pub fn running_integral(t: &[f64], c: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(t.len());
+    let mut s = 0.0;
+    for k in 0..t.len() {
+        if k > 0 {
+            s += 0.5 * (t[k] - t[k - 1]) * (c[k] + c[k - 1]);
+        }
+        out.push(s);
+    }
+    out
+}
+
+/// MSD(n) = ⟨(x_{k+n} − x_k)²⟩ over every origin k, n = 0 … T−1, of one
+/// (unwrapped) coordinate series.
+pub fn msd_fft(x: &[f64]) -> Vec<f64> {
+    let t = x.len();
+    if t == 0 {
+        return Vec::new();
+    }
+    // S2 by the Wiener–Khinchin theorem on a zero-padded copy.
+    let n = (2 * t).next_power_of_two();
+    let mut planner = FftPlanner::<f64>::new();
+    let (fwd, inv) = (planner.plan_fft_forward(n), planner.plan_fft_inverse(n));
+    let mut buf: Vec<Complex<f64>> =
+        x.iter().map(|&v| Complex::new(v, 0.0)).chain(std::iter::repeat(Complex::new(0.0, 0.0))).take(n).collect();
+    fwd.process(&mut buf);
+    for z in buf.iter_mut() {
+        *z = Complex::new(z.norm_sqr(), 0.0);
+    }
+    inv.process(&mut buf);
+    // S1 by the recursion on Σ x_k² with the two ends removed step by step.
+    let sq: Vec<f64> = x.iter().map(|v| v * v).collect();
+    let mut q = 2.0 * sq.iter().sum::<f64>();
+    let mut out = Vec::with_capacity(t);
+    for m in 0..t {
+        if m > 0 {
+            q -= sq[m - 1] + sq[t - m];
+        }
+        let norm = (t - m) as f64;
+        let s2 = buf[m].re / n as f64 / norm;
+        out.push(q / norm - 2.0 * s2);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    /// An Ornstein–Uhlenbeck series of unit variance and correlation time
+    /// `tau` samples: x_{n+1} = φ x_n + √(1 − φ²) ξ, φ = e^{−1/τ}; its
+    /// autocorrelation is exactly φ^t = e^{−t/τ}.
+    fn ou(rng: &mut Xoshiro256PlusPlus, n: usize, tau: f64) -> impl Iterator<Item = f64> + '_ {
+        let phi = (-1.0 / tau).exp();
+        let s = (1.0 - phi * phi).sqrt();
+        let mut x: f64 = StandardNormal.sample(rng);
+        (0..n).map(move |_| {
+            let v = x;
+            x = phi * x + s * Distribution::<f64>::sample(&StandardNormal, rng);
+            v
+        })
+    }
+
+    /// Sixteen independent OU series (τ = 20 samples, 8·10⁵ samples each)
+    /// through the correlator (p = 16, m = 2, 12 levels): at every lag up to
+    /// 4τ the mean over series is e^{−t/τ} within 4 standard errors of that
+    /// mean (from the scatter of the series) plus the block-averaging bias
+    /// bound (b/τ)²/12·e^{−t/τ} + 1e-3 (module doc). The Green–Kubo running
+    /// integral to 10τ is τ (the exact integral; the trapezoid on the grid is
+    /// within 0.5 %) within 4 standard errors plus that bound.
+    #[test]
+    fn ornstein_uhlenbeck_through_the_correlator_and_the_integral() {
+        let tau = 20.0;
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(42);
+        let (mut curves, mut integrals) = (Vec::new(), Vec::new());
+        for _ in 0..16 {
+            let mut c = MultiTau::new(1, 16, 2, 12);
+            for v in ou(&mut rng, 800_000, tau) {
+                c.push(&[v]);
+            }
+            let r = c.result();
+            let t: Vec<f64> = r.iter().map(|x| x.0 as f64).collect();
+            let y: Vec<f64> = r.iter().map(|x| x.1).collect();
+            let gk = running_integral(&t, &y);
+            let k10 = t.iter().position(|&s| s >= 10.0 * tau).expect("window past 10 τ");
+            integrals.push(gk[k10]);
+            curves.push(r);
+        }
+        let n = curves.len() as f64;
+        let mean_se = |v: &[f64]| {
+            let m = v.iter().sum::<f64>() / n;
+            (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt())
+        };
+        for (k, &(lag, _)) in curves[0].iter().enumerate() {
+            let t = lag as f64;
+            if t > 4.0 * tau {
+                break;
+            }
+            let (m, se) = mean_se(&curves.iter().map(|c| c[k].1).collect::<Vec<_>>());
+            let level = (lag as f64 / 16.0).log2().ceil().max(0.0);
+            let block = 2f64.powf(level);
+            let exact = (-t / tau).exp();
+            let bias = (block / tau).powi(2) / 12.0 * exact + 1e-3;
+            assert!((m - exact).abs() < 4.0 * se + bias, "lag {lag}: {m:.5} ± {se:.5}, exact {exact:.5}");
+        }
+        let (m, se) = mean_se(&integrals);
+        eprintln!("GK integral to 10 τ: {m:.4} ± {se:.4} (exact {tau})");
+        assert!((m - tau).abs() < 4.0 * se + 0.005 * tau, "integral {m} ± {se}");
+    }
+
+    /// Several channels are averaged: two channels holding x and 3x give the
+    /// mean of ⟨x x⟩ and ⟨9 x x⟩, and lag 0 is the mean square exactly.
+    #[test]
+    fn channels_are_averaged() {
+        let mut c = MultiTau::new(2, 8, 2, 3);
+        let xs = [1.0, -2.0, 0.5, 3.0];
+        for &x in &xs {
+            c.push(&[x, 3.0 * x]);
+        }
+        let r = c.result();
+        let ms: f64 = xs.iter().map(|x| x * x).sum::<f64>() / 4.0;
+        assert_eq!(r[0].0, 0);
+        approx::assert_relative_eq!(r[0].1, 5.0 * ms, max_relative = 1e-14);
+        // Lag 1: (1·−2 + −2·0.5 + 0.5·3)/3, times (1 + 9)/2.
+        approx::assert_relative_eq!(r[1].1, 5.0 * (-2.0 - 1.0 + 1.5) / 3.0, max_relative = 1e-14);
+    }
+
+    /// The FFT MSD equals the direct double sum, is exact for ballistic
+    /// motion (v² n²), and grows as 2·D·n for a random walk with step
+    /// variance 2D: 64 walkers × 3 axes × 4096 steps, MSD(n)/n within 4
+    /// standard errors (walker scatter) of 2D for n ≤ 256.
+    #[test]
+    fn msd_of_ballistic_and_diffusive_trajectories() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(7);
+        let x: Vec<f64> = (0..300).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let m = msd_fft(&x);
+        for n in [0usize, 1, 7, 150, 299] {
+            let direct: f64 = (0..300 - n).map(|k| (x[k + n] - x[k]).powi(2)).sum::<f64>() / (300 - n) as f64;
+            approx::assert_relative_eq!(m[n], direct, max_relative = 1e-9, epsilon = 1e-12);
+        }
+        let v = 0.37;
+        let ball: Vec<f64> = (0..1000).map(|k| 5.0 + v * k as f64).collect();
+        for (n, &m) in msd_fft(&ball).iter().enumerate().step_by(37) {
+            approx::assert_relative_eq!(m, (v * n as f64).powi(2), max_relative = 1e-8, epsilon = 1e-8);
+        }
+        let d: f64 = 0.53;
+        let step = (2.0f64 * d).sqrt();
+        let mut per_walker: Vec<Vec<f64>> = Vec::new();
+        for _ in 0..64 {
+            let mut sum = vec![0.0; 4096];
+            for _ in 0..3 {
+                let mut pos = 0.0;
+                let walk: Vec<f64> = (0..4096)
+                    .map(|_| {
+                        pos += step * Distribution::<f64>::sample(&StandardNormal, &mut rng);
+                        pos
+                    })
+                    .collect();
+                for (s, v) in sum.iter_mut().zip(msd_fft(&walk)) {
+                    *s += v / 3.0;
+                }
+            }
+            per_walker.push(sum);
+        }
+        for n in [1usize, 4, 16, 64, 256] {
+            let vals: Vec<f64> = per_walker.iter().map(|w| w[n] / n as f64).collect();
+            let mean = vals.iter().sum::<f64>() / 64.0;
+            let se = (vals.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 63.0 / 64.0).sqrt();
+            assert!((mean - 2.0 * d).abs() < 4.0 * se, "n {n}: MSD/n {mean:.4} ± {se:.4}, want {}", 2.0 * d);
+        }
+    }
+}
