@@ -23,6 +23,7 @@ pub mod kernel;
 pub mod neighbour;
 pub mod noise;
 pub mod pair;
+pub mod rdf;
 pub mod run;
 pub mod sim;
 pub mod sph;
