@@ -53,6 +53,11 @@ pub trait ForceField<const D: usize>: Send + Sync {
     fn field_energy(&self, _mass: &[f64]) -> f64 {
         0.0
     }
+    /// Sweeps of the neighbour list per force evaluation (SPH summation: a
+    /// density sweep, then the force sweep).
+    fn sweeps_per_step(&self) -> usize {
+        1
+    }
     /// Mean density, for fields that have one.
     fn mean_density(&self) -> Option<f64> {
         None

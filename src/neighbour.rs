@@ -68,6 +68,10 @@ pub struct Grid<const D: usize> {
     /// Interaction range r_c (largest cutoff).
     pub cutoff: f64,
     pub skin: f64,
+    /// Whether a sweep stores the pairs it finds: with a skin (the list is
+    /// reused over steps), or when the physics sweeps the same list twice
+    /// within a step ([`NeighbourList::keep_list`]).
+    keep_list: bool,
     pub sim_box: SimBox<D>,
     ncell: [usize; D],
     /// Flattened-index stride of each axis (x fastest).
@@ -197,6 +201,7 @@ impl<const D: usize> Grid<D> {
         Grid {
             cutoff,
             skin,
+            keep_list: skin > 0.0,
             sim_box,
             ncell,
             stride,
@@ -309,9 +314,10 @@ impl<const D: usize> Grid<D> {
         list.offsets.push(0);
         list.neigh.clear();
         list.local.clear();
-        // Without a skin the list is never reused (see `needs_rebuild`), so
-        // the sweep keeps only the bins.
-        let keep = self.skin > 0.0;
+        // Without a skin the list is never reused across steps (see
+        // `needs_rebuild`), so unless a second sweep of the same step needs
+        // it, the sweep keeps only the bins.
+        let keep = self.keep_list;
         let mut segs = Vec::new();
         let mut i = list.lo;
         while i < list.hi {
@@ -361,6 +367,13 @@ impl<const D: usize> NeighbourList<D> {
 
     pub fn skin(&self) -> f64 {
         self.grid.skin
+    }
+
+    /// Store the pairs even without a skin: for physics that sweeps the list
+    /// twice per step (SPH summation density, then forces), so that the
+    /// second sweep reads the list instead of walking the cells again.
+    pub fn keep_list(&mut self) {
+        self.grid.keep_list = true;
     }
 
     pub fn x_ref(&self) -> &[Vector<D>] {
@@ -460,7 +473,7 @@ impl<const D: usize> NeighbourList<D> {
     }
 
     /// Number of stored pairs (within cutoff + skin at the last build; none
-    /// are stored without a skin).
+    /// are stored without a skin unless [`Self::keep_list`]).
     pub fn pairs(&self) -> usize {
         self.slabs.iter().map(|s| s.neigh.len()).sum()
     }

@@ -127,7 +127,10 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let c = &case.case;
         let sim_box = SimBox::new(Vector::<D>::from_iterator(c.system.box_.iter().copied()));
         let cutoff = field.max_cutoff();
-        let nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
+        let mut nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
+        if field.sweeps_per_step() > 1 {
+            nl.keep_list();
+        }
         let n = p.len();
         Simulation {
             field,

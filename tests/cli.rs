@@ -257,35 +257,11 @@ fn lattice_spacing_must_fit_the_box() {
     assert!(err.contains("particles.1.lattice") && err.contains("already on a lattice"), "{err}");
 }
 
-const SDPD: &str = r#"
-[system]
-dimension = 3
-box = [6.0, 6.0, 6.0]
-kT = 1.0
-seed = 5
-
-[[particles]]
-species = "fluid"
-mass = 1.0
-lattice = "sc"
-spacing = 1.0
-
-[[pair]]
-between = ["fluid", "fluid"]
-model = "sdpd-water"
-
-[integrator]
-kind = "gw-vv"
-lambda = 1.0
-dt = 0.01
-steps = 20
-"#;
-
 /// SPH/SDPD keys: each bad value exits 2 naming the key and what is allowed.
 #[test]
 fn bad_sph_input_exits_2_naming_the_key() {
     let dir = temp_dir("cli-sph-bad");
-    std::fs::write(dir.join("case.toml"), SDPD).unwrap();
+    std::fs::write(dir.join("case.toml"), sdpd_fluid(3, 6, "", 20)).unwrap();
     let cases: &[(&str, &str, &[&str])] = &[
         ("pair.0.kernel=\"spline\"", "pair.0.kernel", &["unknown kernel `spline`", "lucy", "wendland-c2"]),
         ("pair.0.eos=\"vdw\"", "pair.0.eos", &["ideal, tait"]),
@@ -316,7 +292,7 @@ fn bad_sph_input_exits_2_naming_the_key() {
     assert!(code == 2 && err.contains("pair.0.zeta") && err.contains("needs viscous_form = \"general\""), "{err}");
     std::fs::write(
         dir.join("two.toml"),
-        SDPD.replace("[[pair]]", "[[particles]]\nspecies = \"b\"\ncount = 3\n\n[[pair]]"),
+        sdpd_fluid(3, 6, "", 20).replace("[[pair]]", "[[particles]]\nspecies = \"b\"\ncount = 3\n\n[[pair]]"),
     )
     .unwrap();
     let (code, _, err) = fluctus(&["check", "two.toml"], &dir);
@@ -329,7 +305,7 @@ fn bad_sph_input_exits_2_naming_the_key() {
 #[test]
 fn sph_time_step_limits_warn_refuse_and_can_be_overridden() {
     let dir = temp_dir("cli-sph-dt");
-    std::fs::write(dir.join("case.toml"), SDPD).unwrap();
+    std::fs::write(dir.join("case.toml"), sdpd_fluid(3, 6, "", 20)).unwrap();
     let (code, out, _) = fluctus(&["check", "case.toml"], &dir);
     assert_eq!(code, 0);
     for w in ["acoustic (CFL): 0.25 h_s / c0", "viscous: 0.125 h_s² / ν", "force: 0.25 √(h_s / |a|max)"] {

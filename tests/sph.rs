@@ -5,41 +5,6 @@ mod common;
 use common::*;
 use fluctus::sim::build_engine;
 
-/// An SDPD fluid on a lattice (the LAMMPS parameters: Lucy, Tait γ = 7,
-/// ρ0 = 1, c0 = 10, η = 1, h = 2.5), box L^D.
-fn sdpd_fluid(dim: usize, l: u32, extra: &str, steps: u64) -> String {
-    let edges = vec![format!("{l}.0"); dim].join(", ");
-    format!(
-        r#"
-[system]
-dimension = {dim}
-box = [{edges}]
-kT = 1.0
-seed = 91
-
-[[particles]]
-species = "fluid"
-mass = 1.0
-lattice = "sc"
-spacing = 1.0
-
-[[pair]]
-between = ["fluid", "fluid"]
-model = "sdpd-water"
-{extra}
-
-[integrator]
-kind = "gw-vv"
-lambda = 1.0
-dt = 0.01
-steps = {steps}
-
-[output]
-thermo_every = 0
-"#
-    )
-}
-
 fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> String {
     with_threads(threads, || {
         let mut e = build_engine(case, None).expect("engine");

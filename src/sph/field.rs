@@ -149,8 +149,6 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         f: &mut [Vector<D>],
     ) -> ForceTally {
         debug_assert_eq!(self.rho.len(), inp.x.len(), "field sized for another particle count");
-        // Without a skin no list is stored, so every sweep must walk the cells.
-        debug_assert!(rebuild || nl.skin() > 0.0);
         let h = self.pair.kernel.h;
         let range2 = h * h;
         let mut rebuild = rebuild;
@@ -159,13 +157,9 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
             sweep(&dv, inp.sim_box, inp.x, nl, rebuild, &mut self.dscratch, &mut self.rho_t);
             let w0 = self.pair.kernel.w(0.0);
             self.rho_t.par_iter_mut().zip(mass.par_iter()).with_min_len(CHUNK).for_each(|(r, m)| *r += m * w0);
-            // Without a skin no list is stored: the force sweep walks the
-            // cells again (one build, counted once).
-            if rebuild && nl.skin() == 0.0 {
-                nl.builds -= 1;
-            } else {
-                rebuild = false;
-            }
+            // The force sweep reads the list the density sweep stored (see
+            // `sweeps_per_step`; kept even without a skin).
+            rebuild = false;
         }
         let eos = self.eos;
         self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
@@ -263,6 +257,10 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
             .map(|(r, m)| r.iter().zip(m).map(|(r, m)| m * eos.internal_energy(*r)).sum::<f64>())
             .collect();
         parts.iter().sum()
+    }
+
+    fn sweeps_per_step(&self) -> usize {
+        if self.mode == DensityMode::Summation { 2 } else { 1 }
     }
 
     fn mean_density(&self) -> Option<f64> {
