@@ -45,13 +45,13 @@ fn main() {
     let t = Instant::now();
     let mut pairs = 0;
     for s in 0..reps {
-        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0 };
+        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0, stress: false };
         pairs = compute_forces(&e, &ctx, &inp, &mut nl, false, &mut buf, &mut f).interacting_pairs;
     }
     let t_force = t.elapsed().as_secs_f64() / reps as f64;
     let t = Instant::now();
     for s in 0..reps {
-        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0 };
+        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0, stress: false };
         compute_forces(&e, &ctx, &inp, &mut nl, true, &mut buf, &mut f);
     }
     let t_fused = t.elapsed().as_secs_f64() / reps as f64;

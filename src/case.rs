@@ -24,6 +24,110 @@ pub struct Case {
     pub output: OutputSpec,
     #[serde(default)]
     pub neighbour: NeighbourSpec,
+    /// The observables to measure (`[[observe]]`); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub observe: Vec<ObserveSpec>,
+}
+
+/// One `[[observe]]` entry. All sampling runs after `integrator.equilibration`.
+/// The correlation observables split the production run into `segments`
+/// equal, independent segments (default 8): each gives its own estimate and
+/// the errors are the segments' standard error. `window` is the longest lag
+/// (time units) and may be at most half a segment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ObserveSpec {
+    /// Green–Kubo shear viscosity from the traceless pressure tensor,
+    /// sampled every step (the random stress is white: its lag-0 term needs
+    /// every step, ../shared/physics.md §6).
+    Viscosity {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+    },
+    /// Velocity autocorrelation per species and D from its integral.
+    Vacf {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+    },
+    /// Mean-squared displacement per species (all time origins) and D from
+    /// its slope, fitted from `fit_from` (default window/4) to `window`.
+    Msd {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fit_from: Option<f64>,
+    },
+    /// Radial distribution function of all particles up to `r_max`
+    /// (default: half the shortest box edge), `bins` shells (default 100).
+    Rdf {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        r_max: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bins: Option<u64>,
+    },
+    /// Velocity-component histograms per species and a Kolmogorov–Smirnov
+    /// test against Maxwell–Boltzmann at the case's kT.
+    VelocityDistribution {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bins: Option<u64>,
+    },
+    /// Configurational temperature of the conservative forces (and the
+    /// per-component kinetic temperatures).
+    ConfigurationalTemperature {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+    },
+}
+
+impl ObserveSpec {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ObserveSpec::Viscosity { .. } => "viscosity",
+            ObserveSpec::Vacf { .. } => "vacf",
+            ObserveSpec::Msd { .. } => "msd",
+            ObserveSpec::Rdf { .. } => "rdf",
+            ObserveSpec::VelocityDistribution { .. } => "velocity-distribution",
+            ObserveSpec::ConfigurationalTemperature { .. } => "configurational-temperature",
+        }
+    }
+    /// Sampling interval in steps (its default per kind).
+    pub fn every(&self) -> u64 {
+        match self {
+            ObserveSpec::Viscosity { .. } => 1,
+            ObserveSpec::Vacf { every, .. } => every.unwrap_or(1),
+            ObserveSpec::Msd { every, .. } => every.unwrap_or(10),
+            ObserveSpec::Rdf { every, .. } => every.unwrap_or(100),
+            ObserveSpec::VelocityDistribution { every, .. } => every.unwrap_or(100),
+            ObserveSpec::ConfigurationalTemperature { every, .. } => every.unwrap_or(10),
+        }
+    }
+    pub fn segments(&self) -> u64 {
+        match self {
+            ObserveSpec::Viscosity { segments, .. }
+            | ObserveSpec::Vacf { segments, .. }
+            | ObserveSpec::Msd { segments, .. } => segments.unwrap_or(8),
+            _ => 1,
+        }
+    }
+    pub fn window(&self) -> Option<f64> {
+        match self {
+            ObserveSpec::Viscosity { window, .. }
+            | ObserveSpec::Vacf { window, .. }
+            | ObserveSpec::Msd { window, .. } => Some(*window),
+            _ => None,
+        }
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -946,8 +1050,106 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     if n < 2 {
         return err("particles", format!("the case creates {n} particle(s); at least 2 are needed"));
     }
+    validate_observe(rc)?;
     if n >= u32::MAX as u64 {
         return err("particles", format!("the case creates {n} particles; at most 2^32 − 1 are supported"));
+    }
+    Ok(())
+}
+
+/// `[[observe]]`: one of each kind, sampling that fits the production run.
+fn validate_observe(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let dt = c.integrator.dt;
+    let production = c.integrator.steps.saturating_sub(c.integrator.equilibration);
+    for (n, o) in c.observe.iter().enumerate() {
+        let k = |x: &str| format!("observe.{n}.{x}");
+        let err = |key: &str, m: String| Err(Error::input(f, k(key), m));
+        if c.observe[..n].iter().any(|q| q.kind() == o.kind()) {
+            return err("kind", format!("`{}` is requested twice; one entry per kind", o.kind()));
+        }
+        let every = o.every();
+        if every == 0 {
+            return err("every", "must be ≥ 1 (steps between samples)".into());
+        }
+        let segments = o.segments();
+        if segments == 0 {
+            return err("segments", "must be ≥ 1".into());
+        }
+        if production < every * segments {
+            return err(
+                "kind",
+                format!(
+                    "the production run (integrator.steps − equilibration = {production} steps) is shorter than {segments} segment(s) of one sample every {every} steps"
+                ),
+            );
+        }
+        if let Some(w) = o.window() {
+            let seg_time = (production / segments) as f64 * dt;
+            if !(w.is_finite() && w > 0.0) {
+                return err("window", format!("must be > 0 (time units; got {w})"));
+            }
+            if w < 2.0 * every as f64 * dt {
+                return err(
+                    "window",
+                    format!("must span at least two samples ({} time units)", 2.0 * every as f64 * dt),
+                );
+            }
+            if w > 0.5 * seg_time {
+                return err(
+                    "window",
+                    format!(
+                        "is {w}, more than half a segment ({} steps / {segments} segments × dt = {seg_time}); lengthen the run, use fewer segments or a shorter window",
+                        production
+                    ),
+                );
+            }
+        }
+        match o {
+            ObserveSpec::Msd { window, fit_from: Some(a), .. } if !(a.is_finite() && *a >= 0.0 && a < window) => {
+                return err("fit_from", format!("must be ≥ 0 and below the window {window} (got {a})"));
+            }
+            ObserveSpec::Rdf { r_max, bins, .. } => {
+                let half = 0.5 * c.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
+                if let Some(r) = r_max
+                    && !(r.is_finite() && *r > 0.0 && *r <= half)
+                {
+                    return err(
+                        "r_max",
+                        format!("must be > 0 and at most half the shortest box edge, {half} (got {r})"),
+                    );
+                }
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+            }
+            ObserveSpec::VelocityDistribution { bins, .. } => {
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+                if c.system.kt <= 0.0 {
+                    return err(
+                        "kind",
+                        "velocity-distribution tests against Maxwell–Boltzmann at system.kT, which is 0".into(),
+                    );
+                }
+            }
+            ObserveSpec::ConfigurationalTemperature { .. } => {
+                for (p, pair) in rc.pairs.iter().enumerate() {
+                    if let Some((spec, _)) = pair.physics.sph()
+                        && spec.density_mode() != crate::sph::DensityMode::Summation
+                    {
+                        return Err(Error::input(
+                            f,
+                            format!("pair.{p}.density"),
+                            "configurational-temperature needs density = \"summation\" (with continuity the density, and so U, is not a function of the positions)".to_string(),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
     }
     Ok(())
 }

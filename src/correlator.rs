@@ -188,6 +188,46 @@ mod tests {
         })
     }
 
+    /// A white-noise flux, as the random stress of DPD: J_n = −γ v_n +
+    /// σ ξ_n/√Δt drives v_{n+1} = v_n + Δt J_n (γ = 1, σ² = 2, Δt = 0.01).
+    /// Σ J Δt = v_N − v_0 stays bounded, so the Green–Kubo integral of ⟨JJ⟩
+    /// is exactly 0: the lag-0 term Δt C(0)/2 ≈ σ²/2 = 1 (white, ∝ 1/Δt in
+    /// C(0)) must be cancelled by the negative tail of the cross-correlation
+    /// ⟨ξ(0) v(t)⟩. Sampled every step through the correlator and the
+    /// trapezoid, 16 series of 2·10⁵ steps: the integral to 10/γ is 0 within
+    /// 4 standard errors plus 0.01 (multiple-tau averaging of the tail,
+    /// (b/τ)²/12 with b ≤ 64 steps, τ = 100, on a tail of weight 1, beyond
+    /// lag 64); the lag-0 term alone is 1 within 2 %.
+    #[test]
+    fn white_noise_flux_integrates_to_its_einstein_value() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
+        let (gamma, sigma, dt): (f64, f64, f64) = (1.0, 2f64.sqrt(), 0.01);
+        let mut ints = Vec::new();
+        let mut lag0 = Vec::new();
+        for _ in 0..16 {
+            let mut c = MultiTau::new(1, 16, 2, 8);
+            let mut v: f64 = StandardNormal.sample(&mut rng);
+            for _ in 0..200_000 {
+                let xi: f64 = StandardNormal.sample(&mut rng);
+                let j = -gamma * v + sigma * xi / dt.sqrt();
+                c.push(&[j]);
+                v += dt * j;
+            }
+            let r: Vec<(u64, f64)> = c.result().into_iter().filter(|x| x.0 <= 1000).collect();
+            let t: Vec<f64> = r.iter().map(|x| x.0 as f64 * dt).collect();
+            let cv: Vec<f64> = r.iter().map(|x| x.1).collect();
+            ints.push(*running_integral(&t, &cv).last().unwrap());
+            lag0.push(0.5 * dt * cv[0]);
+        }
+        let n = ints.len() as f64;
+        let m = ints.iter().sum::<f64>() / n;
+        let se = (ints.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+        eprintln!("white-noise flux: GK integral {m:.4} ± {se:.4}, lag-0 term {:.4}", lag0.iter().sum::<f64>() / n);
+        assert!(m.abs() < 4.0 * se + 0.01, "GK integral {m} ± {se}");
+        let l0 = lag0.iter().sum::<f64>() / n;
+        assert!((l0 - 1.0).abs() < 0.02, "lag-0 term {l0}");
+    }
+
     /// Sixteen independent OU series (τ = 20 samples, 8·10⁵ samples each)
     /// through the correlator (p = 16, m = 2, 12 levels): at every lag up to
     /// 4τ the mean over series is e^{−t/τ} within 4 standard errors of that

@@ -22,11 +22,37 @@
 //! P = [Σ_i m_i v_i² + W_C + W_D + W_R] / (D V),
 //! i.e. kinetic plus the virial of *all* pair-force parts, as LAMMPS `pair dpd`
 //! reports it (its `ev_tally` uses the total pair force).
+//!
+//! # Pressure tensor by part
+//! When a step asks for it ([`StepContext::stress`], set only while an
+//! observable needs the stress), the sweep also tallies the full pair tensor
+//! of each part, W_part,αβ = Σ_{i<j} r_ij,α F_ij,β, in [`ForceTally::stress`]
+//! (row-major, index 3α + β); the pressure tensor is
+//! P_αβ = (1/V)[Σ_i m_i v_i,α v_i,β + W_C,αβ + W_D,αβ + W_R,αβ]
+//! (../shared/physics.md §6): P_αβ is the flux of β-momentum across a
+//! plane normal to α. Central pair forces (DPD, LJ, the SDPD `central` form)
+//! give a symmetric tensor; the non-central SDPD forms do not (they do not
+//! conserve angular momentum), and their transverse momentum flux P_yx is not
+//! P_xy — which is why the tensor is kept whole. Off, the tally costs one
+//! predictable branch per pair.
 
-use crate::neighbour::{BIN, NeighbourList};
+use crate::neighbour::{BIN, CHUNK, NeighbourList};
 use crate::pair::{PairEvaluator, PairForce, PairGeom, StepContext, Vector};
 use crate::system::SimBox;
 use rayon::prelude::*;
+
+/// A 3 × 3 tensor, row-major (index 3α + β); 2-D uses the upper-left 2 × 2.
+pub type Tensor = [f64; 9];
+
+/// Adds a_α b_β to `t`.
+#[inline(always)]
+pub fn add_outer<const D: usize>(t: &mut Tensor, a: &Vector<D>, b: &Vector<D>) {
+    for al in 0..D {
+        for be in 0..D {
+            t[3 * al + be] += a[al] * b[be];
+        }
+    }
+}
 
 /// Sums over all pairs of one force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -37,17 +63,29 @@ pub struct ForceTally {
     pub energy: f64,
     /// Pairs inside their cutoff.
     pub interacting_pairs: u64,
+    /// The pair tensors W_C, W_D, W_R (see the module doc), when asked for.
+    pub stress: Option<[Tensor; 3]>,
 }
 
 impl ForceTally {
+    /// An empty tally; with `stress`, it also sums the pair tensors.
+    pub fn new(stress: bool) -> Self {
+        ForceTally { stress: stress.then_some([[0.0; 9]; 3]), ..Default::default() }
+    }
     pub fn add(&mut self, o: &ForceTally) {
         for k in 0..3 {
             self.virial[k] += o.virial[k];
         }
         self.energy += o.energy;
         self.interacting_pairs += o.interacting_pairs;
+        if let (Some(s), Some(t)) = (self.stress.as_mut(), o.stress.as_ref()) {
+            for (a, b) in s.iter_mut().flatten().zip(t.iter().flatten()) {
+                *a += b;
+            }
+        }
     }
-    /// Adds the virials of one pair's force parts (r_ij · F per part).
+    /// Adds the virials of one pair's force parts (r_ij · F per part) and,
+    /// when tallied, their tensors.
     #[inline(always)]
     pub fn add_pair<const D: usize>(&mut self, rij: &Vector<D>, pf: &PairForce<D>) {
         self.virial[0] += rij.dot(&pf.conservative);
@@ -55,6 +93,11 @@ impl ForceTally {
         self.virial[2] += rij.dot(&pf.random);
         self.energy += pf.energy;
         self.interacting_pairs += 1;
+        if let Some(s) = self.stress.as_mut() {
+            add_outer(&mut s[0], rij, &pf.conservative);
+            add_outer(&mut s[1], rij, &pf.dissipative);
+            add_outer(&mut s[2], rij, &pf.random);
+        }
     }
     pub fn virial_total(&self) -> f64 {
         self.virial[0] + self.virial[1] + self.virial[2]
@@ -95,6 +138,10 @@ pub trait PairVisitor<const D: usize>: Sync {
     type Acc: Accum;
     /// Pairs at r² ≥ this are skipped before [`PairVisitor::visit`].
     fn range2(&self) -> f64;
+    /// Whether the sweep's tallies sum the pair tensors ([`ForceTally::stress`]).
+    fn tally_stress(&self) -> bool {
+        false
+    }
     /// The contributions to i and to j, or `None` for a pair that adds
     /// nothing; pair sums (virials, energies) go into `tally`.
     fn visit(
@@ -140,6 +187,7 @@ pub fn sweep<const D: usize, V: PairVisitor<D>>(
         nl.prepare(x);
     }
     let range2 = visitor.range2();
+    let stress = visitor.tally_stress();
     scratch.slab_bufs.resize_with(nl.slabs.len(), Vec::new);
     let grid = &nl.grid;
     let zero = V::Acc::zero();
@@ -153,7 +201,7 @@ pub fn sweep<const D: usize, V: PairVisitor<D>>(
             buf.clear();
             let bins = if rebuild { list.hi.div_ceil(BIN) - list.lo / BIN } else { list.bins.len() };
             buf.resize(bins * BIN, zero);
-            let mut tally = ForceTally::default();
+            let mut tally = ForceTally::new(stress);
             let lo = list.lo;
             // j's part into its buffer slot, i's part returned.
             let mut pair = |i: usize, j: usize, local: usize, rij: Vector<D>, r2: f64| -> Option<V::Acc> {
@@ -215,7 +263,7 @@ pub fn sweep<const D: usize, V: PairVisitor<D>>(
         }
     });
 
-    let mut total = ForceTally::default();
+    let mut total = ForceTally::new(stress);
     for p in &partials {
         total.add(p);
     }
@@ -265,6 +313,9 @@ impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for ForceVisitor<'_, D,
     fn range2(&self) -> f64 {
         self.range2
     }
+    fn tally_stress(&self) -> bool {
+        self.ctx.stress
+    }
     #[inline(always)]
     fn visit(
         &self,
@@ -297,4 +348,70 @@ pub fn compute_forces<const D: usize, E: PairEvaluator<D>>(
 ) -> ForceTally {
     let visitor = ForceVisitor { eval, ctx, inp, range2: eval.max_cutoff().powi(2) };
     sweep(&visitor, inp.sim_box, inp.x, nl, rebuild, scratch, f)
+}
+
+/// The conservative force on a particle and its term of the Laplacian sum.
+#[derive(Clone, Copy, Debug)]
+pub struct CurvatureAcc<const D: usize> {
+    pub f: Vector<D>,
+    pub lap: f64,
+}
+
+impl<const D: usize> Accum for CurvatureAcc<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        CurvatureAcc { f: Vector::<D>::zeros(), lap: 0.0 }
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        self.f += o.f;
+        self.lap += o.lap;
+    }
+}
+
+struct CurvatureVisitor<'a, const D: usize, E> {
+    eval: &'a E,
+    inp: &'a ForceInput<'a, D>,
+    range2: f64,
+}
+
+impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for CurvatureVisitor<'_, D, E> {
+    type Acc = CurvatureAcc<D>;
+    fn range2(&self) -> f64 {
+        self.range2
+    }
+    fn visit(
+        &self,
+        i: usize,
+        j: usize,
+        rij: Vector<D>,
+        r2: f64,
+        _tally: &mut ForceTally,
+    ) -> Option<(CurvatureAcc<D>, CurvatureAcc<D>)> {
+        let (f, lap) = self.eval.curvature(&self.inp.geom(i, j, rij, r2));
+        Some((CurvatureAcc { f, lap }, CurvatureAcc { f: -f, lap }))
+    }
+}
+
+/// Sums in fixed chunks, added in chunk order (thread-count independent).
+pub fn ordered_sum<T: Sync>(v: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
+    let parts: Vec<f64> = v.par_chunks(CHUNK).map(|c| c.iter().map(&f).sum::<f64>()).collect();
+    parts.iter().sum()
+}
+
+/// The two sums of the configurational temperature of a pair potential
+/// U = Σ_{i<j} u(r_ij) at `inp.x`, on the stored list:
+/// (Σ_i |∇_i U|², Σ_i ∇_i² U), kT_conf = ⟨first⟩/⟨second⟩
+/// (Rugh 1997; Butler, Ayton, Jepps & Evans, J. Chem. Phys. 109, 6519 (1998);
+/// ../shared/physics.md §6). Only the conservative part enters.
+pub fn curvature_sums<const D: usize, E: PairEvaluator<D>>(
+    eval: &E,
+    inp: &ForceInput<'_, D>,
+    nl: &mut NeighbourList<D>,
+    scratch: &mut SweepScratch<CurvatureAcc<D>>,
+) -> (f64, f64) {
+    let visitor = CurvatureVisitor { eval, inp, range2: eval.max_cutoff().powi(2) };
+    let mut out = vec![CurvatureAcc::zero(); inp.x.len()];
+    sweep(&visitor, inp.sim_box, inp.x, nl, false, scratch, &mut out);
+    (ordered_sum(&out, |a| a.f.norm_squared()), ordered_sum(&out, |a| a.lap))
 }

@@ -5,7 +5,7 @@
 //! of a [`PairEvaluator`] (DPD, LJ, …); [`crate::sph::field::SphField`] is
 //! SPH/SDPD.
 
-use crate::driver::{ForceInput, ForceScratch, ForceTally, compute_forces};
+use crate::driver::{CurvatureAcc, ForceInput, ForceScratch, ForceTally, SweepScratch, compute_forces, curvature_sums};
 use crate::neighbour::NeighbourList;
 use crate::noise::Stream;
 use crate::pair::{PairEvaluator, StepContext, Vector};
@@ -62,17 +62,30 @@ pub trait ForceField<const D: usize>: Send + Sync {
     fn mean_density(&self) -> Option<f64> {
         None
     }
+    /// The sums (Σ_i |∇_i U|², Σ_i ∇_i² U) of the configurational
+    /// temperature at `inp.x`, on the stored list (which must have been
+    /// kept: [`NeighbourList::keep_list`]); an error names why this physics
+    /// has none.
+    fn configurational(
+        &mut self,
+        _inp: &ForceInput<'_, D>,
+        _mass: &[f64],
+        _nl: &mut NeighbourList<D>,
+    ) -> std::result::Result<(f64, f64), String> {
+        Err("this physics has no configurational temperature".into())
+    }
 }
 
 /// The force field of a pure pair evaluator.
 pub struct Pairwise<const D: usize, E> {
     pub eval: E,
     scratch: ForceScratch<D>,
+    curvature: SweepScratch<CurvatureAcc<D>>,
 }
 
 impl<const D: usize, E> Pairwise<D, E> {
     pub fn new(eval: E) -> Self {
-        Pairwise { eval, scratch: ForceScratch::default() }
+        Pairwise { eval, scratch: ForceScratch::default(), curvature: SweepScratch::default() }
     }
 }
 
@@ -93,5 +106,16 @@ impl<const D: usize, E: PairEvaluator<D>> ForceField<D> for Pairwise<D, E> {
         f: &mut [Vector<D>],
     ) -> ForceTally {
         compute_forces(&self.eval, ctx, inp, nl, rebuild, &mut self.scratch, f)
+    }
+    fn configurational(
+        &mut self,
+        inp: &ForceInput<'_, D>,
+        _mass: &[f64],
+        nl: &mut NeighbourList<D>,
+    ) -> std::result::Result<(f64, f64), String> {
+        if !E::CURVATURE {
+            return Err("a pair physics of this case has no curvature (configurational temperature)".into());
+        }
+        Ok(curvature_sums(&self.eval, inp, nl, &mut self.curvature))
     }
 }

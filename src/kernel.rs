@@ -30,6 +30,14 @@ pub trait Kernel: Copy + Send + Sync + 'static {
     const NAME: &'static str;
     /// f(q) and df/dq for 0 ≤ q < 1 (callers handle q ≥ 1).
     fn shape(q: f64) -> (f64, f64);
+    /// d²f/dq² for 0 ≤ q < 1. The default is a central difference of df/dq
+    /// (error ~1e-9 relative; one-sided within 1e-5 of the ends). Only the
+    /// configurational temperature uses it, at sampling steps.
+    fn shape_d2(q: f64) -> f64 {
+        let e = 1e-5;
+        let (a, b) = ((q - e).max(0.0), (q + e).min(1.0));
+        (Self::shape(b).1 - Self::shape(a).1) / (b - a)
+    }
     /// C_D h^D: the normalisation in `dim` dimensions (1, 2 or 3).
     fn norm(dim: usize) -> f64;
 }
@@ -69,6 +77,11 @@ impl Kernel for Lucy {
         let u = 1.0 - q;
         // d/dq [(1+3q)u³] = 3u³ − 3(1+3q)u² = −12 q u².
         ((1.0 + 3.0 * q) * u * u * u, -12.0 * q * u * u)
+    }
+    #[inline(always)]
+    fn shape_d2(q: f64) -> f64 {
+        // d/dq [−12 q u²] = −12u² + 24 q u = −12 u (1 − 3q).
+        -12.0 * (1.0 - q) * (1.0 - 3.0 * q)
     }
     norm_table!(5.0 / 4.0, 5.0 / PI, 105.0 / (16.0 * PI));
 }
@@ -198,6 +211,17 @@ impl<K: Kernel, const D: usize> Smoothing<K, D> {
         let q = r * self.inv_h;
         if q < 1.0 { self.c * self.inv_h * K::shape(q).1 } else { 0.0 }
     }
+    /// d²W/dr².
+    #[inline(always)]
+    pub fn d2w(&self, r: f64) -> f64 {
+        let q = r * self.inv_h;
+        if q < 1.0 { self.c * self.inv_h * self.inv_h * K::shape_d2(q) } else { 0.0 }
+    }
+    /// ∇²W = W″ + (D−1) W′/r (r > 0).
+    #[inline(always)]
+    pub fn laplacian(&self, r: f64) -> f64 {
+        self.d2w(r) + (D as f64 - 1.0) * self.dw(r) / r
+    }
     /// F(r) = −W′(r)/r ≥ 0, the factor of r_ij in ∇_i W_ij = −F r_ij (r > 0).
     #[inline(always)]
     pub fn f(&self, r: f64) -> f64 {
@@ -246,6 +270,9 @@ mod tests {
             let scale = k.dw(r).abs().max(k.w(0.0) / k.h);
             assert!((fd - k.dw(r)).abs() < 1e-6 * scale, "{} {D}-D r = {r}: dW {} vs fd {fd}", K::NAME, k.dw(r));
             assert!(k.f(r) >= 0.0, "{}: F < 0 at {r}", K::NAME);
+            let fd2 = (k.dw(r + eps) - k.dw(r - eps)) / (2.0 * eps);
+            let scale2 = k.d2w(r).abs().max(k.w(0.0) / (k.h * k.h));
+            assert!((fd2 - k.d2w(r)).abs() < 1e-5 * scale2, "{} {D}-D r = {r}: d2W {} vs fd {fd2}", K::NAME, k.d2w(r));
         }
         assert_eq!(k.w(0.9), 0.0);
         assert_eq!(k.dw(1.0), 0.0);

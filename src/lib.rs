@@ -4,7 +4,8 @@
 //! [`pair`] (pure pair evaluators), [`neighbour`] (cell + Verlet lists),
 //! [`driver`] (the generic, thread-count-deterministic force loop), [`sim`]
 //! (state and integrators), [`case`] (input files), [`run`] (the run loop and
-//! its outputs), [`stats`] (block averaging), [`checkpoint`], [`io`].
+//! its outputs), [`observe`] (the `[[observe]]` observables), [`correlator`],
+//! [`rdf`], [`stats`] (block averaging), [`checkpoint`], [`io`].
 
 // Index loops over particle arrays read closer to the equations than iterator
 // chains; clippy's preference for the latter is not taken.
@@ -22,6 +23,7 @@ pub mod io;
 pub mod kernel;
 pub mod neighbour;
 pub mod noise;
+pub mod observe;
 pub mod pair;
 pub mod rdf;
 pub mod run;

@@ -8,6 +8,7 @@ use crate::error::{Error, Result};
 use crate::io::h5md::TrajectoryWriter;
 use crate::io::summary::{DecayRate, Observables, Summary};
 use crate::io::thermo::ThermoWriter;
+use crate::observe::{Observers, Results};
 use crate::sim::{Engine, Thermo, build_engine};
 use crate::stats::block_average;
 use std::path::{Path, PathBuf};
@@ -130,6 +131,13 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     for w in crate::case::check_time_step(case, Some(engine.max_acceleration()))? {
         log::warn!("{}: {w}", case.file);
     }
+    let mut observers = Observers::new(case, engine.as_mut());
+    if restart.is_some() && !observers.is_empty() && start_step > c.integrator.equilibration {
+        log::warn!(
+            "{}: the observables restart empty at step {start_step}: their segments before the restart are not in the checkpoint",
+            case.file
+        );
+    }
     let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
     let mut traj = if c.output.trajectory_every > 0 {
         let path = out.join(TRAJECTORY);
@@ -162,6 +170,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
             unstable = Some((engine.step() + 1, cause));
             break;
         }
+        observers.sample(engine.as_mut());
         let s = engine.step();
         let rate = engine.particles() as f64 * (s - start_step) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
         let every = |k: u64| k > 0 && s % k == 0;
@@ -210,12 +219,19 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     {
         t.append(&engine.frame())?;
     }
-    if let Some(t) = traj.take() {
-        // Drop the free space the per-frame rewrites left behind.
-        t.compact()?;
-    }
     let done = engine.step() - start_step;
-    let summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
+    let mut summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
+    let results = observers.finish(summary.observables.temperature.mean, engine.volume());
+    for w in &results.warnings {
+        log::warn!("{}: {w}", case.file);
+    }
+    summary.files = crate::io::series::write_all(out, &results.series)?;
+    if let Some(t) = traj.take() {
+        // Drop the free space the per-frame rewrites left behind, and add
+        // the observables' series.
+        t.compact(&results.series)?;
+    }
+    apply_results(&mut summary, results);
     summary.write(&out.join(SUMMARY))?;
     match unstable {
         Some((step, cause)) => Err(Error::Unstable { step, cause }),
@@ -257,8 +273,25 @@ fn make_summary(
             momentum: e.momentum(),
             kinetic_energy_decay_rate: decay_rate(case, s, c.integrator.dt),
             density: e.mean_density(),
+            viscosity: None,
+            diffusion: Vec::new(),
+            temperature_configurational: None,
+            temperature_components: None,
+            velocity_distribution: None,
         },
+        files: Vec::new(),
+        warnings: Vec::new(),
     }
+}
+
+fn apply_results(summary: &mut Summary, r: Results) {
+    let o = &mut summary.observables;
+    o.viscosity = r.viscosity;
+    o.diffusion = r.diffusion;
+    o.temperature_configurational = r.temperature_configurational;
+    o.temperature_components = r.temperature_components;
+    o.velocity_distribution = r.velocity_distribution;
+    summary.warnings.extend(r.warnings);
 }
 
 /// For a case started with a Taylor–Green flow: the kinetic-energy decay

@@ -21,7 +21,7 @@
 
 use crate::case::{IntegratorKind, PairPhysics, ResolvedCase, SphSpec};
 use crate::checkpoint::Checkpoint;
-use crate::driver::{ForceInput, ForceTally};
+use crate::driver::{ForceInput, ForceTally, Tensor, add_outer};
 use crate::error::{Error, Result};
 use crate::field::{ForceField, Pairwise};
 use crate::kernel::{CubicSpline, Gaussian, Kernel, Lucy, Quintic, SeedCubic, WendlandC2, WendlandC4};
@@ -89,6 +89,19 @@ pub trait Engine: Send {
     fn mean_density(&self) -> Option<f64>;
     /// Largest |f|/m at the current step.
     fn max_acceleration(&self) -> f64;
+    /// From the next step on: tally the pressure tensor by part (`stress`),
+    /// and keep the neighbour list for sampling sweeps (`sweeps`).
+    fn observe(&mut self, stress: bool, sweeps: bool);
+    /// The pressure tensor of the last step by part, each already divided by
+    /// V: kinetic (1/V)Σ m v_α v_β, then the pair parts conservative,
+    /// dissipative, random ([`crate::driver`] has the convention); `None`
+    /// unless [`Engine::observe`] asked for it.
+    fn pressure_tensor(&self) -> Option<[Tensor; 4]>;
+    /// (Σ_i |∇_i U|², Σ_i ∇_i² U) at the current positions.
+    fn configurational(&mut self) -> std::result::Result<(f64, f64), String>;
+    /// Masses in tag order.
+    fn masses_by_tag(&self) -> Vec<f64>;
+    fn volume(&self) -> f64;
 }
 
 pub struct Simulation<const D: usize, F: ForceField<D>> {
@@ -106,6 +119,8 @@ pub struct Simulation<const D: usize, F: ForceField<D>> {
     /// Half the largest cutoff: the largest displacement allowed in one step.
     max_step_move: f64,
     tally: ForceTally,
+    /// Tally the pressure tensor by part ([`Engine::observe`]).
+    stress: bool,
     samples: Vec<(u64, f64, f64)>,
     // Scratch.
     xn: Vec<Vector<D>>,
@@ -120,6 +135,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         StepContext {
             noise: StepKey::new(self.seed, self.field.noise_stream(), step, 0),
             inv_sqrt_dt: 1.0 / self.dt.sqrt(),
+            stress: self.stress,
         }
     }
 
@@ -145,6 +161,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
             equilibration: c.integrator.equilibration,
             max_step_move: 0.5 * cutoff,
             tally: ForceTally::default(),
+            stress: false,
             samples: Vec::new(),
             xn: vec![Vector::<D>::zeros(); n],
             vt: vec![Vector::<D>::zeros(); n],
@@ -199,7 +216,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         s.field.restore_state(&ck.field_state).map_err(|e| Error::Other(format!("checkpoint: {e}")))?;
         s.step = ck.step;
         s.samples = ck.samples.clone();
-        s.tally = ForceTally { virial: ck.virial, energy: ck.energy, interacting_pairs: 0 };
+        s.tally = ForceTally { virial: ck.virial, energy: ck.energy, ..Default::default() };
         // The list as it was: built from the reference positions, in the
         // stored (already cell-sorted) order.
         let x_ref = vecs(&ck.x_ref);
@@ -495,6 +512,60 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
 
     fn max_acceleration(&self) -> f64 {
         self.p.f.par_iter().zip(self.p.inv_mass.par_iter()).map(|(f, im)| f.norm() * im).reduce(|| 0.0, f64::max)
+    }
+
+    fn observe(&mut self, stress: bool, sweeps: bool) {
+        self.stress = stress;
+        if sweeps {
+            self.nl.keep_list();
+        }
+    }
+
+    fn pressure_tensor(&self) -> Option<[Tensor; 4]> {
+        let pairs = self.tally.stress?;
+        // Fixed chunks, summed in chunk order: thread-count independent.
+        let parts: Vec<Tensor> = self
+            .p
+            .v
+            .par_chunks(CHUNK)
+            .zip(self.p.mass.par_chunks(CHUNK))
+            .map(|(v, m)| {
+                let mut t = [0.0; 9];
+                for (v, m) in v.iter().zip(m) {
+                    add_outer(&mut t, &(v * *m), v);
+                }
+                t
+            })
+            .collect();
+        let mut kin = [0.0; 9];
+        for t in &parts {
+            for (a, b) in kin.iter_mut().zip(t) {
+                *a += b;
+            }
+        }
+        let inv_v = 1.0 / self.sim_box.volume();
+        let scale = |t: &Tensor| -> Tensor { std::array::from_fn(|k| t[k] * inv_v) };
+        Some([scale(&kin), scale(&pairs[0]), scale(&pairs[1]), scale(&pairs[2])])
+    }
+
+    fn configurational(&mut self) -> std::result::Result<(f64, f64), String> {
+        let inp = ForceInput {
+            sim_box: &self.sim_box,
+            x: &self.p.x,
+            v: &self.p.v,
+            tag: &self.p.tag,
+            species: &self.p.species,
+            n_species: self.n_species,
+        };
+        self.field.configurational(&inp, &self.p.mass, &mut self.nl)
+    }
+
+    fn masses_by_tag(&self) -> Vec<f64> {
+        self.tag_order().iter().map(|&i| self.p.mass[i as usize]).collect()
+    }
+
+    fn volume(&self) -> f64 {
+        self.sim_box.volume()
     }
 }
 

@@ -172,7 +172,8 @@ fn forces_and_virials_match_a_brute_force_sum() {
     let mut t = PairTable::new(1, ThermostatParams::default());
     t.set(0, 0, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
     let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)));
-    let ctx = StepContext { noise: StepKey::new(3, Stream::DpdPair, 0, 0), inv_sqrt_dt: 1.0 / 0.04f64.sqrt() };
+    let ctx =
+        StepContext { noise: StepKey::new(3, Stream::DpdPair, 0, 0), inv_sqrt_dt: 1.0 / 0.04f64.sqrt(), stress: false };
     let l = 5.0;
     let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
     let vel = |i: usize| Vector::<3>::from_column_slice(&f.velocities[3 * i..3 * i + 3]);

@@ -280,7 +280,7 @@ fn open_append_drops_later_frames_and_keeps_steps_increasing() {
     // Compaction keeps the contents and the file's record of free space, and
     // appending continues after it.
     let before = std::fs::metadata(&path).unwrap().len();
-    w.compact().unwrap();
+    w.compact(&[]).unwrap();
     assert!(std::fs::metadata(&path).unwrap().len() < before);
     assert_eq!(read_back(&path).steps, [0, 10, 40]);
     assert!(persists_free_space(&path));
@@ -357,7 +357,7 @@ fn append_cost() {
         }
         let size = std::fs::metadata(&path).unwrap().len() as f64 / 1048576.0;
         let t = Instant::now();
-        w.compact().unwrap();
+        w.compact(&[]).unwrap();
         let compact_ms = t.elapsed().as_secs_f64() * 1e3;
         let packed = std::fs::metadata(&path).unwrap().len() as f64 / 1048576.0;
         eprintln!(

@@ -19,7 +19,7 @@ fn geom(rij: Vector<3>, vij: Vector<3>, ti: u32, tj: u32) -> PairGeom<3> {
 }
 
 fn ctx(step: u64, dt: f64) -> StepContext {
-    StepContext { noise: StepKey::new(99, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt() }
+    StepContext { noise: StepKey::new(99, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
 }
 
 /// At kT = 0: F = [a w − γ w² (e·v)] e, w = 1 − r/r_c, exactly the formula.

@@ -16,7 +16,7 @@ fn geom<const D: usize>(rij: Vector<D>, vij: Vector<D>, ti: u32, tj: u32) -> Pai
 }
 
 fn ctx(step: u64, dt: f64) -> StepContext {
-    StepContext { noise: StepKey::new(31, Stream::SdpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt() }
+    StepContext { noise: StepKey::new(31, Stream::SdpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
 }
 
 fn point(rng: &mut Xoshiro256PlusPlus) -> SphPoint {

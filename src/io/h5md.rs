@@ -15,6 +15,9 @@
 //!     box/                               attr dimension = D (int32), boundary = "periodic" × D
 //!         edges/{value, step, time}      value (F, D) float64 (constant within a run)
 //! /parameters                            attr dt = time step (float64)
+//! /observables/<series>/<column>         (n,) float64: the `[[observe]]` series
+//!                                        (the CSV files' columns; written when
+//!                                        the run ends)
 //! ```
 //!
 //! Every `step` is `(F,)` int64 and every `time` `(F,)` float64 (= step · dt);
@@ -67,6 +70,7 @@
 //! a time.
 
 use crate::error::{Error, Result};
+use crate::observe::Series;
 use crate::sim::{Engine, Frame};
 use hdf5_pure::{
     AttrValue, Datatype, File, FileAccessProperties, FileBuilder, FileSpaceStrategy, MaxExtent, SyncPolicy,
@@ -127,7 +131,7 @@ impl TrajectoryWriter {
     /// leaves a torn file at `path`.
     pub fn create(path: &Path, e: &dyn Engine) -> Result<Self> {
         let w = Self::for_engine(path, e)?;
-        w.build(Frames::none())?;
+        w.build(Frames::none(), &[])?;
         Ok(w)
     }
 
@@ -155,7 +159,7 @@ impl TrajectoryWriter {
         if keep < frames || !persists {
             let kept = w.read_frames(&file, keep as u64)?;
             drop(file);
-            w.build(kept)?;
+            w.build(kept, &[])?;
         }
         w.frames = keep as u64;
         w.last_step = keep.checked_sub(1).map(|i| steps[i] as u64);
@@ -239,7 +243,8 @@ impl TrajectoryWriter {
     /// replacements leave (the file shrinks to about its payload), through a
     /// temporary file renamed over it. Appending may continue afterwards. Holds
     /// all frames in memory while it runs.
-    pub fn compact(&self) -> Result<()> {
+    /// `observables` are written under `/observables/<name>/<column>`.
+    pub fn compact(&self, observables: &[Series]) -> Result<()> {
         let file = File::open_streaming(&self.path).map_err(|err| self.h5(err))?;
         let steps = self.check_file(&file)?;
         if steps.len() as u64 != self.frames {
@@ -247,7 +252,7 @@ impl TrajectoryWriter {
         }
         let frames = self.read_frames(&file, self.frames)?;
         drop(file);
-        self.build(frames)
+        self.build(frames, observables)
     }
 
     fn for_engine(path: &Path, e: &dyn Engine) -> Result<Self> {
@@ -337,7 +342,7 @@ impl TrajectoryWriter {
 
     /// Writes the whole file, holding `frames`, beside the path and renames it
     /// over the path.
-    fn build(&self, frames: Frames) -> Result<()> {
+    fn build(&self, frames: Frames, observables: &[Series]) -> Result<()> {
         let mut b = FileBuilder::new();
         b.with_file_space_strategy(FileSpaceStrategy::FsmAggr, true, 1);
 
@@ -387,6 +392,18 @@ impl TrajectoryWriter {
         traj.add_group(bx.finish());
         particles.add_group(traj.finish());
         b.add_group(particles.finish());
+
+        if !observables.is_empty() {
+            let mut obs = b.create_group("observables");
+            for s in observables {
+                let mut g = obs.create_group(&s.name);
+                for (name, v) in &s.columns {
+                    g.create_dataset(name).with_f64_data(v).with_shape(&[v.len() as u64]);
+                }
+                obs.add_group(g.finish());
+            }
+            b.add_group(obs.finish());
+        }
 
         let mut params = b.create_group("parameters");
         params.set_attr("dt", AttrValue::F64(self.dt));

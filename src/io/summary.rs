@@ -2,6 +2,7 @@
 //! added, never renamed.
 
 use crate::error::{Error, Result};
+use crate::observe::{ConfigurationalResult, DiffusionResult, VelocityDistributionResult, ViscosityResult};
 use crate::stats::MeanEstimate;
 use serde::Serialize;
 use std::path::Path;
@@ -20,6 +21,22 @@ pub struct Observables {
     /// SPH/SDPD only: the mean particle density at the last step.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub density: Option<f64>,
+    /// `[[observe]] kind = "viscosity"`: Green–Kubo shear viscosity.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub viscosity: Option<ViscosityResult>,
+    /// `vacf` and `msd`: one entry per method and species.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub diffusion: Vec<DiffusionResult>,
+    /// `configurational-temperature`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_configurational: Option<ConfigurationalResult>,
+    /// Kinetic temperature per axis, at the samples of `velocity-distribution`
+    /// or `configurational-temperature`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_components: Option<Vec<MeanEstimate>>,
+    /// `velocity-distribution`: Kolmogorov–Smirnov test against Maxwell–Boltzmann.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub velocity_distribution: Option<VelocityDistributionResult>,
 }
 
 #[derive(Clone, Copy, Debug, Serialize)]
@@ -52,6 +69,12 @@ pub struct Summary {
     pub state_digest: String,
     pub neighbour_builds: u64,
     pub observables: Observables,
+    /// Files written beside the summary (time series and plots).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<String>,
+    /// What the observables could not do as asked.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 impl Summary {

@@ -51,6 +51,18 @@ impl<const D: usize> PairEvaluator<D> for SoftRepulsion {
         }
         f
     }
+    const CURVATURE: bool = true;
+    /// u = ½ a r_c w²: u′ = −a w, u″ = a/r_c, so
+    /// ∇_i² u = a/r_c − (D−1) a w / r (3-D: a(3/r_c − 2/r)).
+    fn curvature(&self, g: &PairGeom<D>) -> (Vector<D>, f64) {
+        let p = self.table.get(g.kind);
+        if g.r2 < p.cutoff * p.cutoff {
+            let w = 1.0 - g.r * p.inv_cutoff;
+            (g.rij * (p.a * w * g.inv_r), p.a * p.inv_cutoff - (D as f64 - 1.0) * p.a * w * g.inv_r)
+        } else {
+            (Vector::<D>::zeros(), 0.0)
+        }
+    }
 }
 
 /// DPD thermostat parameters of one species pair. `sigma` = √(2γkT) is derived.
@@ -110,4 +122,6 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
         }
         f
     }
+    /// No conservative part.
+    const CURVATURE: bool = true;
 }

@@ -5,7 +5,7 @@
 //! U(r) = 4ε[(σ/r)¹² − (σ/r)⁶] − U(r_c)·[shift],  F = 24ε[2(σ/r)¹² − (σ/r)⁶] r_ij / r²,
 //! for r < r_c; zero beyond.
 
-use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext};
+use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext, Vector};
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LjParams {
@@ -45,5 +45,24 @@ impl<const D: usize> PairEvaluator<D> for LennardJones {
             f.energy = 4.0 * p.epsilon * (sr6 * sr6 - sr6) - p.shift;
         }
         f
+    }
+    const CURVATURE: bool = true;
+    /// u′ = −(24ε/r)(2(σ/r)¹² − (σ/r)⁶), u″ = (24ε/r²)(26(σ/r)¹² − 7(σ/r)⁶).
+    /// The force's jump at a truncation (unshifted or shifted: u′(r_c) ≠ 0)
+    /// would add a δ-shell term to ∇²U that is left out (it vanishes for WCA,
+    /// whose force is zero at r_c).
+    fn curvature(&self, g: &PairGeom<D>) -> (Vector<D>, f64) {
+        let p = self.table.get(g.kind);
+        if g.r2 < p.cutoff * p.cutoff && p.epsilon != 0.0 {
+            let inv_r2 = 1.0 / g.r2;
+            let sr2 = p.sigma * p.sigma * inv_r2;
+            let sr6 = sr2 * sr2 * sr2;
+            let e24 = 24.0 * p.epsilon;
+            let du_r = -e24 * (2.0 * sr6 * sr6 - sr6) * inv_r2; // u′/r
+            let d2u = e24 * (26.0 * sr6 * sr6 - 7.0 * sr6) * inv_r2;
+            (g.rij * (-du_r), d2u + (D as f64 - 1.0) * du_r)
+        } else {
+            (Vector::<D>::zeros(), 0.0)
+        }
     }
 }

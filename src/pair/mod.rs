@@ -71,6 +71,8 @@ impl<const D: usize> PairForce<D> {
 pub struct StepContext {
     pub noise: StepKey,
     pub inv_sqrt_dt: f64,
+    /// Tally the pressure tensor by part this step (an observable needs it).
+    pub stress: bool,
 }
 
 /// A pair physics. Implementations must be pure: the same geometry and context
@@ -81,6 +83,17 @@ pub trait PairEvaluator<const D: usize>: Sync + Send {
     fn max_cutoff(&self) -> f64;
     /// The force on i from j. Pairs beyond the species pair's cutoff return zero.
     fn eval(&self, g: &PairGeom<D>, ctx: &StepContext) -> PairForce<D>;
+    /// Whether [`PairEvaluator::curvature`] is implemented (the
+    /// configurational temperature needs it).
+    const CURVATURE: bool = false;
+    /// The conservative force on i, −∇_i u(r_ij), and ∇_i² u(r_ij) =
+    /// u″ + (D−1) u′/r, the pair's term of the Laplacian sum of the
+    /// configurational temperature (../shared/physics.md §6; the same term
+    /// belongs to j). Zero beyond the cutoff; physics without a conservative
+    /// part return zeros.
+    fn curvature(&self, _g: &PairGeom<D>) -> (Vector<D>, f64) {
+        (Vector::<D>::zeros(), 0.0)
+    }
 }
 
 /// Two physics acting on the same pairs (e.g. WCA plus a DPD thermostat).
@@ -102,6 +115,13 @@ impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> 
             random: a.random + b.random,
             energy: a.energy + b.energy,
         }
+    }
+    const CURVATURE: bool = A::CURVATURE && B::CURVATURE;
+    #[inline]
+    fn curvature(&self, g: &PairGeom<D>) -> (Vector<D>, f64) {
+        let (fa, la) = self.0.curvature(g);
+        let (fb, lb) = self.1.curvature(g);
+        (fa + fb, la + lb)
     }
 }
 

@@ -11,7 +11,7 @@
 //!   `set ... sph/rho`).
 
 use super::{DensityMode, Sdpd, SphPoint};
-use crate::driver::{Accum, ForceInput, ForceTally, PairVisitor, SweepScratch, sweep};
+use crate::driver::{Accum, ForceInput, ForceTally, PairVisitor, SweepScratch, ordered_sum, sweep};
 use crate::eos::Eos;
 use crate::field::ForceField;
 use crate::kernel::Kernel;
@@ -72,6 +72,9 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for ForceVisitor<'_, K, D> {
     fn range2(&self) -> f64 {
         self.range2
     }
+    fn tally_stress(&self) -> bool {
+        self.ctx.stress
+    }
     #[inline(always)]
     fn visit(
         &self,
@@ -86,6 +89,63 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for ForceVisitor<'_, K, D> {
         let ft = out.force.total();
         tally.add_pair(&rij, &out.force);
         Some((SphAcc { f: ft, drho: out.drho_i }, SphAcc { f: -ft, drho: out.drho_j }))
+    }
+}
+
+/// Per-particle sums of the configurational temperature of U = Σ_i m_i u(ρ_i):
+/// the pressure force, G_i = Σ_j m_j W′_ij e_ij (= ∇_i ρ_i), S_i =
+/// Σ_j m_j² W′_ij² (= Σ_{k≠i} |∇_k ρ_i|²) and L_i = Σ_j m_j ∇²W_ij.
+#[derive(Clone, Copy, Debug)]
+struct CurvAcc<const D: usize> {
+    f: Vector<D>,
+    g: Vector<D>,
+    s: f64,
+    l: f64,
+}
+
+impl<const D: usize> Accum for CurvAcc<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        CurvAcc { f: Vector::<D>::zeros(), g: Vector::<D>::zeros(), s: 0.0, l: 0.0 }
+    }
+    #[inline(always)]
+    fn add(&mut self, o: &Self) {
+        self.f += o.f;
+        self.g += o.g;
+        self.s += o.s;
+        self.l += o.l;
+    }
+}
+
+struct CurvVisitor<'a, K: Kernel, const D: usize> {
+    pair: &'a Sdpd<K, D>,
+    pts: &'a [SphPoint],
+    range2: f64,
+}
+
+impl<K: Kernel, const D: usize> PairVisitor<D> for CurvVisitor<'_, K, D> {
+    type Acc = CurvAcc<D>;
+    fn range2(&self) -> f64 {
+        self.range2
+    }
+    fn visit(
+        &self,
+        i: usize,
+        j: usize,
+        rij: Vector<D>,
+        r2: f64,
+        _t: &mut ForceTally,
+    ) -> Option<(CurvAcc<D>, CurvAcc<D>)> {
+        let r = r2.sqrt();
+        let k = &self.pair.kernel;
+        let (dw, lap) = (k.dw(r), k.laplacian(r));
+        let e = rij / r;
+        let (pi, pj) = (&self.pts[i], &self.pts[j]);
+        let f = e * (-pi.mass * pj.mass * (pi.p_rho2 + pj.p_rho2) * dw);
+        Some((
+            CurvAcc { f, g: e * (pj.mass * dw), s: pj.mass * pj.mass * dw * dw, l: pj.mass * lap },
+            CurvAcc { f: -f, g: e * (-pi.mass * dw), s: pi.mass * pi.mass * dw * dw, l: pi.mass * lap },
+        ))
     }
 }
 
@@ -246,6 +306,46 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
             .min()?;
         let (r, d) = (self.rho_t[bad], self.drho_t[bad]);
         Some((bad, format!("density {r} (rate {d}) is not positive and finite")))
+    }
+
+    /// The pressure part's configurational temperature, summation density
+    /// only (then U = Σ_i m_i u(ρ_i) is a function of the positions, and its
+    /// force is the symmetric pressure force):
+    /// ∇_k U = −F_k, and with u′ = p/ρ², u″ = (c² − 2p/ρ)/ρ²,
+    /// Σ_k ∇_k² U = Σ_i m_i [u″(ρ_i) (S_i + |G_i|²) + 2 u′(ρ_i) L_i]
+    /// (sums as in `CurvAcc`: ∇_k ρ_i = −m_k W′_ik e_ik for k ≠ i,
+    /// ∇_i ρ_i = G_i, Σ_k ∇_k² ρ_i = 2 L_i). The viscous and random parts are
+    /// not conservative and do not enter.
+    fn configurational(
+        &mut self,
+        inp: &ForceInput<'_, D>,
+        mass: &[f64],
+        nl: &mut NeighbourList<D>,
+    ) -> std::result::Result<(f64, f64), String> {
+        if self.mode != DensityMode::Summation {
+            return Err("the configurational temperature of SPH needs density = \"summation\" (with continuity the density is not a function of the positions)".into());
+        }
+        let eos = self.eos;
+        let pts: Vec<SphPoint> =
+            self.rho.iter().zip(mass).map(|(&rho, &m)| SphPoint::new(rho, eos.pressure(rho), m)).collect();
+        let h = self.pair.kernel.h;
+        let v = CurvVisitor { pair: &self.pair, pts: &pts, range2: h * h };
+        let mut out = vec![CurvAcc::zero(); inp.x.len()];
+        let mut scratch = SweepScratch::default();
+        sweep(&v, inp.sim_box, inp.x, nl, false, &mut scratch, &mut out);
+        let lap: Vec<f64> = out
+            .iter()
+            .zip(&self.rho)
+            .zip(mass)
+            .map(|((a, &rho), &m)| {
+                let p = eos.pressure(rho);
+                let c = eos.sound_speed(rho);
+                let du = p / (rho * rho);
+                let d2u = (c * c - 2.0 * p / rho) / (rho * rho);
+                m * (d2u * (a.s + a.g.norm_squared()) + 2.0 * du * a.l)
+            })
+            .collect();
+        Ok((ordered_sum(&out, |a| a.f.norm_squared()), ordered_sum(&lap, |x| *x)))
     }
 
     fn field_energy(&self, mass: &[f64]) -> f64 {

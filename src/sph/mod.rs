@@ -351,6 +351,7 @@ mod tests {
         let ctx = StepContext {
             noise: crate::noise::StepKey::new(1, crate::noise::Stream::SdpdPair, 1, 0),
             inv_sqrt_dt: 10.0,
+            stress: false,
         };
         assert_eq!(s.eval(&g, &p, &p, &ctx).force.random, Vector::<3>::zeros());
     }
