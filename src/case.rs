@@ -1100,8 +1100,8 @@ fn validate_observe(rc: &ResolvedCase) -> Result<()> {
                 return err(
                     "window",
                     format!(
-                        "is {w}, more than half a segment ({} steps / {segments} segments × dt = {seg_time}); lengthen the run, use fewer segments or a shorter window",
-                        production
+                        "is {w}, more than half a segment: a segment is (steps − equilibration) / segments × dt = {production} / {segments} × {dt} = {seg_time}, so at most {}; lengthen the run, use fewer segments or a shorter window",
+                        0.5 * seg_time
                     ),
                 );
             }

@@ -14,15 +14,16 @@
 //! reported error is the standard error over segments, sd/√K.
 //!
 //! # The plateau
-//! A Green–Kubo integral I(t) = ∫₀^t C is read at the plateau time t*: the
-//! first lag t at which the rest of the window no longer changes it, i.e.
-//! the increment I(2t) − I(t) is within 2 standard errors (over segments) of
-//! zero. The value is the segment mean of the running integrals at t*, its
-//! error their standard error. A tail below the noise beyond t* is left out
-//! (a bias the error bar does not hold); the whole running integral is
-//! written out for inspection. If no t with 2t inside the window passes,
-//! t* is the window's end and the summary's warnings say so: lengthen the
-//! window (and the run).
+//! A Green–Kubo integral I(t) = ∫₀^t C is read at the plateau time t*, the
+//! lag that balances the two errors of a truncated integral: the tail left
+//! out, estimated by the rise over the next doubling, b(t) = Ī(2t) − Ī(t),
+//! and the statistical error σ(t) of Ī(t) (over segments), which grows with
+//! t. t* minimises b(t)² + σ(t)² over the lags with 2t inside the window.
+//! The value is the segment mean Ī(t*), `stderr` is σ(t*), and b(t*) is
+//! reported as `tail` (for an exponential tail it is the whole remainder;
+//! slower tails leave more out). The whole running integral is written out
+//! for inspection. With one segment there is no σ and t* is where b is
+//! smallest.
 
 use crate::case::{ObserveSpec, ResolvedCase};
 use crate::correlator::{MultiTau, msd_fft, running_integral};
@@ -67,6 +68,8 @@ pub struct ViscosityResult {
     pub value: f64,
     pub stderr: f64,
     pub plateau_time: f64,
+    /// The rise of the running integral from t* to 2t* (see the module doc).
+    pub tail: f64,
     /// The contribution of each part (kinetic, conservative, dissipative,
     /// random): V/kT ∫₀^{t*} ½[⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩] dt; they sum to
     /// the total.
@@ -90,6 +93,9 @@ pub struct DiffusionResult {
     pub stderr: f64,
     /// vacf: the plateau time; msd: the end of the fit.
     pub time: f64,
+    /// vacf: the rise of the running integral from t* to 2t*.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tail: Option<f64>,
     /// msd: the start of the fit.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fit_from: Option<f64>,
@@ -183,23 +189,25 @@ fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The plateau index (see the module doc) of running integrals, one row per
-/// segment on the lag grid `t`: the first j ≥ 1 with a lag i ≈ 2 t_j on the
-/// grid whose increment I(t_i) − I(t_j) is within 2 standard errors of zero;
-/// `None` if there is none (or fewer than 2 segments).
-fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<usize> {
-    if rows.len() < 2 {
-        return None;
-    }
-    (1..t.len()).find_map(|j| {
+/// segment on the lag grid `t`, and the tail estimate b(t*). `None` when no
+/// lag has 2t on the grid.
+fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
+    let (mean, se) = seg_stats(rows);
+    let mut best: Option<(usize, f64, f64)> = None;
+    for j in 1..t.len() {
         // The last grid lag at or below 2 t_j, which must reach ≥ 1.9 t_j.
-        let i = (j..t.len()).take_while(|&i| t[i] <= 2.0 * t[j] * (1.0 + 1e-12)).last()?;
+        let Some(i) = (j..t.len()).take_while(|&i| t[i] <= 2.0 * t[j] * (1.0 + 1e-12)).last() else { continue };
         if t[i] < 1.9 * t[j] {
-            return None;
+            continue;
         }
-        let inc: Vec<Vec<f64>> = rows.iter().map(|r| vec![r[i] - r[j]]).collect();
-        let (m, se) = seg_stats(&inc);
-        (m[0].abs() <= 2.0 * se[0]).then_some(j)
-    })
+        let b = mean[i] - mean[j];
+        let s = if se[j].is_finite() { se[j] } else { 0.0 };
+        let cost = b * b + s * s;
+        if best.is_none_or(|x| cost < x.1) {
+            best = Some((j, cost, b));
+        }
+    }
+    best.map(|(j, _, b)| (j, b))
 }
 
 fn multitau_levels(window_samples: u64) -> usize {
@@ -326,13 +334,13 @@ impl Viscosity {
         }
         let (c, c_se) = seg_stats(&c_rows);
         let (eta, eta_se) = seg_stats(&eta_rows);
-        let j = plateau(&t, &eta_rows).unwrap_or_else(|| {
+        let (j, tail) = plateau(&t, &eta_rows).unwrap_or((t.len() - 1, f64::NAN));
+        if tail.abs() > eta_se[j] {
             res.warnings.push(format!(
-                "viscosity: the Green–Kubo integral did not reach a plateau within the window ({}); read at its end",
-                t.last().copied().unwrap_or(0.0)
+                "viscosity: the Green–Kubo integral still rises by {tail:.3e} after t* = {} (more than its error {:.3e}); a longer window and run would move it",
+                t[j], eta_se[j]
             ));
-            t.len() - 1
-        });
+        }
         let mut parts = BTreeMap::new();
         let mut cols = vec![
             ("time".to_string(), t.clone()),
@@ -350,6 +358,7 @@ impl Viscosity {
             value: eta[j],
             stderr: eta_se[j],
             plateau_time: t[j],
+            tail,
             parts,
             kt,
             segments: self.done.len(),
@@ -431,19 +440,20 @@ impl Vacf {
             let d_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| running_integral(&t, c)).collect();
             let (c, c_se) = seg_stats(&c_rows);
             let (d, d_se) = seg_stats(&d_rows);
-            let j = plateau(&t, &d_rows).unwrap_or_else(|| {
+            let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len() - 1, f64::NAN));
+            if tail.abs() > d_se[j] {
                 res.warnings.push(format!(
-                    "vacf: the integral of species {} did not reach a plateau within the window; read at its end",
-                    names[s]
+                    "vacf: D of species {} still rises by {tail:.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
+                    names[s], t[j], d_se[j]
                 ));
-                t.len() - 1
-            });
+            }
             res.diffusion.push(DiffusionResult {
                 method: "vacf".into(),
                 species: names[s].clone(),
                 value: d[j],
                 stderr: d_se[j],
                 time: t[j],
+                tail: Some(tail),
                 fit_from: None,
                 segments: self.done.len(),
             });
@@ -556,6 +566,7 @@ impl Msd {
                 value: dv[0],
                 stderr: dse[0],
                 time: t_hi,
+                tail: None,
                 fit_from: Some(t_lo),
                 segments: self.done.len(),
             });
@@ -1016,12 +1027,14 @@ mod tests {
     }
 
     /// Running integrals 1 − e^{−t} plus independent random walks (σ = 0.01
-    /// per √time) in 8 segments: the remaining rise e^{−t} − e^{−2t} meets
-    /// the increments' standard error σ√(t/8) near t ≈ 4.5, so t* must fall
-    /// in 2.5 … 7; an integral that keeps rising has no plateau, nor does a
-    /// single segment (no error).
+    /// per √time) in 8 segments: b(t) ≈ e^{−t} falls and σ(t) = 0.01 √(t/8)
+    /// grows; e^{−2t} + 1.25·10⁻⁵ t is smallest at t = 6.0, and the cost is
+    /// flat beyond (σ² grows slowly), so the noisy estimate must put t* in
+    /// 4 … 10, where the value is 1 within 3σ + |b| + e^{−t*}. For a
+    /// steadily rising integral the doubling rise only grows: t* is the
+    /// first admissible lag.
     #[test]
-    fn plateau_is_where_the_integral_stops_rising() {
+    fn plateau_balances_the_tail_against_the_noise() {
         use rand::SeedableRng;
         use rand_distr::{Distribution, StandardNormal};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
@@ -1039,12 +1052,14 @@ mod tests {
                     .collect()
             })
             .collect();
-        let j = plateau(&t, &rows).expect("a plateau");
-        assert!(t[j] > 2.5 && t[j] < 7.0, "t* = {}", t[j]);
+        let (j, b) = plateau(&t, &rows).expect("a plateau");
+        assert!(t[j] > 4.0 && t[j] < 10.0, "t* = {}", t[j]);
+        let (m, se) = seg_stats(&rows);
+        assert!((m[j] - 1.0).abs() < 3.0 * se[j] + b.abs() + (-t[j]).exp(), "I(t*) = {} ± {}", m[j], se[j]);
         let rising: Vec<Vec<f64>> =
             (0..8).map(|k: i32| t.iter().map(|&t| t * (1.0 + 0.01 * k as f64)).collect()).collect();
-        assert_eq!(plateau(&t, &rising), None);
-        assert_eq!(plateau(&t, &rows[..1]), None);
+        let (jr, _) = plateau(&t, &rising).unwrap();
+        assert!(t[jr] < 0.2, "a linear rise has the smallest doubling rise at the start: t* = {}", t[jr]);
     }
 
     /// Q(λ) against tabulated Kolmogorov quantiles: P(√n D > 1.358) = 0.05,

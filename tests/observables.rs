@@ -1,0 +1,313 @@
+//! The `[[observe]]` observables: the configurational-temperature sums
+//! against finite differences of U, the pressure tensor by part against the
+//! virials, observables that leave the trajectory alone and are
+//! thread-count independent, the outputs they promise, D from the VACF and
+//! from the MSD of the standard fluid, and bad input.
+
+mod common;
+
+use common::{case_from, run_on, standard_fluid, temp_dir};
+use fluctus::driver::ForceInput;
+use fluctus::eos::Eos;
+use fluctus::field::{ForceField, Pairwise};
+use fluctus::kernel::Lucy;
+use fluctus::neighbour::NeighbourList;
+use fluctus::noise::{StepKey, Stream};
+use fluctus::pair::dpd::{SoftParams, SoftRepulsion};
+use fluctus::pair::{PairTable, StepContext, Vector};
+use fluctus::sim::build_engine;
+use fluctus::sph::field::SphField;
+use fluctus::sph::{DensityMode, Sdpd, ViscousForm};
+use fluctus::system::SimBox;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// Random positions in a cubic box L, sorted into the list's cell order.
+fn configuration(n: usize, l: f64, nl: &mut NeighbourList<3>, seed: u64) -> Vec<Vector<3>> {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let x: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
+    let perm = nl.sort_permutation(&x);
+    perm.iter().map(|&k| x[k as usize]).collect()
+}
+
+/// U, Σ|∇U|² and Σ∇²U of `field` at `x` by central differences of U
+/// (step h), against the field's own sums.
+fn check_curvature<F: ForceField<3>>(
+    field: &mut F,
+    energy: impl Fn(&mut F, &[Vector<3>], &mut NeighbourList<3>) -> f64,
+    x: &[Vector<3>],
+    l: f64,
+    nl: &mut NeighbourList<3>,
+    h: f64,
+    what: &str,
+) {
+    let n = x.len();
+    let sim_box = SimBox::new(Vector::<3>::repeat(l));
+    let zeros = vec![Vector::<3>::zeros(); n];
+    let tags: Vec<u32> = (0..n as u32).collect();
+    let species = vec![0u16; n];
+    let mass = vec![1.0; n];
+    let _ = energy(field, x, nl); // builds the kept list at x
+    let inp = ForceInput { sim_box: &sim_box, x, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+    let (grad2, lap) = field.configurational(&inp, &mass, nl).expect("configurational sums");
+    let u0 = energy(field, x, nl);
+    let (mut fd_grad2, mut fd_lap) = (0.0, 0.0);
+    let mut y = x.to_vec();
+    for i in 0..n {
+        for a in 0..3 {
+            y[i][a] = x[i][a] + h;
+            let up = energy(field, &y, nl);
+            y[i][a] = x[i][a] - h;
+            let dn = energy(field, &y, nl);
+            y[i][a] = x[i][a];
+            fd_grad2 += ((up - dn) / (2.0 * h)).powi(2);
+            fd_lap += (up - 2.0 * u0 + dn) / (h * h);
+        }
+    }
+    eprintln!("{what}: Σ|∇U|² {grad2:.6} (differences {fd_grad2:.6}), Σ∇²U {lap:.6} (differences {fd_lap:.6})");
+    assert!((grad2 / fd_grad2 - 1.0).abs() < 1e-5, "{what}: Σ|∇U|² {grad2} against {fd_grad2}");
+    assert!((lap / fd_lap - 1.0).abs() < 1e-4, "{what}: Σ∇²U {lap} against {fd_lap}");
+}
+
+fn ctx0() -> StepContext {
+    StepContext { noise: StepKey::new(1, Stream::DpdPair, 0, 0), inv_sqrt_dt: 0.0, stress: false }
+}
+
+/// DPD soft repulsion: U = Σ ½ a r_c w² (standard density, 80 particles),
+/// so both sums follow from U alone.
+#[test]
+fn dpd_curvature_sums_are_the_derivatives_of_u() {
+    let l = 3.0;
+    let sim_box = SimBox::new(Vector::<3>::repeat(l));
+    let mut nl = NeighbourList::new(1.0, 0.3, sim_box, 80);
+    nl.keep_list();
+    let x = configuration(80, l, &mut nl, 1);
+    let mut table = PairTable::new(1, SoftParams::default());
+    table.set(0, 0, SoftParams::new(25.0, 1.0));
+    let mut field = Pairwise::new(SoftRepulsion { table });
+    let energy = |f: &mut Pairwise<3, SoftRepulsion>, y: &[Vector<3>], nl: &mut NeighbourList<3>| -> f64 {
+        let n = y.len();
+        let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
+        let b = SimBox::new(Vector::<3>::repeat(l));
+        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+        let mut out = vec![Vector::<3>::zeros(); n];
+        f.forces(&ctx0(), &inp, &vec![1.0; n], nl, nl.builds == 0, &mut out).energy
+    };
+    check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "DPD");
+}
+
+/// SPH with summation density and the Tait EOS: U = Σ m u(ρ_i) (60
+/// particles, Lucy h = 1.5, about 14 neighbours each).
+#[test]
+fn sph_pressure_curvature_sums_are_the_derivatives_of_u() {
+    let l = 4.0;
+    let sim_box = SimBox::new(Vector::<3>::repeat(l));
+    let mut nl = NeighbourList::new(1.5, 0.3, sim_box, 60);
+    nl.keep_list();
+    let x = configuration(60, l, &mut nl, 2);
+    let pair = Sdpd::<Lucy, 3>::new(1.5, ViscousForm::General, 1.0, 0.0, 0.0);
+    let eos = Eos::tait(3.0, 1.0, 7.0, 0.0);
+    let mut field = SphField::new(pair, eos, DensityMode::Summation, 60, 1.0);
+    let energy = |f: &mut SphField<Lucy, 3>, y: &[Vector<3>], nl: &mut NeighbourList<3>| -> f64 {
+        let n = y.len();
+        let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
+        let b = SimBox::new(Vector::<3>::repeat(l));
+        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+        let mut out = vec![Vector::<3>::zeros(); n];
+        let mass = vec![1.0; n];
+        f.predict(0.0);
+        f.forces(&ctx0(), &inp, &mass, nl, nl.builds == 0, &mut out);
+        f.commit(0.0);
+        f.field_energy(&mass)
+    };
+    check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "SPH");
+}
+
+/// Traces of the pressure tensor by part against the virials the pressure
+/// is built from, after 20 steps: W_part = V tr P_part to rounding, and the
+/// kinetic trace is Σ m v². DPD's tensor is symmetric to rounding; the
+/// `general` SDPD form's is not.
+#[test]
+fn pressure_tensor_parts_carry_the_virials() {
+    let dir = temp_dir("tensor");
+    let checks = [(standard_fluid(5.0, 0.01, 20, 0, 3), true), (common::sdpd_fluid(3, 8, "", 20), false)];
+    for (text, central) in checks {
+        let case = case_from(&dir, &text, &[]);
+        let mut e = build_engine(&case, None).unwrap();
+        e.observe(true, false);
+        for _ in 0..20 {
+            e.advance().unwrap();
+        }
+        let p = e.pressure_tensor().expect("tallied");
+        let th = e.thermo();
+        let v = e.volume();
+        let tr = |t: &[f64; 9]| (t[0] + t[4] + t[8]) * v;
+        let mv2 = 2.0 * th.kinetic_energy;
+        assert!((tr(&p[0]) / mv2 - 1.0).abs() < 1e-12, "kinetic trace {} vs {mv2}", tr(&p[0]));
+        for k in 0..3 {
+            let w = th.virial[k];
+            assert!(
+                (tr(&p[k + 1]) - w).abs() < 1e-9 * w.abs().max(1.0),
+                "part {k}: trace {} vs virial {w}",
+                tr(&p[k + 1])
+            );
+        }
+        let asym: f64 = (1..4).map(|k| (p[k][1] - p[k][3]).abs() + (p[k][2] - p[k][6]).abs()).sum();
+        let scale: f64 = (1..4).map(|k| p[k][1].abs() + p[k][3].abs()).sum();
+        if central {
+            assert!(asym < 1e-10 * scale.max(1.0), "DPD tensor not symmetric: {asym}");
+        } else {
+            assert!(asym > 1e-3 * scale, "general-form SDPD tensor symmetric ({asym} of {scale})?");
+        }
+    }
+}
+
+fn with_observers(l: f64, steps: u64, eq: u64, seed: u64) -> String {
+    standard_fluid(l, 0.01, steps, eq, seed)
+        + r#"
+[[observe]]
+kind = "viscosity"
+window = 0.5
+segments = 4
+
+[[observe]]
+kind = "vacf"
+window = 0.5
+every = 2
+segments = 4
+
+[[observe]]
+kind = "msd"
+window = 1.0
+every = 5
+segments = 4
+
+[[observe]]
+kind = "rdf"
+every = 50
+
+[[observe]]
+kind = "velocity-distribution"
+every = 50
+
+[[observe]]
+kind = "configurational-temperature"
+every = 10
+"#
+}
+
+/// Observables leave the trajectory bit for bit as it is without them, give
+/// the same numbers on 1 and 2 threads, and write every promised output.
+#[test]
+fn observables_are_free_of_side_effects_and_write_their_outputs() {
+    let dir = temp_dir("observe");
+    let plain = case_from(&dir, &standard_fluid(5.0, 0.01, 900, 100, 5), &[]);
+    let with = case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.trajectory_every=300"]);
+    let a = run_on(&plain, &dir.join("plain"), 2, None).unwrap();
+    let b1 = run_on(&with, &dir.join("one"), 1, None).unwrap();
+    let b2 = run_on(&with, &dir.join("two"), 2, None).unwrap();
+    assert_eq!(a.state_digest, b1.state_digest, "observers changed the trajectory");
+    assert_eq!(b1.state_digest, b2.state_digest);
+    let j = |s: &fluctus::io::summary::Summary| serde_json::to_value(&s.observables).unwrap();
+    assert_eq!(j(&b1), j(&b2), "observables differ between 1 and 2 threads");
+    let o = &b2.observables;
+    let v = o.viscosity.as_ref().expect("viscosity");
+    assert!(v.value.is_finite() && v.stderr > 0.0 && v.plateau_time > 0.0);
+    let parts: f64 = v.parts.values().map(|p| p.value).sum();
+    assert!((parts - v.value).abs() < 1e-9 * v.value.abs(), "parts sum to {parts}, total {}", v.value);
+    let methods: Vec<&str> = o.diffusion.iter().map(|d| d.method.as_str()).collect();
+    assert_eq!(methods, ["vacf", "msd"]);
+    assert!(o.temperature_configurational.is_some() && o.velocity_distribution.is_some());
+    assert_eq!(o.temperature_components.as_ref().map(|c| c.len()), Some(3));
+    for f in [
+        "stress_acf.csv",
+        "stress_acf.png",
+        "vacf.csv",
+        "vacf.png",
+        "msd.csv",
+        "msd.png",
+        "rdf.csv",
+        "rdf.png",
+        "velocity_distribution.csv",
+        "configurational_temperature.csv",
+    ] {
+        assert!(dir.join("two").join(f).is_file(), "{f} missing");
+        assert!(b2.files.iter().any(|x| x == f), "{f} not listed in the summary");
+    }
+    let png = std::fs::read(dir.join("two/vacf.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let h5 = hdf5_pure::File::open(dir.join("two/trajectory.h5")).unwrap();
+    let g = h5.dataset("observables/rdf/g").unwrap().read_f64().unwrap();
+    let csv = std::fs::read_to_string(dir.join("two/rdf.csv")).unwrap();
+    assert_eq!(csv.lines().count() - 1, g.len());
+    // With no observable, no tally: the engine reports no tensor.
+    let mut e = build_engine(&plain, None).unwrap();
+    e.advance().unwrap();
+    assert!(e.pressure_tensor().is_none());
+}
+
+/// Standard fluid (L = 6, N = 648, Δt = 0.01, 8 segments of 20 time units):
+/// D from the VACF integral and from the MSD slope agree within 3 combined
+/// standard errors plus 1 %. D(t) = ∫₀^t VACF still rises at these times
+/// (the hydrodynamic tail), so both are read at about the same time: the
+/// MSD slope on 1.25 … 5 averages D(t) around t ≈ 3, and the VACF window 6
+/// lets its plateau rule (t* ≤ window/2) reach t ≈ 3; the 1 % bounds what
+/// the different weighting of D(t) leaves. The configurational temperature
+/// is kT within 3σ + 1 % at this Δt.
+#[test]
+fn diffusion_from_vacf_and_msd_agree() {
+    let dir = temp_dir("diffusion");
+    let text = standard_fluid(6.0, 0.01, 16_500, 500, 9)
+        + r#"
+[[observe]]
+kind = "vacf"
+window = 6.0
+every = 2
+
+[[observe]]
+kind = "msd"
+window = 5.0
+every = 10
+
+[[observe]]
+kind = "configurational-temperature"
+every = 20
+"#;
+    let case = case_from(&dir, &text, &[]);
+    let s = run_on(&case, &dir.join("out"), 2, None).unwrap();
+    let d = &s.observables.diffusion;
+    let (v, m) = (&d[0], &d[1]);
+    let sigma = (v.stderr.powi(2) + m.stderr.powi(2)).sqrt();
+    eprintln!("D_vacf {:.4} ± {:.4} (t* {}), D_msd {:.4} ± {:.4}", v.value, v.stderr, v.time, m.value, m.stderr);
+    assert!((v.value - m.value).abs() < 3.0 * sigma + 0.01 * m.value, "{v:?} vs {m:?}");
+    let c = s.observables.temperature_configurational.as_ref().unwrap();
+    eprintln!("kT_conf {:.4} ± {:.4}", c.mean, c.stderr);
+    assert!((c.mean - 1.0).abs() < 3.0 * c.stderr + 0.01, "{c:?}");
+}
+
+/// Bad `[[observe]]` input names the file, the key and what is allowed.
+#[test]
+fn bad_observe_input_is_named() {
+    let dir = temp_dir("observe-bad");
+    let base = standard_fluid(5.0, 0.01, 1000, 100, 1);
+    let cases = [
+        ("[[observe]]\nkind = \"viscosity\"\n", "observe"),
+        ("[[observe]]\nkind = \"viscosity\"\nwindow = 100.0\n", "observe.0.window"),
+        ("[[observe]]\nkind = \"stress\"\n", "observe"),
+        ("[[observe]]\nkind = \"rdf\"\nr_max = 9.0\n", "observe.0.r_max"),
+        ("[[observe]]\nkind = \"vacf\"\nwindow = 0.5\nevery = 0\n", "observe.0.every"),
+        ("[[observe]]\nkind = \"rdf\"\n\n[[observe]]\nkind = \"rdf\"\n", "observe.1.kind"),
+        ("[[observe]]\nkind = \"msd\"\nwindow = 1.0\nwhat = 1\n", "observe"),
+    ];
+    for (extra, key) in cases {
+        let p = dir.join("bad.toml");
+        std::fs::write(&p, format!("{base}\n{extra}")).unwrap();
+        let e = fluctus::case::load(&p, &[]).expect_err(extra).to_string();
+        assert!(e.contains("bad.toml") && e.contains(key), "{extra}: {e}");
+    }
+    let p = dir.join("sph.toml");
+    std::fs::write(&p, common::sdpd_fluid(3, 8, "", 100) + "\n[[observe]]\nkind = \"configurational-temperature\"\n")
+        .unwrap();
+    let e = fluctus::case::load(&p, &[]).expect_err("continuity").to_string();
+    assert!(e.contains("density") && e.contains("summation"), "{e}");
+}
