@@ -23,15 +23,17 @@
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex;
 
-/// Multiple-tau autocorrelation of `channels` scalar series sampled
-/// together; the result is the mean over channels of ⟨x(0) x(t)⟩.
+/// Multiple-tau correlation of `channels` scalar series sampled together:
+/// the autocorrelation ⟨x(0) x(t)⟩ ([`MultiTau::push`]) or the
+/// cross-correlation ⟨a(0) b(t)⟩ of two series ([`MultiTau::push_pair`]),
+/// averaged over channels.
 #[derive(Clone, Debug)]
 pub struct MultiTau {
     channels: usize,
     p: usize,
     m: usize,
     levels: usize,
-    /// Shift registers, [level][slot][channel].
+    /// Shift registers of the earlier factor, [level][slot][channel].
     shift: Vec<f64>,
     /// Newest slot and number of filled slots per level.
     head: Vec<usize>,
@@ -39,10 +41,13 @@ pub struct MultiTau {
     /// Σ over channels of products, and their count, [level][lag index].
     corr: Vec<f64>,
     count: Vec<u64>,
-    /// The running block sum feeding the next level, [level][channel].
+    /// The running block sums feeding the next level, [level][channel], of
+    /// the earlier and of the later factor.
     acc: Vec<f64>,
+    acc_b: Vec<f64>,
     nacc: Vec<usize>,
     scratch: Vec<f64>,
+    scratch_b: Vec<f64>,
 }
 
 impl MultiTau {
@@ -61,16 +66,27 @@ impl MultiTau {
             corr: vec![0.0; levels * p],
             count: vec![0; levels * p],
             acc: vec![0.0; levels * channels],
+            acc_b: vec![0.0; levels * channels],
             nacc: vec![0; levels],
             scratch: vec![0.0; channels],
+            scratch_b: vec![0.0; channels],
         }
     }
 
-    /// Adds one sample of every channel.
+    /// Adds one sample of every channel (autocorrelation).
     pub fn push(&mut self, x: &[f64]) {
-        debug_assert_eq!(x.len(), self.channels);
+        self.push_pair(x, x);
+    }
+
+    /// Adds one sample of both series of every channel: the result is
+    /// ⟨a(0) b(t)⟩. At the coarse levels both are block-averaged alike, and
+    /// a lag j·m^k ≥ (p/m)·m^k puts b's block wholly after a's.
+    pub fn push_pair(&mut self, a: &[f64], b: &[f64]) {
+        debug_assert_eq!(a.len(), self.channels);
+        debug_assert_eq!(b.len(), self.channels);
         let (p, c) = (self.p, self.channels);
-        self.scratch.copy_from_slice(x);
+        self.scratch.copy_from_slice(a);
+        self.scratch_b.copy_from_slice(b);
         for k in 0..self.levels {
             let h = (self.head[k] + 1) % p;
             self.head[k] = h;
@@ -80,22 +96,29 @@ impl MultiTau {
             for j in 0..self.filled[k] {
                 let slot = (h + p - j) % p;
                 let old = &self.shift[base + slot * c..base + (slot + 1) * c];
-                self.corr[k * p + j] += old.iter().zip(&self.scratch).map(|(a, b)| a * b).sum::<f64>();
+                self.corr[k * p + j] += old.iter().zip(&self.scratch_b).map(|(a, b)| a * b).sum::<f64>();
                 self.count[k * p + j] += 1;
             }
-            // Feed the next level with the mean of m samples.
+            // Feed the next level with the means of m samples.
             let acc = &mut self.acc[k * c..(k + 1) * c];
-            for (a, v) in acc.iter_mut().zip(&self.scratch) {
-                *a += v;
+            let acc_b = &mut self.acc_b[k * c..(k + 1) * c];
+            for ((x, y), (va, vb)) in acc.iter_mut().zip(acc_b.iter_mut()).zip(self.scratch.iter().zip(&self.scratch_b))
+            {
+                *x += va;
+                *y += vb;
             }
             self.nacc[k] += 1;
             if self.nacc[k] < self.m {
                 break;
             }
             let inv = 1.0 / self.m as f64;
-            for (s, a) in self.scratch.iter_mut().zip(acc.iter_mut()) {
-                *s = *a * inv;
-                *a = 0.0;
+            for (s, x) in self.scratch.iter_mut().zip(acc.iter_mut()) {
+                *s = *x * inv;
+                *x = 0.0;
+            }
+            for (s, x) in self.scratch_b.iter_mut().zip(acc_b.iter_mut()) {
+                *s = *x * inv;
+                *x = 0.0;
             }
             self.nacc[k] = 0;
         }
@@ -290,6 +313,27 @@ mod tests {
         approx::assert_relative_eq!(r[0].1, 5.0 * ms, max_relative = 1e-14);
         // Lag 1: (1·−2 + −2·0.5 + 0.5·3)/3, times (1 + 9)/2.
         approx::assert_relative_eq!(r[1].1, 5.0 * (-2.0 - 1.0 + 1.5) / 3.0, max_relative = 1e-14);
+    }
+
+    /// Cross-correlation: b = x shifted by 3 samples gives ⟨x(0) b(t)⟩
+    /// peaked at lag 3 with the mean square, and ⟨a(0) b(t)⟩ against the
+    /// direct sum at lags 0 … 7 (level 0, exact).
+    #[test]
+    fn cross_correlation_is_one_sided() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(23);
+        let x: Vec<f64> = (0..2000).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let y: Vec<f64> = (0..2000).map(|k| if k >= 3 { x[k - 3] } else { 0.0 }).collect();
+        let mut c = MultiTau::new(1, 8, 2, 4);
+        for k in 0..2000 {
+            c.push_pair(&[x[k]], &[y[k]]);
+        }
+        let r = c.result();
+        for (lag, v) in r.iter().take(8) {
+            let n = *lag as usize;
+            let direct: f64 = (0..2000 - n).map(|k| x[k] * y[k + n]).sum::<f64>() / (2000 - n) as f64;
+            approx::assert_relative_eq!(*v, direct, max_relative = 1e-12, epsilon = 1e-14);
+        }
+        assert!(r[3].1 > 0.9 && r[1].1.abs() < 0.1, "{:?}", &r[..5]);
     }
 
     /// The FFT MSD equals the direct double sum, is exact for ballistic

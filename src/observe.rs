@@ -15,15 +15,16 @@
 //!
 //! # The plateau
 //! A Green–Kubo integral I(t) = ∫₀^t C is read at the plateau time t*, the
-//! lag that balances the two errors of a truncated integral: the tail left
-//! out, estimated by the rise over the next doubling, b(t) = Ī(2t) − Ī(t),
-//! and the statistical error σ(t) of Ī(t) (over segments), which grows with
-//! t. t* minimises b(t)² + σ(t)² over the lags with 2t inside the window.
-//! The value is the segment mean Ī(t*), `stderr` is σ(t*), and b(t*) is
-//! reported as `tail` (for an exponential tail it is the whole remainder;
-//! slower tails leave more out). The whole running integral is written out
-//! for inspection. With one segment there is no σ and t* is where b is
-//! smallest.
+//! lag that balances the two errors of a truncated integral: the rise still
+//! to come, b(t) = R − Ī(t) with R the mean of the segment-mean Ī over the
+//! second half of the window, weighted by 1/σ² (the plateau, if the window
+//! reaches one), and
+//! the statistical error σ(t) of Ī(t) over segments, which grows with t.
+//! t* minimises b(t)² + σ(t)². The value is Ī(t*), `stderr` is σ(t*), and
+//! b(t*) is reported as `tail`. On a reached plateau b is noise and any
+//! t* there is as good; if the window ends before the plateau, R is too low
+//! and the rise beyond it is missed (the warnings say when |b(t*)| > σ(t*)).
+//! The whole running integral is written out for inspection.
 
 use crate::case::{ObserveSpec, ResolvedCase};
 use crate::correlator::{MultiTau, msd_fft, running_integral};
@@ -189,18 +190,26 @@ fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
 }
 
 /// The plateau index (see the module doc) of running integrals, one row per
-/// segment on the lag grid `t`, and the tail estimate b(t*). `None` when no
-/// lag has 2t on the grid.
+/// segment on the lag grid `t`, and b(t*). `None` for fewer than 2 lags.
 fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
     let (mean, se) = seg_stats(rows);
+    let n = mean.len().min(t.len());
+    if n < 2 {
+        return None;
+    }
+    // R: the second half of the window, each lag weighted by 1/σ² (the
+    // noisiest lags at its end count least); plain mean without errors.
+    let half = 0.5 * t[n - 1];
+    let (mut sw, mut swx) = (0.0, 0.0);
+    for i in (0..n).filter(|&i| t[i] >= half) {
+        let w = if se[i].is_finite() && se[i] > 0.0 { 1.0 / (se[i] * se[i]) } else { 1.0 };
+        sw += w;
+        swx += w * mean[i];
+    }
+    let r = swx / sw;
     let mut best: Option<(usize, f64, f64)> = None;
-    for j in 1..t.len() {
-        // The last grid lag at or below 2 t_j, which must reach ≥ 1.9 t_j.
-        let Some(i) = (j..t.len()).take_while(|&i| t[i] <= 2.0 * t[j] * (1.0 + 1e-12)).last() else { continue };
-        if t[i] < 1.9 * t[j] {
-            continue;
-        }
-        let b = mean[i] - mean[j];
+    for j in 1..n {
+        let b = r - mean[j];
         let s = if se[j].is_finite() { se[j] } else { 0.0 };
         let cost = b * b + s * s;
         if best.is_none_or(|x| cost < x.1) {
@@ -253,10 +262,17 @@ fn shear_components(t: &Tensor, dim: usize, central: bool, out: &mut Vec<f64>) {
 
 const PART_NAMES: [&str; 4] = ["kinetic", "conservative", "dissipative", "random"];
 
-/// Green–Kubo viscosity. Nine correlators per segment: the total traceless
-/// pressure P, each part P_p, and each P + P_p, whose autocorrelations give
-/// the symmetrised cross-correlations ⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩ =
-/// C_{P+P_p} − C_P − C_{P_p}.
+/// Green–Kubo viscosity, per segment.
+///
+/// The random stress P_R(t) is drawn fresh at step t: it is independent of
+/// everything before, so ⟨A(0) P_R(t)⟩ = 0 for every A and every lag t ≥ 1
+/// step. The later factor of each correlation therefore leaves it out,
+/// C(t) = ⟨P(0) [P − P_R](t)⟩ for t ≥ 1, which is unbiased and removes the
+/// white noise, the largest term of ⟨P²⟩ at small Δt, from that factor's
+/// variance; lag 0 keeps the full ⟨P P⟩. Eight cross-correlators: (P, B),
+/// (P_p, B) for the four parts, and (P, P_p) for the three non-random ones
+/// (B = P − P_R), so that the part p gets ½[⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩]
+/// with ⟨P(0)P_R(t)⟩ = 0 for t ≥ 1.
 struct Viscosity {
     seg: Segments,
     window: u64,
@@ -264,9 +280,20 @@ struct Viscosity {
     dim: usize,
     /// All pair forces central (symmetric pressure tensor).
     central: bool,
-    cur: Option<(u64, Vec<MultiTau>)>,
-    done: Vec<Vec<Vec<(u64, f64)>>>,
-    buf: Vec<f64>,
+    cur: Option<(u64, Vec<MultiTau>, Lag0)>,
+    done: Vec<SegmentCorrelations>,
+}
+
+/// One segment's lags, C(t), and the four parts' symmetrised
+/// cross-correlations.
+type SegmentCorrelations = (Vec<u64>, Vec<f64>, [Vec<f64>; 4]);
+
+/// Lag-0 sums of one segment: Σ ⟨P·P⟩ and Σ ⟨P_p·P⟩ (channel means).
+#[derive(Clone, Copy, Default)]
+struct Lag0 {
+    pp: f64,
+    part: [f64; 4],
+    n: u64,
 }
 
 impl Viscosity {
@@ -281,33 +308,54 @@ impl Viscosity {
             _ => 2,
         };
         let levels = self.levels;
-        let cur =
-            self.cur.get_or_insert_with(|| (k, (0..9).map(|_| MultiTau::new(ch, TAU_P, TAU_M, levels)).collect()));
+        let cur = self.cur.get_or_insert_with(|| {
+            (k, (0..8).map(|_| MultiTau::new(ch, TAU_P, TAU_M, levels)).collect(), Lag0::default())
+        });
         let mut total = [0.0; 9];
         for part in p {
             for (a, b) in total.iter_mut().zip(part) {
                 *a += b;
             }
         }
-        shear_components(&total, self.dim, self.central, &mut self.buf);
-        let tot = self.buf.clone();
-        cur.1[0].push(&tot);
+        let (mut tot, mut parts) = (Vec::new(), vec![Vec::new(); 4]);
+        shear_components(&total, self.dim, self.central, &mut tot);
         for (q, part) in p.iter().enumerate() {
-            shear_components(part, self.dim, self.central, &mut self.buf);
-            cur.1[1 + q].push(&self.buf);
-            for (a, b) in self.buf.iter_mut().zip(&tot) {
-                *a += b;
-            }
-            cur.1[5 + q].push(&self.buf);
+            shear_components(part, self.dim, self.central, &mut parts[q]);
+        }
+        let b: Vec<f64> = tot.iter().zip(&parts[3]).map(|(t, r)| t - r).collect();
+        let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a * b).sum::<f64>() / ch as f64;
+        cur.2.pp += dot(&tot, &tot);
+        for q in 0..4 {
+            cur.2.part[q] += dot(&parts[q], &tot);
+        }
+        cur.2.n += 1;
+        cur.1[0].push_pair(&tot, &b);
+        for q in 0..4 {
+            cur.1[1 + q].push_pair(&parts[q], &b);
+        }
+        for q in 0..3 {
+            cur.1[5 + q].push_pair(&tot, &parts[q]);
         }
         if step == self.seg.start + (k + 1) * self.seg.len {
             self.close();
         }
     }
     fn close(&mut self) {
-        if let Some((_, c)) = self.cur.take() {
-            self.done.push(c.into_iter().map(|m| clip(m.result(), self.window)).collect());
-        }
+        let Some((_, c, l0)) = self.cur.take() else { return };
+        let res: Vec<Vec<(u64, f64)>> = c.into_iter().map(|m| clip(m.result(), self.window)).collect();
+        let lags: Vec<u64> = res[0].iter().map(|r| r.0).collect();
+        let n = l0.n.max(1) as f64;
+        let col = |q: usize| -> Vec<f64> { res[q].iter().map(|r| r.1).collect() };
+        let mut cc = col(0);
+        cc[0] = l0.pp / n;
+        let parts: [Vec<f64>; 4] = std::array::from_fn(|q| {
+            let x = col(1 + q);
+            let y = if q < 3 { col(5 + q) } else { vec![0.0; x.len()] };
+            let mut v: Vec<f64> = x.iter().zip(&y).map(|(a, b)| 0.5 * (a + b)).collect();
+            v[0] = l0.part[q] / n;
+            v
+        });
+        self.done.push((lags, cc, parts));
     }
     fn finish(&mut self, dt: f64, volume: f64, kt: f64, res: &mut Results) {
         self.cur = None; // an unfinished segment is dropped
@@ -315,23 +363,13 @@ impl Viscosity {
             res.warnings.push("viscosity: no complete segment was sampled".into());
             return;
         }
-        let t: Vec<f64> = self.done[0][0].iter().map(|r| r.0 as f64 * dt).collect();
+        let t: Vec<f64> = self.done[0].0.iter().map(|&l| l as f64 * dt).collect();
         let scale = volume / kt;
-        // Per segment: C (total), η(t) total, η_p(t) parts.
-        let mut c_rows = Vec::new();
-        let mut eta_rows = Vec::new();
-        let mut part_rows: Vec<Vec<Vec<f64>>> = vec![Vec::new(); 4];
-        for s in &self.done {
-            let col = |q: usize| -> Vec<f64> { s[q].iter().map(|r| r.1).collect() };
-            let c = col(0);
-            eta_rows.push(running_integral(&t, &c).iter().map(|x| x * scale).collect::<Vec<f64>>());
-            for q in 0..4 {
-                let (cp, cs) = (col(1 + q), col(5 + q));
-                let cross: Vec<f64> = (0..c.len()).map(|j| 0.5 * (cs[j] - c[j] - cp[j])).collect();
-                part_rows[q].push(running_integral(&t, &cross).iter().map(|x| x * scale).collect());
-            }
-            c_rows.push(c);
-        }
+        let integral = |c: &[f64]| -> Vec<f64> { running_integral(&t, c).iter().map(|x| x * scale).collect() };
+        let c_rows: Vec<Vec<f64>> = self.done.iter().map(|d| d.1.clone()).collect();
+        let eta_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| integral(c)).collect();
+        let part_rows: Vec<Vec<Vec<f64>>> =
+            (0..4).map(|q| self.done.iter().map(|d| integral(&d.2[q])).collect()).collect();
         let (c, c_se) = seg_stats(&c_rows);
         let (eta, eta_se) = seg_stats(&eta_rows);
         let (j, tail) = plateau(&t, &eta_rows).unwrap_or((t.len() - 1, f64::NAN));
@@ -344,7 +382,7 @@ impl Viscosity {
         let mut parts = BTreeMap::new();
         let mut cols = vec![
             ("time".to_string(), t.clone()),
-            ("acf".to_string(), c.clone()),
+            ("acf".to_string(), c),
             ("acf_stderr".to_string(), c_se),
             ("viscosity".to_string(), eta.clone()),
             ("viscosity_stderr".to_string(), eta_se.clone()),
@@ -812,7 +850,6 @@ impl Observers {
                         central,
                         cur: None,
                         done: Vec::new(),
-                        buf: Vec::new(),
                     })
                 }
                 ObserveSpec::Vacf { .. } => {
@@ -1027,12 +1064,12 @@ mod tests {
     }
 
     /// Running integrals 1 − e^{−t} plus independent random walks (σ = 0.01
-    /// per √time) in 8 segments: b(t) ≈ e^{−t} falls and σ(t) = 0.01 √(t/8)
-    /// grows; e^{−2t} + 1.25·10⁻⁵ t is smallest at t = 6.0, and the cost is
-    /// flat beyond (σ² grows slowly), so the noisy estimate must put t* in
-    /// 4 … 10, where the value is 1 within 3σ + |b| + e^{−t*}. For a
-    /// steadily rising integral the doubling rise only grows: t* is the
-    /// first admissible lag.
+    /// per √time) in 8 segments, window 20: b(t) ≈ e^{−t} falls and σ(t) =
+    /// 0.01 √(t/8) grows; e^{−2t} + 1.25·10⁻⁵ t is smallest at t = 6.0 and
+    /// flat beyond, so the noisy estimate must put t* in 4 … 20, where the
+    /// value is 1 within 3σ + |b| + e^{−t*}. A slow linear rise that stops
+    /// at t = 5 (SDPD's pressure part, much like) is read on its plateau,
+    /// not at the first lag.
     #[test]
     fn plateau_balances_the_tail_against_the_noise() {
         use rand::SeedableRng;
@@ -1040,26 +1077,30 @@ mod tests {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
         let dt: f64 = 0.05;
         let t: Vec<f64> = (0..400).map(|k| k as f64 * dt).collect();
-        let rows: Vec<Vec<f64>> = (0..8)
-            .map(|_| {
-                let mut walk = 0.0;
-                t.iter()
-                    .map(|&t| {
-                        let x: f64 = StandardNormal.sample(&mut rng);
-                        walk += 0.01 * dt.sqrt() * x;
-                        1.0 - (-t).exp() + walk
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut walks = |shape: &dyn Fn(f64) -> f64| -> Vec<Vec<f64>> {
+            (0..8)
+                .map(|_| {
+                    let mut walk = 0.0;
+                    t.iter()
+                        .map(|&t| {
+                            let x: f64 = StandardNormal.sample(&mut rng);
+                            walk += 0.01 * dt.sqrt() * x;
+                            shape(t) + walk
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let rows = walks(&|t: f64| 1.0 - (-t).exp());
         let (j, b) = plateau(&t, &rows).expect("a plateau");
-        assert!(t[j] > 4.0 && t[j] < 10.0, "t* = {}", t[j]);
+        assert!(t[j] > 4.0, "t* = {}", t[j]);
         let (m, se) = seg_stats(&rows);
         assert!((m[j] - 1.0).abs() < 3.0 * se[j] + b.abs() + (-t[j]).exp(), "I(t*) = {} ± {}", m[j], se[j]);
-        let rising: Vec<Vec<f64>> =
-            (0..8).map(|k: i32| t.iter().map(|&t| t * (1.0 + 0.01 * k as f64)).collect()).collect();
-        let (jr, _) = plateau(&t, &rising).unwrap();
-        assert!(t[jr] < 0.2, "a linear rise has the smallest doubling rise at the start: t* = {}", t[jr]);
+        let ramp = walks(&|t: f64| 1.0 + 0.02 * t.min(5.0));
+        let (j, _) = plateau(&t, &ramp).unwrap();
+        let (m, se) = seg_stats(&ramp);
+        assert!(t[j] > 3.5, "ramp read at t* = {}", t[j]);
+        assert!((m[j] - 1.1).abs() < 3.0 * se[j] + 0.02 * (5.0 - t[j]).max(0.0), "ramp I(t*) = {} ± {}", m[j], se[j]);
     }
 
     /// Q(λ) against tabulated Kolmogorov quantiles: P(√n D > 1.358) = 0.05,
