@@ -375,7 +375,7 @@ impl Viscosity {
         let (j, tail) = plateau(&t, &eta_rows).unwrap_or((t.len() - 1, f64::NAN));
         if tail.abs() > eta_se[j] {
             res.warnings.push(format!(
-                "viscosity: the Green–Kubo integral still rises by {tail:.3e} after t* = {} (more than its error {:.3e}); a longer window and run would move it",
+                "viscosity: the Green–Kubo integral still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window and run would move it",
                 t[j], eta_se[j]
             ));
         }
@@ -481,7 +481,7 @@ impl Vacf {
             let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len() - 1, f64::NAN));
             if tail.abs() > d_se[j] {
                 res.warnings.push(format!(
-                    "vacf: D of species {} still rises by {tail:.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
+                    "vacf: D of species {} still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
                     names[s], t[j], d_se[j]
                 ));
             }
