@@ -31,7 +31,7 @@ use crate::correlator::{MultiTau, msd_fft, running_integral};
 use crate::driver::Tensor;
 use crate::rdf::Rdf;
 use crate::sim::{Engine, Frame};
-use crate::stats::{MeanEstimate, block_average};
+use crate::stats::{MeanEstimate, block_average, ls_slope};
 use crate::system::SimBox;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -594,7 +594,7 @@ impl Msd {
                 .map(|r| {
                     let pts: Vec<(f64, f64)> =
                         t.iter().zip(r).filter(|(t, _)| **t >= t_lo - 1e-12 * dts).map(|(t, y)| (*t, *y)).collect();
-                    vec![slope(&pts) / (2.0 * self.dim as f64)]
+                    vec![ls_slope(&pts) / (2.0 * self.dim as f64)]
                 })
                 .collect();
             let (dv, dse) = seg_stats(&slopes);
@@ -618,18 +618,6 @@ impl Msd {
         }
         res.series.push(Series { name: "msd".into(), columns: cols });
     }
-}
-
-/// Least-squares slope of y on t.
-fn slope(p: &[(f64, f64)]) -> f64 {
-    let n = p.len() as f64;
-    if p.len() < 2 {
-        return f64::NAN;
-    }
-    let (mt, my) = (p.iter().map(|x| x.0).sum::<f64>() / n, p.iter().map(|x| x.1).sum::<f64>() / n);
-    let sxy: f64 = p.iter().map(|x| (x.0 - mt) * (x.1 - my)).sum();
-    let sxx: f64 = p.iter().map(|x| (x.0 - mt).powi(2)).sum();
-    sxy / sxx
 }
 
 fn rdf_frame<const D: usize>(rdf: &mut Rdf, f: &Frame, edges: &[f64]) {

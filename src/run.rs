@@ -304,14 +304,7 @@ fn decay_rate(case: &ResolvedCase, s: &[(u64, f64, f64)], dt: f64) -> Option<Dec
     let k = 2.0 * std::f64::consts::PI / c.system.box_[0];
     let analytic = 4.0 * spec.eta / spec.rho0 * k * k;
     let pts: Vec<(f64, f64)> = s.iter().filter(|x| x.1 > 0.0).map(|&(step, t, _)| (step as f64 * dt, t.ln())).collect();
-    if pts.len() < 2 {
-        return Some(DecayRate { value: f64::NAN, analytic });
-    }
-    let n = pts.len() as f64;
-    let (mt, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mt) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mt).powi(2)).sum();
-    Some(DecayRate { value: -sxy / sxx, analytic })
+    Some(DecayRate { value: -crate::stats::ls_slope(&pts), analytic })
 }
 
 /// The default output folder of a case: `out/<case-file-stem>`.

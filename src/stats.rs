@@ -70,6 +70,18 @@ pub fn block_average(data: &[f64]) -> MeanEstimate {
     MeanEstimate { mean, stderr: s, samples: n, block_level: k as u32, converged: false }
 }
 
+/// Least-squares slope of y on x; NaN for fewer than two points.
+pub fn ls_slope(p: &[(f64, f64)]) -> f64 {
+    if p.len() < 2 {
+        return f64::NAN;
+    }
+    let n = p.len() as f64;
+    let (mx, my) = (p.iter().map(|q| q.0).sum::<f64>() / n, p.iter().map(|q| q.1).sum::<f64>() / n);
+    let sxy: f64 = p.iter().map(|q| (q.0 - mx) * (q.1 - my)).sum();
+    let sxx: f64 = p.iter().map(|q| (q.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
