@@ -178,6 +178,13 @@ fn derived(rc: &ResolvedCase) -> String {
             None => s += "\n",
         }
     }
+    let plan = fluctus::observe::plan(rc);
+    if !plan.is_empty() {
+        s += "# observables (each [[observe]] entry, as the run will sample it)\n";
+        for (k, line) in plan.iter().enumerate() {
+            s += &format!("observe.{k} {line}\n");
+        }
+    }
     let dt = c.integrator.dt;
     s += &format!("# time-step advice (dt = {dt})\n");
     for p in &rc.pairs {

@@ -777,6 +777,100 @@ impl VelDist {
 }
 
 /// The observables of one run.
+/// What each requested observable will do, for `fluctus check`: its
+/// sampling, segments and window in steps and time units, what it makes the
+/// force sweep tally, and the memory it holds (the largest buffers; 8-byte
+/// numbers). One line per `[[observe]]` entry, in the case's order.
+pub fn plan(case: &ResolvedCase) -> Vec<String> {
+    let c = &case.case;
+    let dt = c.integrator.dt;
+    let d = c.system.dimension;
+    let start = c.integrator.equilibration;
+    let production = c.integrator.steps.saturating_sub(start);
+    let n = case.particle_count();
+    let mb = |numbers: f64| numbers * 8.0 / 1e6;
+    let mut out = Vec::new();
+    for spec in &c.observe {
+        let every = spec.every();
+        let k = spec.segments();
+        let seg_steps = production / k;
+        let samples = seg_steps / every;
+        let mut s = format!(
+            "{}: sampled every {every} step{} ({} time units) after step {start}",
+            spec.kind(),
+            if every == 1 { "" } else { "s" },
+            every as f64 * dt
+        );
+        if let Some(w) = spec.window() {
+            let lags = (w / (dt * every as f64)).round() as u64;
+            s += &format!(
+                "; {k} segment(s) of {seg_steps} steps ({} time units, {samples} samples); window {w} = {lags} lags",
+                seg_steps as f64 * dt
+            );
+            let levels = multitau_levels(lags);
+            let reach = ((TAU_P - 1) as u64) * (TAU_M as u64).pow(levels as u32 - 1);
+            match spec {
+                ObserveSpec::Viscosity { .. } => {
+                    let central = case
+                        .pairs
+                        .iter()
+                        .all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central));
+                    let comps = match (d, central) {
+                        (3, true) => "the 5 symmetric traceless components (central forces)",
+                        (3, false) => "the 6 off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
+                        (_, true) => "the 2 symmetric traceless components (central forces)",
+                        (_, false) => "the 2 off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
+                    };
+                    s += &format!(
+                        " (multiple-tau, {levels} levels of {TAU_P}, lags to {reach}); the force sweep tallies the pressure tensor by part (kinetic, conservative, dissipative, random) every step; correlates {comps}"
+                    );
+                }
+                ObserveSpec::Vacf { .. } => {
+                    let ch = (n as usize * d) as f64;
+                    s += &format!(
+                        " (multiple-tau, {levels} levels of {TAU_P}, lags to {reach}); {ch} velocity channels, ≈ {:.1} MB",
+                        mb(ch * levels as f64 * (TAU_P + 3) as f64)
+                    );
+                }
+                ObserveSpec::Msd { window, fit_from, .. } => {
+                    s += &format!(
+                        "; slope fitted on {} … {window}; keeps a segment's unwrapped positions, {n} × {d} × {samples} numbers ≈ {:.1} MB",
+                        fit_from.unwrap_or(0.25 * window),
+                        mb((n as usize * d) as f64 * samples as f64)
+                    );
+                }
+                _ => {}
+            }
+        } else {
+            let samples = production / every;
+            match spec {
+                ObserveSpec::Rdf { r_max, bins, .. } => {
+                    let half = 0.5 * c.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
+                    s += &format!(
+                        "; {samples} frames, all pairs up to r_max = {} in {} bins (one O(N²) pass per frame over {n} particles)",
+                        r_max.unwrap_or(half),
+                        bins.unwrap_or(100)
+                    );
+                }
+                ObserveSpec::VelocityDistribution { bins, .. } => {
+                    let numbers = (n as usize * d) as f64 * samples as f64;
+                    s += &format!(
+                        "; {samples} frames, {} bins; keeps every velocity component for the KS test, {numbers} numbers ≈ {:.1} MB",
+                        bins.unwrap_or(100),
+                        mb(numbers)
+                    );
+                }
+                ObserveSpec::ConfigurationalTemperature { .. } => {
+                    s += &format!("; {samples} samples, each one extra force sweep for Σ|∇U|² and Σ∇²U");
+                }
+                _ => {}
+            }
+        }
+        out.push(s);
+    }
+    out
+}
+
 pub struct Observers {
     dim: usize,
     dt: f64,

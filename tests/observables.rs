@@ -311,3 +311,37 @@ fn bad_observe_input_is_named() {
     let e = fluctus::case::load(&p, &[]).expect_err("continuity").to_string();
     assert!(e.contains("density") && e.contains("summation"), "{e}");
 }
+
+/// `fluctus check` lists each requested observable as the run will sample
+/// it: the segments and lags in steps, the tally it switches on, which
+/// stress components Green–Kubo correlates, and the memory of its buffers.
+#[test]
+fn check_plans_each_observable() {
+    let dir = temp_dir("observe-plan");
+    let case = case_from(&dir, &with_observers(5.0, 900, 100, 5), &[]);
+    let plan = fluctus::observe::plan(&case);
+    let kinds = ["viscosity", "vacf", "msd", "rdf", "velocity-distribution", "configurational-temperature"];
+    assert_eq!(plan.len(), kinds.len());
+    for (line, kind) in plan.iter().zip(kinds) {
+        assert!(line.starts_with(&format!("{kind}: ")), "{line}");
+    }
+    // 800 production steps in 4 segments; window 0.5 / dt 0.01 = 50 lags.
+    assert!(plan[0].contains("4 segment(s) of 200 steps") && plan[0].contains("= 50 lags"), "{}", plan[0]);
+    assert!(plan[0].contains("pressure tensor by part") && plan[0].contains("5 symmetric traceless"));
+    // VACF every 2 steps: 25 lags; N = 375 particles → 1125 channels.
+    assert!(plan[1].contains("= 25 lags") && plan[1].contains("1125 velocity channels"), "{}", plan[1]);
+    // MSD: 200 / 5 = 40 frames of 375 × 3 positions.
+    assert!(plan[2].contains("375 × 3 × 40 numbers"), "{}", plan[2]);
+    assert!(plan[4].contains("16 frames"), "{}", plan[4]);
+    let p = dir.join("sdpd.toml");
+    std::fs::write(
+        &p,
+        common::sdpd_fluid(3, 8, "density = \"summation\"", 400)
+            + "\n[[observe]]\nkind = \"viscosity\"\nwindow = 0.5\nsegments = 2\n",
+    )
+    .unwrap();
+    let sdpd = fluctus::case::load(&p, &[]).unwrap();
+    let plan = fluctus::observe::plan(&sdpd);
+    assert!(plan[0].contains("6 off-diagonal components, unsymmetrised"), "{}", plan[0]);
+    assert!(fluctus::observe::plan(&case_from(&dir, &standard_fluid(5.0, 0.01, 900, 100, 5), &[])).is_empty());
+}
