@@ -777,6 +777,12 @@ impl VelDist {
 }
 
 /// The observables of one run.
+/// Whether every pair force of the case is central (a symmetric pressure
+/// tensor): all but the `general` and `morris` SDPD viscous forms.
+fn central_forces(case: &ResolvedCase) -> bool {
+    case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central))
+}
+
 /// What each requested observable will do, for `fluctus check`: its
 /// sampling, segments and window in steps and time units, what it makes the
 /// force sweep tally, and the memory it holds (the largest buffers; 8-byte
@@ -811,10 +817,7 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
             let reach = ((TAU_P - 1) as u64) * (TAU_M as u64).pow(levels as u32 - 1);
             match spec {
                 ObserveSpec::Viscosity { .. } => {
-                    let central = case
-                        .pairs
-                        .iter()
-                        .all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central));
+                    let central = central_forces(case);
                     let comps = match (d, central) {
                         (3, true) => "the 5 symmetric traceless components (central forces)",
                         (3, false) => "the 6 off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
@@ -920,10 +923,7 @@ impl Observers {
             let window = spec.window().map_or(0, |w| (w / (dt * every as f64)).round() as u64);
             match spec {
                 ObserveSpec::Viscosity { .. } => {
-                    let central = case
-                        .pairs
-                        .iter()
-                        .all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central));
+                    let central = central_forces(case);
                     o.viscosity = Some(Viscosity {
                         seg,
                         window,
