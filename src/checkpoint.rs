@@ -7,9 +7,10 @@
 //!
 //! File layout (little-endian): the 8 bytes `FLUCTCK1`, a u64 length and that
 //! many bytes of JSON metadata, then the arrays, each as a u64 element count
-//! followed by the raw elements; the last, the force field's state (SPH: ρ
-//! and ρ̇), is optional (absent in files of stateless physics, which read as
-//! empty). Written to a temporary file and renamed, so a
+//! followed by the raw elements; then, optional (absent in older files, which
+//! read as empty), the force field's state (SPH: ρ and ρ̇) and the
+//! observables' state as a u64 byte count and that many bytes
+//! ([`crate::observe::Observers::save`]). Written to a temporary file and renamed, so a
 //! crash while writing never leaves a torn checkpoint.
 
 use crate::error::{Error, Result};
@@ -47,6 +48,9 @@ pub struct Checkpoint {
     pub case_text: String,
     /// The force field's per-particle state (SPH: ρ then ρ̇), storage order.
     pub field_state: Vec<f64>,
+    /// The observables' state (segments, correlators, histograms) at this
+    /// step, so that a restart continues them; empty if none.
+    pub observers: Vec<u8>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -121,6 +125,8 @@ impl Checkpoint {
             out.extend(p.to_bits().to_le_bytes());
         }
         put_f64(&mut out, &self.field_state);
+        out.extend((self.observers.len() as u64).to_le_bytes());
+        out.extend(&self.observers);
         out
     }
 
@@ -155,6 +161,12 @@ impl Checkpoint {
         }
         // Absent in checkpoints of fields without state.
         let field_state = if r.pos < r.b.len() { r.f64s().ok_or_else(t)? } else { Vec::new() };
+        let observers = if r.pos < r.b.len() {
+            let n = r.u64().ok_or_else(t)? as usize;
+            r.take(n).ok_or_else(t)?.to_vec()
+        } else {
+            Vec::new()
+        };
         let ck = Checkpoint {
             dimension: meta.dimension,
             step: meta.step,
@@ -177,6 +189,7 @@ impl Checkpoint {
             builds: meta.builds,
             case_text: meta.case_text,
             field_state,
+            observers,
         };
         let n = meta.particles;
         let d = meta.dimension;
@@ -279,6 +292,7 @@ mod tests {
             builds: 12,
             case_text: "x".into(),
             field_state: vec![1.0, 0.98, -0.5, 0.25],
+            observers: vec![7, 0, 255, 3],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
         assert_eq!(back, ck);

@@ -27,7 +27,7 @@ use rustfft::num_complex::Complex;
 /// the autocorrelation ⟨x(0) x(t)⟩ ([`MultiTau::push`]) or the
 /// cross-correlation ⟨a(0) b(t)⟩ of two series ([`MultiTau::push_pair`]),
 /// averaged over channels.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct MultiTau {
     channels: usize,
     p: usize,

@@ -33,7 +33,7 @@ use crate::rdf::Rdf;
 use crate::sim::{Engine, Frame};
 use crate::stats::{MeanEstimate, block_average, ls_slope};
 use crate::system::SimBox;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// Points per multiple-tau level and the averaging factor (p/m = 8 keeps
@@ -153,7 +153,7 @@ pub struct Results {
 }
 
 /// Which production segment a step belongs to.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Segments {
     start: u64,
     len: u64,
@@ -273,6 +273,7 @@ const PART_NAMES: [&str; 4] = ["kinetic", "conservative", "dissipative", "random
 /// (P_p, B) for the four parts, and (P, P_p) for the three non-random ones
 /// (B = P − P_R), so that the part p gets ½[⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩]
 /// with ⟨P(0)P_R(t)⟩ = 0 for t ≥ 1.
+#[derive(Serialize, Deserialize)]
 struct Viscosity {
     seg: Segments,
     window: u64,
@@ -289,7 +290,7 @@ struct Viscosity {
 type SegmentCorrelations = (Vec<u64>, Vec<f64>, [Vec<f64>; 4]);
 
 /// Lag-0 sums of one segment: Σ ⟨P·P⟩ and Σ ⟨P_p·P⟩ (channel means).
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy, Default, Serialize, Deserialize)]
 struct Lag0 {
     pp: f64,
     part: [f64; 4],
@@ -419,6 +420,7 @@ fn species_members(e: &dyn Engine) -> Vec<Vec<usize>> {
 
 /// Velocity autocorrelation per species, ⟨v_α(0) v_α(t)⟩ averaged over
 /// particles and components; D = ∫ of it (= (1/D)∫⟨v(0)·v(t)⟩).
+#[derive(Serialize, Deserialize)]
 struct Vacf {
     seg: Segments,
     every: u64,
@@ -515,6 +517,7 @@ impl Vacf {
 
 /// MSD per species with every time origin inside a segment (FFT); D from a
 /// least-squares line through MSD(t) on [fit_from, window], / 2D.
+#[derive(Serialize, Deserialize)]
 struct Msd {
     seg: Segments,
     every: u64,
@@ -681,6 +684,7 @@ const HIST_HALF: f64 = 5.0;
 
 /// Velocity components standardised by √(kT/m) at the case's kT, pooled per
 /// species over the sampled frames.
+#[derive(Serialize, Deserialize)]
 struct VelDist {
     seg: Segments,
     kt: f64,
@@ -874,6 +878,7 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
     out
 }
 
+#[derive(Serialize, Deserialize)]
 pub struct Observers {
     dim: usize,
     dt: f64,
@@ -890,6 +895,9 @@ pub struct Observers {
     /// configurational samples.
     components: Vec<Vec<f64>>,
     error: Option<String>,
+    /// What the state's layout depends on (the `[[observe]]` entries, Δt,
+    /// equilibration and steps); a restart resumes the state only if equal.
+    layout: String,
 }
 
 impl Observers {
@@ -915,6 +923,7 @@ impl Observers {
             conf: None,
             components: vec![Vec::new(); dim],
             error: None,
+            layout: serde_json::to_string(&(&c.observe, dt.to_bits(), start, c.integrator.steps)).unwrap_or_default(),
         };
         for spec in &c.observe {
             let k = spec.segments();
@@ -991,6 +1000,32 @@ impl Observers {
         }
         e.observe(o.viscosity.is_some(), o.conf.is_some());
         o
+    }
+
+    /// The whole state (open and finished segments, correlators, buffers)
+    /// for a checkpoint: postcard, numbers bit for bit. Empty without
+    /// observables.
+    pub fn save(&self) -> Vec<u8> {
+        if self.is_empty() {
+            return Vec::new();
+        }
+        postcard::to_allocvec(self).unwrap_or_default()
+    }
+
+    /// Continues from a checkpoint's [`Observers::save`], so that a run
+    /// restarted from it reports the same observables, bit for bit, as the
+    /// uninterrupted run. Refused (and `self` left as it is) when the saved
+    /// state is unreadable or was laid out for other `[[observe]]` entries,
+    /// Δt, equilibration or steps.
+    pub fn restore(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
+        let saved: Observers = postcard::from_bytes(bytes).map_err(|e| format!("unreadable observables state: {e}"))?;
+        if saved.layout != self.layout {
+            return Err("the checkpoint's observables were laid out for other [[observe]] entries, dt, \
+                        equilibration or steps"
+                .into());
+        }
+        *self = saved;
+        Ok(())
     }
 
     pub fn is_empty(&self) -> bool {

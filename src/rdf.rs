@@ -10,7 +10,7 @@
 use crate::pair::Vector;
 use crate::system::SimBox;
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Rdf {
     r_max: f64,
     counts: Vec<u64>,

@@ -132,11 +132,21 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         log::warn!("{}: {w}", case.file);
     }
     let mut observers = Observers::new(case, engine.as_mut());
-    if restart.is_some() && !observers.is_empty() && start_step > c.integrator.equilibration {
-        log::warn!(
-            "{}: the observables restart empty at step {start_step}: their segments before the restart are not in the checkpoint",
-            case.file
-        );
+    if let Some(ck) = restart.as_ref()
+        && !observers.is_empty()
+        && start_step > c.integrator.equilibration
+    {
+        let why = if ck.observers.is_empty() {
+            Err("the checkpoint holds no observables state".to_string())
+        } else {
+            observers.restore(&ck.observers)
+        };
+        if let Err(why) = why {
+            log::warn!(
+                "{}: the observables restart empty at step {start_step}: {why}; their samples before the restart are lost",
+                case.file
+            );
+        }
     }
     let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
     let mut traj = if c.output.trajectory_every > 0 {
@@ -156,9 +166,10 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         }
     }
     let steps = c.integrator.steps;
-    let write_checkpoint = |e: &dyn Engine| -> Result<()> {
+    let write_checkpoint = |e: &dyn Engine, o: &Observers| -> Result<()> {
         let mut ck = e.checkpoint();
         ck.case_text = fingerprint.clone();
+        ck.observers = o.save();
         ck.write(&out.join(CHECKPOINT))
     };
     let t0 = Instant::now();
@@ -189,7 +200,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
                 last_traj = Some(s);
             }
             if every(c.output.checkpoint_every) {
-                write_checkpoint(engine.as_ref())?;
+                write_checkpoint(engine.as_ref(), &observers)?;
             }
             Ok(th)
         };
@@ -204,14 +215,14 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         }
     }
     if let Some(e) = output_error {
-        write_checkpoint(engine.as_ref())?;
+        write_checkpoint(engine.as_ref(), &observers)?;
         let _ =
             crate::io::summary::write_error(&out.join(SUMMARY), &case.file, &format!("step {}: {e}", engine.step()));
         return Err(e);
     }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
-    write_checkpoint(engine.as_ref())?;
+    write_checkpoint(engine.as_ref(), &observers)?;
     thermo.flush()?;
     if let Some(t) = traj.as_mut()
         && unstable.is_some()

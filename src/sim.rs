@@ -493,6 +493,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             box_edges: self.sim_box.l.iter().copied().collect(),
             cutoff: self.field.max_cutoff(),
             field_state: self.field.state(),
+            observers: Vec::new(),
             builds: self.nl.builds,
             case_text: String::new(),
         }

@@ -345,3 +345,56 @@ fn check_plans_each_observable() {
     assert!(plan[0].contains("6 off-diagonal components, unsymmetrised"), "{}", plan[0]);
     assert!(fluctus::observe::plan(&case_from(&dir, &standard_fluid(5.0, 0.01, 900, 100, 5), &[])).is_empty());
 }
+
+/// A run restarted from a mid-run checkpoint (mid-segment, on a sample step
+/// of every observable) reports the same observables and writes the same
+/// series, bit for bit, as the uninterrupted run: the checkpoint carries
+/// their state. A checkpoint laid out for other steps restarts them empty.
+#[test]
+fn observables_continue_across_a_restart() {
+    let dir = temp_dir("observe-restart");
+    let case = case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350"]);
+    let mid = dir.join("mid.bin");
+    let full = fluctus::run::run(
+        &case,
+        fluctus::run::RunOptions {
+            out_dir: dir.join("full"),
+            threads: 2,
+            restart: None,
+            progress: &mut |p| {
+                if p.step == 350 {
+                    std::fs::copy(dir.join("full/checkpoint.bin"), &mid).unwrap();
+                }
+            },
+        },
+    )
+    .unwrap();
+    let ck = fluctus::checkpoint::Checkpoint::read(&mid).unwrap();
+    assert_eq!(ck.step, 350);
+    assert!(!ck.observers.is_empty(), "no observables state in the checkpoint");
+    let second = run_on(&case, &dir.join("second"), 1, Some(mid.clone())).unwrap();
+    assert_eq!(full.state_digest, second.state_digest);
+    let j = |s: &fluctus::io::summary::Summary| serde_json::to_value(&s.observables).unwrap();
+    assert_eq!(j(&full), j(&second), "observables differ after the restart");
+    assert!(second.observables.viscosity.is_some());
+    assert_eq!(full.warnings, second.warnings);
+    for f in [
+        "stress_acf.csv",
+        "vacf.csv",
+        "msd.csv",
+        "rdf.csv",
+        "velocity_distribution.csv",
+        "configurational_temperature.csv",
+    ] {
+        let read = |d: &str| std::fs::read(dir.join(d).join(f)).unwrap();
+        assert!(read("full") == read("second"), "{f} differs after the restart");
+    }
+    // Other steps, other segments: the saved state is refused, the
+    // observables restart empty and still finish (on the samples after it).
+    let longer =
+        case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350", "integrator.steps=1300"]);
+    let mut obs = fluctus::observe::Observers::new(&longer, build_engine(&longer, None).unwrap().as_mut());
+    let e = obs.restore(&ck.observers).expect_err("a state laid out for 900 steps");
+    assert!(e.contains("steps"), "{e}");
+    assert!(obs.restore(&ck.observers[..ck.observers.len() / 2]).is_err());
+}
