@@ -144,6 +144,28 @@ fn check_prints_resolved_case_and_derived_quantities() {
     }
 }
 
+/// Every shipped case passes `fluctus check`, and the ones with observables
+/// print their sampling plan.
+#[test]
+fn every_shipped_case_checks() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut n = 0;
+    for entry in std::fs::read_dir(root.join("cases")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let (code, out, err) = fluctus(&["check", path.to_str().unwrap()], root);
+        assert_eq!(code, 0, "{}: {err}", path.display());
+        let text = std::fs::read_to_string(&path).unwrap();
+        if text.contains("[[observe]]") {
+            assert!(out.contains("# observables"), "{}: no observables plan:\n{out}", path.display());
+        }
+        n += 1;
+    }
+    assert!(n >= 6, "only {n} cases found");
+}
+
 #[test]
 fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     let dir = temp_dir("cli-unstable");
