@@ -780,7 +780,11 @@ impl VelDist {
     }
 }
 
-/// The observables of one run.
+/// A spec's window in samples (0 without a window).
+fn window_lags(spec: &ObserveSpec, dt: f64) -> u64 {
+    spec.window().map_or(0, |w| (w / (dt * spec.every() as f64)).round() as u64)
+}
+
 /// Whether every pair force of the case is central (a symmetric pressure
 /// tensor): all but the `general` and `morris` SDPD viscous forms.
 fn central_forces(case: &ResolvedCase) -> bool {
@@ -812,7 +816,7 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
             every as f64 * dt
         );
         if let Some(w) = spec.window() {
-            let lags = (w / (dt * every as f64)).round() as u64;
+            let lags = window_lags(spec, dt);
             s += &format!(
                 "; {k} segment(s) of {seg_steps} steps ({} time units, {samples} samples); window {w} = {lags} lags",
                 seg_steps as f64 * dt
@@ -822,11 +826,15 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
             match spec {
                 ObserveSpec::Viscosity { .. } => {
                     let central = central_forces(case);
-                    let comps = match (d, central) {
-                        (3, true) => "the 5 symmetric traceless components (central forces)",
-                        (3, false) => "the 6 off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
-                        (_, true) => "the 2 symmetric traceless components (central forces)",
-                        (_, false) => "the 2 off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
+                    let mut comps = Vec::new();
+                    shear_components(&[0.0; 9], d, central, &mut comps);
+                    let comps = if central {
+                        format!("the {} symmetric traceless components (central forces)", comps.len())
+                    } else {
+                        format!(
+                            "the {} off-diagonal components, unsymmetrised (non-central SDPD viscous form)",
+                            comps.len()
+                        )
                     };
                     s += &format!(
                         " (multiple-tau, {levels} levels of {TAU_P}, lags to {reach}); the force sweep tallies the pressure tensor by part (kinetic, conservative, dissipative, random) every step; correlates {comps}"
@@ -878,6 +886,7 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
     out
 }
 
+/// The observables of one run.
 #[derive(Serialize, Deserialize)]
 pub struct Observers {
     dim: usize,
@@ -929,7 +938,7 @@ impl Observers {
             let k = spec.segments();
             let every = spec.every();
             let seg = Segments { start, len: production / k, count: k };
-            let window = spec.window().map_or(0, |w| (w / (dt * every as f64)).round() as u64);
+            let window = window_lags(spec, dt);
             match spec {
                 ObserveSpec::Viscosity { .. } => {
                     let central = central_forces(case);
