@@ -5,7 +5,8 @@
 //! [`driver`] (the generic, thread-count-deterministic force loop), [`sim`]
 //! (state and integrators), [`case`] (input files), [`run`] (the run loop and
 //! its outputs), [`observe`] (the `[[observe]]` observables), [`correlator`],
-//! [`rdf`], [`stats`] (block averaging), [`checkpoint`], [`io`].
+//! [`rdf`], [`stats`] (block averaging), [`checkpoint`], [`combine`]
+//! (estimates over independent runs), [`io`].
 
 // Index loops over particle arrays read closer to the equations than iterator
 // chains; clippy's preference for the latter is not taken.
@@ -14,6 +15,7 @@
 pub mod approx;
 pub mod case;
 pub mod checkpoint;
+pub mod combine;
 pub mod correlator;
 pub mod driver;
 pub mod eos;

@@ -1,4 +1,4 @@
-//! The `fluctus` command line: `run`, `check`.
+//! The `fluctus` command line: `run`, `check`, `combine`.
 
 use clap::{Parser, Subcommand};
 use fluctus::case::{self, PairPhysics, ResolvedCase};
@@ -37,6 +37,17 @@ enum Cmd {
         #[arg(long, value_name = "CHECKPOINT")]
         restart: Option<PathBuf>,
     },
+    /// Combine the Green–Kubo viscosity and VACF diffusion of independent
+    /// runs of one case (other seeds): each run counts as one sample, the
+    /// error is the spread over runs.
+    Combine {
+        /// Output folders of the runs (each with stress_acf.csv and/or vacf.csv).
+        #[arg(required = true, num_args = 2..)]
+        runs: Vec<PathBuf>,
+        /// Where to write combined.json and the combined series (default: print only).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Validate a case; print it resolved, with derived quantities.
     Check {
         case: PathBuf,
@@ -65,6 +76,39 @@ fn dispatch(cli: Cli) -> Result<()> {
             print!("{}", rc.to_toml());
             println!();
             print!("{}", derived(&rc));
+            Ok(())
+        }
+        Cmd::Combine { runs, out } => {
+            let (c, series) = fluctus::combine::combine(&runs)?;
+            for e in &c.estimates {
+                let sp = e.species.as_deref().map_or(String::new(), |s| format!(" ({s})"));
+                println!(
+                    "{}{sp}: {:.5} ± {:.5} over {} runs at t* = {} (tail {:+.2e})",
+                    e.quantity,
+                    e.value,
+                    e.stderr,
+                    e.run_values.len(),
+                    e.plateau_time,
+                    e.tail
+                );
+                let fmt = |v: &f64| if v.abs() >= 0.1 { format!("{v:.4}") } else { format!("{v:.4e}") };
+                let runs: Vec<String> = e.run_values.iter().map(fmt).collect();
+                println!("  runs: {}", runs.join(" "));
+                for (p, x) in &e.parts {
+                    println!("  {p}: {:.5} ± {:.5}", x.value, x.stderr);
+                }
+            }
+            for w in &c.warnings {
+                log::warn!("{w}");
+            }
+            if let Some(dir) = out {
+                std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+                let path = dir.join("combined.json");
+                let text = serde_json::to_string_pretty(&c).map_err(|e| Error::Other(e.to_string()))?;
+                std::fs::write(&path, text + "\n").map_err(|e| Error::io(&path, e))?;
+                fluctus::io::series::write_all(&dir, &series)?;
+                println!("written: {}", path.display());
+            }
             Ok(())
         }
         Cmd::Run { case, set, threads, out, restart } => {

@@ -79,6 +79,10 @@ pub struct ViscosityResult {
     #[serde(rename = "kT")]
     pub kt: f64,
     pub segments: usize,
+    /// Each segment's own running integral at t*, in segment order; their
+    /// mean is `value` and sd/√K is `stderr`. One stray segment, or a drift
+    /// along the run, shows here.
+    pub segment_values: Vec<f64>,
     /// Which pressure-tensor components were correlated:
     /// "symmetric-traceless" (central forces) or "off-diagonal" (non-central
     /// SDPD forms; see `shear_components`).
@@ -173,7 +177,7 @@ impl Segments {
 }
 
 /// Mean and standard error over segments, per index.
-fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     let k = rows.len();
     let n = rows.iter().map(|r| r.len()).min().unwrap_or(0);
     let mut mean = vec![0.0; n];
@@ -191,7 +195,7 @@ fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
 
 /// The plateau index (see the module doc) of running integrals, one row per
 /// segment on the lag grid `t`, and b(t*). `None` for fewer than 2 lags.
-fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
+pub(crate) fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
     let (mean, se) = seg_stats(rows);
     let n = mean.len().min(t.len());
     if n < 2 {
@@ -401,6 +405,7 @@ impl Viscosity {
             parts,
             kt,
             segments: self.done.len(),
+            segment_values: eta_rows.iter().map(|r| r[j]).collect(),
             components: if self.central { "symmetric-traceless" } else { "off-diagonal" }.into(),
         });
         res.series.push(Series { name: "stress_acf".into(), columns: cols });

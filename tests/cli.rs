@@ -166,6 +166,54 @@ fn every_shipped_case_checks() {
     assert!(n >= 6, "only {n} cases found");
 }
 
+/// `combine` of two seeds: each run is one sample, the value is their mean
+/// at one t*, the error sd/√2 = |a − b|/2; the combined series and
+/// combined.json are written; a lone run or a folder without series is an
+/// input error.
+#[test]
+fn combine_takes_runs_as_samples() {
+    let dir = temp_dir("cli-combine");
+    let case = format!(
+        "{}\n[[observe]]\nkind = \"viscosity\"\nwindow = 0.4\nsegments = 2\n\n[[observe]]\nkind = \"vacf\"\nwindow = 0.4\nsegments = 2\n",
+        GOOD.replace("steps = 20", "steps = 120\nequilibration = 20")
+    );
+    std::fs::write(dir.join("case.toml"), case).unwrap();
+    for s in ["11", "12"] {
+        let (code, _, err) =
+            fluctus(&["run", "case.toml", "--set", &format!("system.seed={s}"), "--out", &format!("s{s}")], &dir);
+        assert_eq!(code, 0, "{err}");
+    }
+    let (code, out, err) = fluctus(&["combine", "s11", "s12", "--out", "both"], &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("viscosity:") && out.contains("over 2 runs"), "{out}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("both/combined.json")).unwrap()).unwrap();
+    let est = j["estimates"].as_array().unwrap();
+    let quantities: Vec<&str> = est.iter().map(|e| e["quantity"].as_str().unwrap()).collect();
+    assert_eq!(quantities, ["viscosity", "diffusion"]);
+    for e in est {
+        let r: Vec<f64> = e["run_values"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let (v, se) = (e["value"].as_f64().unwrap(), e["stderr"].as_f64().unwrap());
+        assert!((v - 0.5 * (r[0] + r[1])).abs() < 1e-12 * v.abs().max(1e-300), "{e}");
+        assert!((se - 0.5 * (r[0] - r[1]).abs()).abs() < 1e-9 * se.max(1e-300), "{e}");
+    }
+    let parts: f64 = ["kinetic", "conservative", "dissipative", "random"]
+        .iter()
+        .map(|p| est[0]["parts"][p]["value"].as_f64().unwrap())
+        .sum();
+    let eta = est[0]["value"].as_f64().unwrap();
+    assert!((parts - eta).abs() < 1e-6 * eta.abs(), "parts {parts} against {eta}");
+    for f in ["stress_acf.csv", "stress_acf.png", "vacf.csv", "vacf.png"] {
+        assert!(dir.join("both").join(f).is_file(), "{f} missing");
+    }
+    let (code, _, err) = fluctus(&["combine", "s11"], &dir);
+    assert_eq!(code, 2, "{err}");
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    let (code, _, err) = fluctus(&["combine", "s11", "empty"], &dir);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("empty") && err.contains("stress_acf.csv"), "{err}");
+}
+
 #[test]
 fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     let dir = temp_dir("cli-unstable");

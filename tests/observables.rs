@@ -215,6 +215,12 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
     assert!(v.value.is_finite() && v.stderr > 0.0 && v.plateau_time > 0.0);
     let parts: f64 = v.parts.values().map(|p| p.value).sum();
     assert!((parts - v.value).abs() < 1e-9 * v.value.abs(), "parts sum to {parts}, total {}", v.value);
+    let k = v.segment_values.len();
+    assert_eq!(k, v.segments);
+    let mean = v.segment_values.iter().sum::<f64>() / k as f64;
+    let var = v.segment_values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (k as f64 - 1.0);
+    assert!((mean - v.value).abs() < 1e-12 * v.value.abs(), "segment mean {mean}, value {}", v.value);
+    assert!(((var / k as f64).sqrt() - v.stderr).abs() < 1e-9 * v.stderr, "segment sd/sqrt(K) is not stderr");
     let methods: Vec<&str> = o.diffusion.iter().map(|d| d.method.as_str()).collect();
     assert_eq!(methods, ["vacf", "msd"]);
     assert!(o.temperature_configurational.is_some() && o.velocity_distribution.is_some());

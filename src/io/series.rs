@@ -52,6 +52,40 @@ fn write_csv(path: &Path, s: &Series) -> Result<()> {
     f.write_all(text.as_bytes()).map_err(|e| Error::io(path, e))
 }
 
+/// Reads a CSV written by [`write_all`] back into a series named after the
+/// file stem. Errors name the file, the line and what was expected.
+pub fn read_csv(path: &Path) -> Result<Series> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut lines = text.lines();
+    let header =
+        lines.next().ok_or_else(|| Error::input(&file, "line 1", "empty file; expected a header of column names"))?;
+    let names: Vec<String> = header.split(',').map(|n| n.trim().to_string()).collect();
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+    for (k, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let fields: Vec<&str> = line.split(',').collect();
+        if fields.len() != names.len() {
+            return Err(Error::input(
+                &file,
+                format!("line {}", k + 2),
+                format!("{} fields; the header names {}", fields.len(), names.len()),
+            ));
+        }
+        for (c, f) in fields.iter().enumerate() {
+            let f = f.trim();
+            if f.is_empty() {
+                continue; // a shorter column ends here
+            }
+            let v = f.parse::<f64>().map_err(|_| {
+                Error::input(&file, format!("line {}, column {}", k + 2, names[c]), format!("`{f}` is not a number"))
+            })?;
+            cols[c].push(v);
+        }
+    }
+    let name = path.file_stem().map_or(String::new(), |s| s.to_string_lossy().into_owned());
+    Ok(Series { name, columns: names.into_iter().zip(cols).collect() })
+}
+
 /// One curve: label, x, y.
 type Curve<'a> = (String, &'a [f64], Vec<f64>);
 
