@@ -20,7 +20,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::series::read_csv;
-use crate::observe::{Estimate, Series, plateau, seg_stats};
+use crate::observe::{Estimate, PART_NAMES, Series, plateau, seg_stats};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -63,13 +63,13 @@ fn column<'a>(s: &'a Series, name: &str, file: &Path) -> Result<&'a [f64]> {
 }
 
 /// Combines `file` (e.g. `stress_acf.csv`) of every run: for each primary
-/// column (a running integral) the plateau estimate, with `parts` (column
-/// suffix → name) read at the same t*.
+/// column (a running integral) the plateau estimate, with the columns
+/// `<primary>_<part>` of `parts` read at the same t*.
 fn combine_file(
     dirs: &[PathBuf],
     file: &str,
     primaries: &dyn Fn(&str) -> bool,
-    parts_of: &dyn Fn(&str) -> Vec<String>,
+    parts: &[&str],
     out: &mut Combined,
     series: &mut Vec<Series>,
 ) -> Result<()> {
@@ -137,13 +137,13 @@ fn combine_file(
                 t[j], se[j]
             ));
         }
-        let mut parts = BTreeMap::new();
+        let mut part_estimates = BTreeMap::new();
         cols.push((name.clone(), mean.clone()));
         cols.push((stderr_name(&name), se.clone()));
-        for part in parts_of(&name) {
+        for &part in parts {
             let pname = format!("{name}_{part}");
             let (m, s) = seg_stats(&rows_of(&pname)?);
-            parts.insert(part, Estimate { value: m[j], stderr: s[j] });
+            part_estimates.insert(part.to_string(), Estimate { value: m[j], stderr: s[j] });
             cols.push((pname, m));
         }
         let (quantity, species) = match name.split_once('_') {
@@ -158,7 +158,7 @@ fn combine_file(
             plateau_time: t[j],
             tail,
             run_values: rows.iter().map(|x| x[j]).collect(),
-            parts,
+            parts: part_estimates,
         });
     }
     series.push(Series { name: file.trim_end_matches(".csv").to_string(), columns: cols });
@@ -174,8 +174,6 @@ fn stderr_name(name: &str) -> String {
     }
 }
 
-const PART_NAMES: [&str; 4] = ["kinetic", "conservative", "dissipative", "random"];
-
 /// Reads `stress_acf.csv` and `vacf.csv` of each run directory and combines
 /// them over runs (module doc). Returns the estimates and the combined
 /// series (same file names and columns as one run's).
@@ -183,19 +181,12 @@ pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
     let mut out =
         Combined { runs: dirs.iter().map(|d| d.display().to_string()).collect(), estimates: vec![], warnings: vec![] };
     let mut series = Vec::new();
-    combine_file(
-        dirs,
-        "stress_acf.csv",
-        &|n| n == "viscosity",
-        &|_| PART_NAMES.iter().map(|p| p.to_string()).collect(),
-        &mut out,
-        &mut series,
-    )?;
+    combine_file(dirs, "stress_acf.csv", &|n| n == "viscosity", &PART_NAMES, &mut out, &mut series)?;
     combine_file(
         dirs,
         "vacf.csv",
         &|n| n == "diffusion" || (n.starts_with("diffusion_") && !n.starts_with("diffusion_stderr")),
-        &|_| Vec::new(),
+        &[],
         &mut out,
         &mut series,
     )?;

@@ -264,7 +264,8 @@ fn shear_components(t: &Tensor, dim: usize, central: bool, out: &mut Vec<f64>) {
     }
 }
 
-const PART_NAMES: [&str; 4] = ["kinetic", "conservative", "dissipative", "random"];
+/// The pressure-tensor parts, in the order of the tally.
+pub(crate) const PART_NAMES: [&str; 4] = ["kinetic", "conservative", "dissipative", "random"];
 
 /// Green–Kubo viscosity, per segment.
 ///
