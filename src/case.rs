@@ -497,42 +497,50 @@ impl ResolvedCase {
     pub fn max_cutoff(&self) -> f64 {
         self.pairs.iter().map(|p| p.physics.cutoff()).fold(0.0, f64::max)
     }
-    /// The resolved case as TOML: models expanded into their parameters.
+    /// The resolved case as a case file (`fluctus check --emit-case`): each
+    /// pair's model expanded into its built-in kind and every parameter, so
+    /// that `check` and `run` accept it again and it runs the same trajectory
+    /// bit for bit (floats are written in their shortest exact form). Comments
+    /// at the top name the model each pair came from.
     pub fn to_toml(&self) -> String {
         let mut v = toml::Table::try_from(&self.case).unwrap_or_default();
+        let mut head = format!("# {} resolved by fluctus {}\n", self.file, env!("CARGO_PKG_VERSION"));
         let pairs: Vec<toml::Value> = self
             .pairs
             .iter()
-            .map(|p| {
+            .enumerate()
+            .map(|(n, p)| {
                 let mut t = toml::Table::try_from(&p.physics).unwrap_or_default();
+                t.remove("kind");
                 t.insert(
                     "between".into(),
                     toml::Value::Array(p.between.iter().map(|s| toml::Value::String(s.clone())).collect()),
                 );
-                t.insert("model".into(), toml::Value::String(p.model.clone()));
+                t.insert("model".into(), toml::Value::String(p.physics.kind().into()));
+                let from = p.model_file.as_ref().map_or(String::new(), |f| format!(" ({f})"));
+                head += &format!("# pair.{n}: model `{}`{from}\n", p.model);
                 toml::Value::Table(t)
             })
             .collect();
         v.insert("pair".into(), toml::Value::Array(pairs));
-        toml::to_string(&v).unwrap_or_default()
+        head + &toml::to_string(&v).unwrap_or_default()
     }
     /// Total particle count the case creates.
     pub fn particle_count(&self) -> u64 {
+        (0..self.case.particles.len()).map(|s| self.species_count(s)).sum()
+    }
+    /// Particles of species `s` (index in case order) the case creates.
+    pub fn species_count(&self, s: usize) -> u64 {
         let l = &self.case.system.box_;
         let vol: f64 = l.iter().product();
-        self.case
-            .particles
-            .iter()
-            .map(|p| {
-                if let Some(c) = p.count {
-                    c
-                } else if let Some(rho) = p.number_density {
-                    (rho * vol).round() as u64
-                } else {
-                    lattice_cells(l, p.spacing.unwrap_or(1.0)).iter().product::<usize>() as u64
-                }
-            })
-            .sum()
+        let Some(p) = self.case.particles.get(s) else { return 0 };
+        if let Some(c) = p.count {
+            c
+        } else if let Some(rho) = p.number_density {
+            (rho * vol).round() as u64
+        } else {
+            lattice_cells(l, p.spacing.unwrap_or(1.0)).iter().product::<usize>() as u64
+        }
     }
 }
 
@@ -616,13 +624,13 @@ pub fn apply_set(table: &mut toml::Table, assignment: &str) -> Result<()> {
 /// Deserializes `value` into `T`, naming the failing key (`prefix.key`).
 fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix: &str) -> Result<T> {
     serde_path_to_error::deserialize::<_, T>(value).map_err(|e| {
-        let inner = e.path().to_string();
+        let inner = dotted(&e.path().to_string());
         let key = match (prefix.is_empty(), inner == ".") {
             (true, _) => inner,
             (false, true) => prefix.to_string(),
             (false, false) => format!("{prefix}.{inner}"),
         };
-        let mut message = e.into_inner().message().trim().to_string();
+        let mut message = plain_types(e.into_inner().message().trim());
         if message.contains("missing field `seed`") {
             message.push_str(" (the seed is required: fluctus has no hidden default seed)");
         }
@@ -630,12 +638,72 @@ fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix: &str) -> R
     })
 }
 
+/// A TOML syntax error as `line L, column C: what` (duplicate keys are
+/// syntax errors in TOML and are named by the parser).
+fn syntax_error(file: &str, text: &str, e: &toml::de::Error) -> Error {
+    let mut message = e.message().trim().to_string();
+    let at = e.span().map(|sp| {
+        let before = text.get(..sp.start).unwrap_or(text);
+        let line = before.matches('\n').count() + 1;
+        let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        // The text the error points at (a duplicate key's name, say).
+        let here = text.get(sp.clone()).unwrap_or("").trim();
+        if !here.is_empty() && here.len() <= 60 && !here.contains('\n') {
+            message = format!("{message} (at `{here}`)");
+        }
+        format!("line {line}, column {col}: ")
+    });
+    Error::input(file, "(syntax)", format!("not valid TOML at {}{message}", at.unwrap_or_default()))
+}
+
+/// Serde's wording of the expected types, in the words of the case file.
+fn plain_types(message: &str) -> String {
+    let mut m = message.to_string();
+    // Longer patterns first.
+    for (rust, plain) in [
+        ("internally tagged enum ObserveSpec", "a table with a `kind`"),
+        ("a sequence", "an array"),
+        ("a map", "a table"),
+        ("a boolean", "true or false"),
+        ("unit variant", "value"),
+    ] {
+        m = m.replace(rust, plain);
+    }
+    let words: Vec<String> = m
+        .split(' ')
+        .map(|w| {
+            let core = w.trim_end_matches([',', '.', ';', ')']);
+            let tail = &w[core.len()..];
+            let plain = match core {
+                "f64" | "f32" => "a number",
+                "u64" | "u32" | "u16" | "u8" | "usize" => "a whole number ≥ 0",
+                "i64" | "i32" => "a whole number",
+                _ => return w.to_string(),
+            };
+            format!("{plain}{tail}")
+        })
+        .collect();
+    let mut m = words.join(" ");
+    // `struct FooSpec` / `struct Case` → a table.
+    while let Some(i) = m.find("struct ") {
+        let rest = &m[i + 7..];
+        let end = rest.find(|c: char| !c.is_alphanumeric() && c != '_').unwrap_or(rest.len());
+        m = format!("{}a table{}", &m[..i], &rest[end..]);
+    }
+    m.replace("a a table", "a table")
+}
+
+/// `particles[0].count` → `particles.0.count`: one spelling of key paths, the
+/// one `--set` takes.
+fn dotted(path: &str) -> String {
+    path.replace('[', ".").replace(']', "")
+}
+
 /// Reads and resolves a case file, applying `--set` overrides first.
 pub fn load(path: &Path, sets: &[String]) -> Result<ResolvedCase> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
-    let mut table: toml::Table = toml::from_str(&text)
-        .map_err(|e| Error::input(&file, "(syntax)", format!("not valid TOML: {}", e.message())))?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&file, &text, &e))?;
     for s in sets {
         apply_set(&mut table, s)?;
     }
@@ -679,7 +747,28 @@ fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf])
             ));
         }
     };
-    let model = match inline.remove("model") {
+    // `kind` (the key model files use) is accepted as another name of `model`.
+    let model_value = match (inline.remove("model"), inline.remove("kind")) {
+        (Some(m), Some(k)) if m != k => {
+            return Err(Error::input(
+                file,
+                key("kind"),
+                format!("`kind` is another name of `model`; give one of them (got model = {m}, kind = {k})"),
+            ));
+        }
+        (m, k) => m.or(k),
+    };
+    let model = match model_value {
+        Some(toml::Value::String(s)) if !is_model_name(&s) => {
+            return Err(Error::input(
+                file,
+                key("model"),
+                format!(
+                    "`{s}` is not a model name: a name of letters, digits, '-', '_' and '.' (not starting with '.') naming a file in a models folder, or one of {}",
+                    BUILTIN_KINDS.join(", ")
+                ),
+            ));
+        }
         Some(toml::Value::String(s)) => s,
         Some(_) => {
             return Err(Error::input(
@@ -704,8 +793,7 @@ fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf])
             let mname = mf.display().to_string();
             let text = std::fs::read_to_string(&mf)
                 .map_err(|e| Error::input(&mname, "(file)", format!("cannot read: {e}")))?;
-            let mut t: toml::Table = toml::from_str(&text)
-                .map_err(|e| Error::input(&mname, "(syntax)", format!("not valid TOML: {}", e.message())))?;
+            let mut t: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&mname, &text, &e))?;
             t.remove("description");
             t.remove("reference");
             t.remove("number_density");
@@ -761,6 +849,15 @@ fn resolve_pair(raw: &toml::Table, n: usize, file: &str, model_dirs: &[PathBuf])
         _ => PairPhysics::Wca(typed(v, file, &prefix)?),
     };
     Ok(ResolvedPair { between, model, model_file, physics })
+}
+
+/// A model name stays inside the model folders: no path separators, no
+/// leading dot (so no `..`), nothing but letters, digits, `-`, `_`, `.`.
+fn is_model_name(s: &str) -> bool {
+    !s.is_empty()
+        && !s.starts_with('.')
+        && s.len() <= 128
+        && s.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
 }
 
 /// Rejects keys the kind does not know, before merging (so the error names the
@@ -828,6 +925,9 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     }
     for (n, p) in c.particles.iter().enumerate() {
         let k = |x: &str| format!("particles.{n}.{x}");
+        if p.species.trim().is_empty() || p.species.chars().any(|c| c.is_control()) {
+            return err(&k("species"), format!("must be a name (got {:?})", p.species));
+        }
         if c.particles[..n].iter().any(|q| q.species == p.species) {
             return err(&k("species"), format!("species `{}` is defined twice", p.species));
         }
@@ -986,6 +1086,7 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     if !(it.dt.is_finite() && it.dt > 0.0) {
         return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
     }
+    check_dt_scale(rc)?;
     match (it.kind, it.lambda) {
         (IntegratorKind::Vv, Some(_)) => {
             return err("integrator.lambda", "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into());
@@ -1053,6 +1154,73 @@ fn validate(rc: &ResolvedCase) -> Result<()> {
     validate_observe(rc)?;
     if n >= u32::MAX as u64 {
         return err("particles", format!("the case creates {n} particles; at most 2^32 − 1 are supported"));
+    }
+    Ok(())
+}
+
+/// The shortest time in which a particle crosses the largest cutoff: at the
+/// thermal speed √(kT/m) of the lightest species, the sound speed c0 of
+/// SPH/SDPD, or the speed √(a/m), √(ε/m) the conservative forces give. `None`
+/// when nothing moves (kT = 0 and no force scale).
+pub fn crossing_time(rc: &ResolvedCase) -> Option<f64> {
+    let c = &rc.case;
+    let m = c.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
+    let mut v = (c.system.kt / m).sqrt();
+    for p in &rc.pairs {
+        let speed = match &p.physics {
+            PairPhysics::Dpd(d) => (d.a.abs() / m).sqrt(),
+            PairPhysics::Lj(d) => (d.epsilon / m).sqrt(),
+            PairPhysics::Wca(d) => (d.epsilon / m).sqrt(),
+            PairPhysics::Sdpd(d) | PairPhysics::Sph(d) => d.c0,
+            PairPhysics::DpdTstat(_) => 0.0,
+        };
+        v = v.max(speed);
+    }
+    let t = rc.max_cutoff() / v;
+    (t.is_finite() && t > 0.0).then_some(t)
+}
+
+/// Below this fraction of [`crossing_time`] a time step is refused: nothing
+/// would move within any affordable number of steps.
+pub const DT_FLOOR: f64 = 1e-12;
+
+/// `integrator.dt` against the case's own time scale: refused below
+/// [`DT_FLOOR`] × the crossing time, warned when one step at the fastest
+/// speed crosses half the cutoff (the run would stop as unstable at once) or
+/// when γ Δt / m ≥ 1 for a DPD thermostat (the explicit friction update
+/// overshoots).
+fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
+    let dt = rc.case.integrator.dt;
+    let f = rc.file.as_str();
+    let Some(tau) = crossing_time(rc) else { return Ok(()) };
+    if dt < DT_FLOOR * tau {
+        return Err(Error::input(
+            f,
+            "integrator.dt",
+            format!(
+                "{dt} is below {DT_FLOOR:e} of the time a particle needs to cross the cutoff ({tau:.4e}): nothing would move; \
+                 choose dt of order 1e-3 to 1e-2 of that time"
+            ),
+        ));
+    }
+    // SPH/SDPD have their own, stricter limits (`check_time_step`).
+    let sph = rc.pairs.iter().any(|p| p.physics.sph().is_some());
+    if dt > 0.5 * tau && !sph {
+        log::warn!(
+            "{f}: integrator.dt = {dt} lets the fastest particles cross half the cutoff in one step (crossing time {tau:.4e}); \
+             the run will most likely stop as unstable within its first steps"
+        );
+    }
+    let m = rc.case.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
+    for (n, p) in rc.pairs.iter().enumerate() {
+        if let Some(g) = p.physics.thermostat_gamma()
+            && g * dt / m >= 1.0
+        {
+            log::warn!(
+                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots; keep it well below 1",
+                g * dt / m
+            );
+        }
     }
     Ok(())
 }

@@ -5,20 +5,30 @@
 //! reference positions (so the list, and hence every summation order, is
 //! rebuilt exactly as it was), and the samples of the summary's observables.
 //!
-//! File layout (little-endian): the 8 bytes `FLUCTCK1`, a u64 length and that
-//! many bytes of JSON metadata, then the arrays, each as a u64 element count
-//! followed by the raw elements; then, optional (absent in older files, which
-//! read as empty), the force field's state (SPH: ρ and ρ̇) and the
-//! observables' state as a u64 byte count and that many bytes
-//! ([`crate::observe::Observers::save`]). Written to a temporary file and renamed, so a
+//! File layout (little-endian): the 8 bytes `FLUCTCK2`, a u64 length and that
+//! many bytes of JSON metadata (fluctus version, the case's physics
+//! fingerprint, species names, …), then the arrays, each as a u64 element
+//! count followed by the raw elements; then the force field's state (SPH: ρ
+//! and ρ̇) and the observables' state as a u64 byte count and that many bytes
+//! ([`crate::observe::Observers::save`]); last, the SHA-256 of every byte
+//! before it. A file whose checksum does not match is refused by name
+//! (exit 2). Files of the first layout (`FLUCTCK1`, no checksum, written by
+//! fluctus before checksums) are read with a warning.
+//!
+//! Written as a stream (no second copy of the state in memory) to a temporary
+//! file unique to the process, synced, then renamed over the old one, so a
 //! crash while writing never leaves a torn checkpoint.
 
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"FLUCTCK1";
+const MAGIC: &[u8; 8] = b"FLUCTCK2";
+/// The first layout, without a checksum.
+const MAGIC_V1: &[u8; 8] = b"FLUCTCK1";
+const SUM_LEN: usize = 32;
 
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Checkpoint {
@@ -46,6 +56,8 @@ pub struct Checkpoint {
     pub builds: u64,
     /// The resolved case the run used (for the restart's consistency check).
     pub case_text: String,
+    /// The species names in case order (empty in files of the first layout).
+    pub species_names: Vec<String>,
     /// The force field's per-particle state (SPH: ρ then ρ̇), storage order.
     pub field_state: Vec<f64>,
     /// The observables' state (segments, correlators, histograms) at this
@@ -69,18 +81,39 @@ struct Meta {
     cutoff_bits: u64,
     builds: u64,
     case_text: String,
+    #[serde(default)]
+    species_names: Vec<String>,
 }
 
-fn put_f64(out: &mut Vec<u8>, v: &[f64]) {
-    out.extend((v.len() as u64).to_le_bytes());
-    for x in v {
-        out.extend(x.to_bits().to_le_bytes());
+/// A writer that hashes what passes through it.
+struct Hashing<W: Write> {
+    inner: W,
+    sum: Sha256,
+}
+
+impl<W: Write> Write for Hashing<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.sum.update(&buf[..n]);
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
 
+fn put_len(w: &mut impl Write, n: usize) -> std::io::Result<()> {
+    w.write_all(&(n as u64).to_le_bytes())
+}
+
+fn put_f64(w: &mut impl Write, v: &[f64]) -> std::io::Result<()> {
+    put_len(w, v.len())?;
+    v.iter().try_for_each(|x| w.write_all(&x.to_bits().to_le_bytes()))
+}
+
 impl Checkpoint {
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let meta = Meta {
+    fn meta(&self) -> Meta {
+        Meta {
             fluctus_version: env!("CARGO_PKG_VERSION").into(),
             dimension: self.dimension,
             particles: self.tag.len(),
@@ -95,47 +128,75 @@ impl Checkpoint {
             cutoff_bits: self.cutoff.to_bits(),
             builds: self.builds,
             case_text: self.case_text.clone(),
-        };
-        let meta = serde_json::to_vec(&meta).unwrap_or_default();
-        let mut out = Vec::with_capacity(64 + self.x.len() * 40);
-        out.extend(MAGIC);
-        out.extend((meta.len() as u64).to_le_bytes());
-        out.extend(meta);
-        put_f64(&mut out, &self.x);
-        put_f64(&mut out, &self.v);
-        put_f64(&mut out, &self.f);
-        put_f64(&mut out, &self.x_ref);
-        out.extend((self.img.len() as u64).to_le_bytes());
-        for i in &self.img {
-            out.extend(i.to_le_bytes());
+            species_names: self.species_names.clone(),
         }
-        out.extend((self.tag.len() as u64).to_le_bytes());
-        for t in &self.tag {
-            out.extend(t.to_le_bytes());
-        }
-        out.extend((self.species.len() as u64).to_le_bytes());
-        for s in &self.species {
-            out.extend(s.to_le_bytes());
-        }
-        put_f64(&mut out, &self.mass);
-        out.extend((self.samples.len() as u64).to_le_bytes());
+    }
+
+    /// Writes the whole file (magic, body, checksum) to `w`.
+    fn encode(&self, w: impl Write) -> std::io::Result<()> {
+        let mut w = Hashing { inner: w, sum: Sha256::new() };
+        let meta = serde_json::to_vec(&self.meta()).map_err(std::io::Error::other)?;
+        w.write_all(MAGIC)?;
+        put_len(&mut w, meta.len())?;
+        w.write_all(&meta)?;
+        put_f64(&mut w, &self.x)?;
+        put_f64(&mut w, &self.v)?;
+        put_f64(&mut w, &self.f)?;
+        put_f64(&mut w, &self.x_ref)?;
+        put_len(&mut w, self.img.len())?;
+        self.img.iter().try_for_each(|i| w.write_all(&i.to_le_bytes()))?;
+        put_len(&mut w, self.tag.len())?;
+        self.tag.iter().try_for_each(|t| w.write_all(&t.to_le_bytes()))?;
+        put_len(&mut w, self.species.len())?;
+        self.species.iter().try_for_each(|s| w.write_all(&s.to_le_bytes()))?;
+        put_f64(&mut w, &self.mass)?;
+        put_len(&mut w, self.samples.len())?;
         for (s, t, p) in &self.samples {
-            out.extend(s.to_le_bytes());
-            out.extend(t.to_bits().to_le_bytes());
-            out.extend(p.to_bits().to_le_bytes());
+            w.write_all(&s.to_le_bytes())?;
+            w.write_all(&t.to_bits().to_le_bytes())?;
+            w.write_all(&p.to_bits().to_le_bytes())?;
         }
-        put_f64(&mut out, &self.field_state);
-        out.extend((self.observers.len() as u64).to_le_bytes());
-        out.extend(&self.observers);
+        put_f64(&mut w, &self.field_state)?;
+        put_len(&mut w, self.observers.len())?;
+        w.write_all(&self.observers)?;
+        let sum = w.sum.finalize();
+        w.inner.write_all(&sum)?;
+        w.inner.flush()
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(64 + self.x.len() * 40);
+        // Writing into a Vec cannot fail.
+        let _ = self.encode(&mut out);
         out
     }
 
     pub fn from_bytes(b: &[u8], name: &str) -> Result<Self> {
         let bad = |m: &str| Error::input(name, "(checkpoint)", format!("not a fluctus checkpoint: {m}"));
-        let mut r = Reader { b, pos: 0 };
-        if r.take(8).ok_or_else(|| bad("too short"))? != MAGIC {
-            return Err(bad("wrong magic bytes"));
-        }
+        let b = match b.get(..8) {
+            Some(m) if m == MAGIC => {
+                let Some(body_len) = b.len().checked_sub(SUM_LEN).filter(|&l| l >= 8) else {
+                    return Err(bad("too short"));
+                };
+                let (body, sum) = b.split_at(body_len);
+                if Sha256::digest(body).as_slice() != sum {
+                    return Err(Error::input(
+                        name,
+                        "(checkpoint)",
+                        "checksum mismatch: the file is corrupted or truncated (its SHA-256 does not match \
+                         the one written with it); restart from an earlier checkpoint",
+                    ));
+                }
+                body
+            }
+            Some(m) if m == MAGIC_V1 => {
+                log::warn!("{name}: a checkpoint of the first layout, without a checksum: it is read unverified");
+                b
+            }
+            Some(_) => return Err(bad("wrong magic bytes")),
+            None => return Err(bad("too short")),
+        };
+        let mut r = Reader { b, pos: 8 };
         let ml = r.u64().ok_or_else(|| bad("truncated header"))? as usize;
         let meta: Meta = serde_json::from_slice(r.take(ml).ok_or_else(|| bad("truncated header"))?)
             .map_err(|e| bad(&e.to_string()))?;
@@ -152,7 +213,8 @@ impl Checkpoint {
             r.words(2).ok_or_else(t)?.iter().map(|w| u16::from_le_bytes(w[..2].try_into().unwrap_or([0; 2]))).collect();
         let mass = r.f64s().ok_or_else(t)?;
         let ns = r.u64().ok_or_else(t)? as usize;
-        let mut samples = Vec::with_capacity(ns);
+        // A count is trusted only as far as the bytes left can hold it.
+        let mut samples = Vec::with_capacity(ns.min(r.b.len().saturating_sub(r.pos) / 24));
         for _ in 0..ns {
             let s = r.u64().ok_or_else(t)?;
             let a = f64::from_bits(r.u64().ok_or_else(t)?);
@@ -188,6 +250,7 @@ impl Checkpoint {
             cutoff: f64::from_bits(meta.cutoff_bits),
             builds: meta.builds,
             case_text: meta.case_text,
+            species_names: meta.species_names,
             field_state,
             observers,
         };
@@ -219,12 +282,19 @@ impl Checkpoint {
         Ok(ck)
     }
 
-    /// Writes atomically (temporary file, then rename).
+    /// Writes atomically: streamed to a temporary file unique to this
+    /// process, synced, then renamed over `path`.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let tmp = path.with_extension("tmp");
-        let mut f = std::fs::File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-        f.write_all(&self.to_bytes()).map_err(|e| Error::io(&tmp, e))?;
-        f.sync_all().map_err(|e| Error::io(&tmp, e))?;
+        let tmp = crate::io::unique_tmp(path);
+        let res = std::fs::File::create(&tmp).and_then(|f| {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+            self.encode(&mut w)?;
+            w.into_inner().map_err(|e| e.into_error())?.sync_all()
+        });
+        if let Err(e) = res {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(Error::io(&tmp, e));
+        }
         std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
     }
 
@@ -291,6 +361,7 @@ mod tests {
             cutoff: 1.0,
             builds: 12,
             case_text: "x".into(),
+            species_names: vec!["a".into(), "b".into(), "c".into(), "d".into()],
             field_state: vec![1.0, 0.98, -0.5, 0.25],
             observers: vec![7, 0, 255, 3],
         };
@@ -299,5 +370,46 @@ mod tests {
         assert_eq!(back.v[0].to_bits(), (-0.0f64).to_bits());
         assert!(Checkpoint::from_bytes(&ck.to_bytes()[..50], "t").is_err());
         assert!(Checkpoint::from_bytes(b"garbage!", "t").is_err());
+    }
+
+    #[test]
+    fn every_flipped_byte_is_refused_by_the_checksum() {
+        let ck = Checkpoint {
+            dimension: 2,
+            step: 3,
+            x: vec![0.5; 4],
+            v: vec![0.25; 4],
+            f: vec![0.0; 4],
+            x_ref: vec![0.5; 4],
+            img: vec![0; 4],
+            tag: vec![0, 1],
+            species: vec![0, 0],
+            mass: vec![1.0, 1.0],
+            box_edges: vec![3.0, 3.0],
+            species_names: vec!["fluid".into()],
+            ..Default::default()
+        };
+        let good = ck.to_bytes();
+        assert_eq!(Checkpoint::from_bytes(&good, "t").unwrap(), ck);
+        for i in 0..good.len() {
+            for bit in [0x01u8, 0x80] {
+                let mut b = good.clone();
+                b[i] ^= bit;
+                match Checkpoint::from_bytes(&b, "ck.bin") {
+                    Err(Error::Input { file, .. }) => assert_eq!(file, "ck.bin"),
+                    other => panic!("byte {i} ^ {bit:#x} was not refused: {other:?}"),
+                }
+            }
+        }
+        let e = Checkpoint::from_bytes(
+            &{
+                let mut b = good.clone();
+                b[good.len() / 2] ^= 4;
+                b
+            },
+            "ck.bin",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("checksum mismatch"), "{e}");
     }
 }

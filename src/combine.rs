@@ -178,6 +178,7 @@ fn stderr_name(name: &str) -> String {
 /// them over runs (module doc). Returns the estimates and the combined
 /// series (same file names and columns as one run's).
 pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
+    check_distinct(dirs)?;
     let mut out =
         Combined { runs: dirs.iter().map(|d| d.display().to_string()).collect(), estimates: vec![], warnings: vec![] };
     let mut series = Vec::new();
@@ -198,6 +199,81 @@ pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
         ));
     }
     Ok((out, series))
+}
+
+/// Refuses an output folder that is one of the runs (writing there would
+/// replace that run's series).
+pub fn check_out_dir(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    let Ok(o) = out.canonicalize() else { return Ok(()) };
+    match dirs.iter().find(|d| d.canonicalize().is_ok_and(|c| c == o)) {
+        Some(d) => Err(Error::input(
+            out.display().to_string(),
+            "--out",
+            format!(
+                "is the run folder {}: the combined series would replace its own; choose another folder",
+                d.display()
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Every run folder must exist, and each must be a run of its own: the same
+/// folder twice (by path), or two folders with the same final state (the
+/// summaries' `state_digest`) or the same series files (a copy), would count
+/// one run twice and shrink the error.
+fn check_distinct(dirs: &[PathBuf]) -> Result<()> {
+    use sha2::{Digest, Sha256};
+    let mut seen: Vec<(PathBuf, Vec<String>)> = Vec::new();
+    for d in dirs {
+        let name = d.display().to_string();
+        if !d.is_dir() {
+            let what = if d.exists() { "is not a folder" } else { "no such folder" };
+            return Err(Error::input(name, "RUN_DIR", format!("{what}: give the output folders of the runs")));
+        }
+        if d.join("combined.json").is_file() {
+            return Err(Error::input(
+                name,
+                "RUN_DIR",
+                "holds combined.json: it is the output of `fluctus combine`, not a run; give the runs themselves",
+            ));
+        }
+        let canon = d.canonicalize().map_err(|e| Error::io(d, e))?;
+        let mut keys = Vec::new();
+        if let Ok(text) = std::fs::read_to_string(d.join(crate::run::SUMMARY))
+            && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
+            && let Some(digest) = v.get("state_digest").and_then(|x| x.as_str())
+        {
+            keys.push(format!("state_digest {digest}"));
+        }
+        for f in ["stress_acf.csv", "vacf.csv"] {
+            if let Ok(bytes) = std::fs::read(d.join(f)) {
+                let h: String = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
+                keys.push(format!("{f} {h}"));
+            }
+        }
+        for (other, other_keys) in &seen {
+            let why = if *other == canon {
+                Some("is the same folder".to_string())
+            } else {
+                keys.iter()
+                    .find(|k| other_keys.contains(k))
+                    .map(|k| format!("has the same {}", k.split(' ').next().unwrap_or(k)))
+            };
+            if let Some(why) = why {
+                return Err(Error::input(
+                    name,
+                    "RUN_DIR",
+                    format!(
+                        "{why} as {}: each run may be given once (a copy of a run is not an independent sample)",
+                        other.display()
+                    ),
+                ));
+            }
+        }
+        seen.push((canon, keys));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

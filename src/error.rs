@@ -10,6 +10,10 @@ pub enum Error {
     /// A run that went unstable. Exit code 3.
     #[error("unstable at step {step}: {cause}")]
     Unstable { step: u64, cause: String },
+    /// A run stopped by a signal after a completed step, its outputs and
+    /// checkpoint written. Exit code 128 + the signal (SIGINT 130, SIGTERM 143).
+    #[error("interrupted by {} after step {step}", signal_name(*signal))]
+    Interrupted { step: u64, signal: i32 },
     /// Reading or writing a file failed. Exit code 1.
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
@@ -30,8 +34,18 @@ impl Error {
         match self {
             Error::Input { .. } => 2,
             Error::Unstable { .. } => 3,
+            Error::Interrupted { signal, .. } => 128 + signal,
             Error::Io { .. } | Error::Other(_) => 1,
         }
+    }
+}
+
+/// SIGINT, SIGTERM or `signal N`.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        n => format!("signal {n}"),
     }
 }
 

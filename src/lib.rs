@@ -6,7 +6,8 @@
 //! (state and integrators), [`case`] (input files), [`run`] (the run loop and
 //! its outputs), [`observe`] (the `[[observe]]` observables), [`correlator`],
 //! [`rdf`], [`stats`] (block averaging), [`checkpoint`], [`combine`]
-//! (estimates over independent runs), [`io`].
+//! (estimates over independent runs), [`memory`] (the estimate `check`
+//! prints and `run` enforces), [`io`].
 
 // Index loops over particle arrays read closer to the equations than iterator
 // chains; clippy's preference for the latter is not taken.
@@ -23,6 +24,7 @@ pub mod error;
 pub mod field;
 pub mod io;
 pub mod kernel;
+pub mod memory;
 pub mod neighbour;
 pub mod noise;
 pub mod observe;

@@ -53,11 +53,16 @@ enum Cmd {
         case: PathBuf,
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
+        /// Print only the resolved case, as a case file that `check` and `run` accept.
+        #[arg(long)]
+        emit_case: bool,
     },
 }
 
 fn main() {
-    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).format_timestamp(None).init();
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn,fluctus=info"))
+        .format_timestamp(None)
+        .init();
     let cli = Cli::parse();
     let code = match dispatch(cli) {
         Ok(()) => 0,
@@ -71,14 +76,22 @@ fn main() {
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.cmd {
-        Cmd::Check { case, set } => {
+        Cmd::Check { case, set, emit_case } => {
             let rc = case::load(&case, &set)?;
             print!("{}", rc.to_toml());
-            println!();
-            print!("{}", derived(&rc));
+            if !emit_case {
+                // As comments, so that the whole output is a case file too.
+                println!();
+                for line in derived(&rc).lines() {
+                    if line.starts_with('#') { println!("{line}") } else { println!("#   {line}") }
+                }
+            }
             Ok(())
         }
         Cmd::Combine { runs, out } => {
+            if let Some(o) = &out {
+                fluctus::combine::check_out_dir(&runs, o)?;
+            }
             let (c, series) = fluctus::combine::combine(&runs)?;
             for e in &c.estimates {
                 let sp = e.species.as_deref().map_or(String::new(), |s| format!(" ({s})"));
@@ -113,10 +126,15 @@ fn dispatch(cli: Cli) -> Result<()> {
         }
         Cmd::Run { case, set, threads, out, restart } => {
             let rc = case::load(&case, &set)?;
+            let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
             let threads = match threads {
                 Some(0) => return Err(Error::input("--threads", "--threads", "must be ≥ 1")),
+                Some(t) if t > cores => {
+                    log::warn!("--threads {t}: this machine has {cores} cores; running with {cores}");
+                    cores
+                }
                 Some(t) => t,
-                None => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+                None => cores,
             };
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
@@ -159,7 +177,11 @@ fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restar
             eprintln!("step {}/{}  {thermo}{:.3e} particle-steps/s", p.step, p.steps, p.particle_steps_per_second);
         }
     };
-    let res = run::run(rc, RunOptions { out_dir: out_dir.clone(), threads, restart, progress: &mut progress });
+    let stop = stop_on_signals()?;
+    let res = run::run(
+        rc,
+        RunOptions { out_dir: out_dir.clone(), threads, restart, progress: &mut progress, stop: Some(stop) },
+    );
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -168,14 +190,12 @@ fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restar
             let t = &s.observables.temperature;
             let p = &s.observables.pressure;
             println!(
-                "{}: {} particles, {} steps: kT = {:.5} ± {:.5}, P = {:.4} ± {:.4}, {:.3e} particle-steps/s ({} threads); outputs in {}",
+                "{}: {} particles, {} steps: kT = {}, P = {}, {:.3e} particle-steps/s ({} threads); outputs in {}",
                 rc.file,
                 n,
                 s.steps,
-                t.mean,
-                t.stderr,
-                p.mean,
-                p.stderr,
+                t.display(5),
+                p.display(4),
                 s.particle_steps_per_second,
                 threads,
                 out_dir.display()
@@ -183,17 +203,39 @@ fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restar
             Ok(())
         }
         Err(e) => {
-            if matches!(e, Error::Unstable { .. }) {
-                eprintln!(
+            match e {
+                Error::Unstable { .. } => eprintln!(
                     "the last good step is saved in {} (checkpoint, summary.json, thermo.csv)",
                     out_dir.display()
-                );
-            } else if out_dir.exists() {
-                let _ = fluctus::io::summary::write_error(&out_dir.join(run::SUMMARY), &rc.file, &e.to_string());
+                ),
+                Error::Interrupted { step, .. } => eprintln!(
+                    "stopped after step {step}: its checkpoint and outputs are in {}; continue with --restart {}",
+                    out_dir.display(),
+                    out_dir.join(run::CHECKPOINT).display()
+                ),
+                _ => {}
             }
             Err(e)
         }
     }
+}
+
+/// SIGINT and SIGTERM ask the run to stop after the step under way (the
+/// returned flag holds the signal); a second one ends the process at once.
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicUsize};
+    let asked = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    let fail = |e: std::io::Error| Error::Other(format!("cannot install the signal handlers: {e}"));
+    for sig in [SIGINT, SIGTERM] {
+        // The shutdown first: it fires only once the flag is already set.
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&asked)).map_err(fail)?;
+        signal_hook::flag::register(sig, Arc::clone(&asked)).map_err(fail)?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize).map_err(fail)?;
+    }
+    Ok(which)
 }
 
 /// Derived quantities and time-step advice for `fluctus check`.
@@ -221,6 +263,14 @@ fn derived(rc: &ResolvedCase) -> String {
             Some(g) => s += &format!(", sigma = sqrt(2 gamma kT) = {:.6}\n", (2.0 * g * c.system.kt).sqrt()),
             None => s += "\n",
         }
+    }
+    let mem = fluctus::memory::estimate(rc);
+    s += &format!("memory: {}", mem.describe());
+    match fluctus::memory::available() {
+        Some(a) => {
+            s += &format!("; available {:.1} MB{}\n", a / 1e6, if mem.total() > a { " <- run refuses" } else { "" })
+        }
+        None => s += "\n",
     }
     let plan = fluctus::observe::plan(rc);
     if !plan.is_empty() {

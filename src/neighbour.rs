@@ -464,6 +464,19 @@ impl<const D: usize> NeighbourList<D> {
         g.bin_users_off = count;
     }
 
+    /// Whether `x` is in the storage order a build requires: cell indices
+    /// non-decreasing ([`Self::sort_permutation`] makes it so; a checkpoint
+    /// must keep it, or the sweep would not terminate).
+    pub fn is_cell_sorted(&self, x: &[Vector<D>]) -> bool {
+        let mut last = 0;
+        x.iter().all(|p| {
+            let c = self.grid.cell_of(p);
+            let ok = c >= last;
+            last = c;
+            ok
+        })
+    }
+
     /// A complete build (no forces): [`Self::prepare`] and every slab's sweep.
     pub fn build(&mut self, x: &[Vector<D>]) {
         self.prepare(x);

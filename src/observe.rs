@@ -797,6 +797,32 @@ fn central_forces(case: &ResolvedCase) -> bool {
     case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central))
 }
 
+/// The numbers (8 bytes each) the largest buffers of one `[[observe]]`
+/// entry hold: the VACF's multiple-tau channels, the MSD's unwrapped
+/// positions of a segment, the velocity components the KS test keeps.
+fn buffer_numbers(case: &ResolvedCase, spec: &ObserveSpec) -> f64 {
+    let c = &case.case;
+    let d = c.system.dimension;
+    let n = case.particle_count() as usize;
+    let production = c.integrator.steps.saturating_sub(c.integrator.equilibration);
+    let every = spec.every().max(1);
+    let samples = production / spec.segments().max(1) / every;
+    match spec {
+        ObserveSpec::Vacf { .. } => {
+            let levels = multitau_levels(window_lags(spec, c.integrator.dt));
+            (n * d) as f64 * levels as f64 * (TAU_P + 3) as f64
+        }
+        ObserveSpec::Msd { .. } => (n * d) as f64 * samples as f64,
+        ObserveSpec::VelocityDistribution { .. } => (n * d) as f64 * (production / every) as f64,
+        _ => 0.0,
+    }
+}
+
+/// The bytes the observables' largest buffers hold ([`crate::memory`]).
+pub fn buffer_bytes(case: &ResolvedCase) -> f64 {
+    case.case.observe.iter().map(|o| 8.0 * buffer_numbers(case, o)).sum()
+}
+
 /// What each requested observable will do, for `fluctus check`: its
 /// sampling, segments and window in steps and time units, what it makes the
 /// force sweep tally, and the memory it holds (the largest buffers; 8-byte
@@ -850,14 +876,14 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
                     let ch = (n as usize * d) as f64;
                     s += &format!(
                         " (multiple-tau, {levels} levels of {TAU_P}, lags to {reach}); {ch} velocity channels, ≈ {:.1} MB",
-                        mb(ch * levels as f64 * (TAU_P + 3) as f64)
+                        mb(buffer_numbers(case, spec))
                     );
                 }
                 ObserveSpec::Msd { window, fit_from, .. } => {
                     s += &format!(
                         "; slope fitted on {} … {window}; keeps a segment's unwrapped positions, {n} × {d} × {samples} numbers ≈ {:.1} MB",
                         fit_from.unwrap_or(0.25 * window),
-                        mb((n as usize * d) as f64 * samples as f64)
+                        mb(buffer_numbers(case, spec))
                     );
                 }
                 _ => {}
@@ -874,7 +900,7 @@ pub fn plan(case: &ResolvedCase) -> Vec<String> {
                     );
                 }
                 ObserveSpec::VelocityDistribution { bins, .. } => {
-                    let numbers = (n as usize * d) as f64 * samples as f64;
+                    let numbers = buffer_numbers(case, spec);
                     s += &format!(
                         "; {samples} frames, {} bins; keeps every velocity component for the KS test, {numbers} numbers ≈ {:.1} MB",
                         bins.unwrap_or(100),

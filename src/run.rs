@@ -1,17 +1,27 @@
 //! The run loop: steps an [`Engine`], writes `thermo.csv`, the trajectory,
 //! checkpoints and `summary.json`, and turns an instability into a clean stop
-//! (status "unstable", a checkpoint of the last good step, readable outputs).
+//! (status "unstable", a checkpoint of the last good step, readable outputs)
+//! and a stop request (SIGINT/SIGTERM in the binary) into another: the step
+//! under way is finished, then the checkpoint, `thermo.csv`, the trajectory
+//! and a summary with status "interrupted" are written, and `--restart` from
+//! that checkpoint continues bit for bit.
+//!
+//! The output folder is held by one run at a time and a fresh run moves an
+//! earlier run's results aside ([`crate::io::outdir`]).
 
 use crate::case::ResolvedCase;
 use crate::checkpoint::Checkpoint;
 use crate::error::{Error, Result};
 use crate::io::h5md::TrajectoryWriter;
+use crate::io::outdir::OutputDir;
 use crate::io::summary::{DecayRate, Observables, Summary};
 use crate::io::thermo::ThermoWriter;
 use crate::observe::{Observers, Results};
 use crate::sim::{Engine, Thermo, build_engine};
 use crate::stats::block_average;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 /// What the caller sees while a run goes on.
@@ -30,6 +40,9 @@ pub struct RunOptions<'a> {
     pub threads: usize,
     pub restart: Option<PathBuf>,
     pub progress: &'a mut dyn FnMut(&Progress),
+    /// A stop request: when it holds a signal number (≠ 0) the run ends after
+    /// the step under way ([`Error::Interrupted`]).
+    pub stop: Option<Arc<AtomicUsize>>,
 }
 
 /// File names inside the output folder.
@@ -37,6 +50,8 @@ pub const SUMMARY: &str = "summary.json";
 pub const THERMO: &str = "thermo.csv";
 pub const CHECKPOINT: &str = "checkpoint.bin";
 pub const TRAJECTORY: &str = "trajectory.h5";
+/// The result files a run writes besides the observables' series.
+pub const RESULTS: [&str; 4] = [SUMMARY, THERMO, CHECKPOINT, TRAJECTORY];
 
 /// The parts of the resolved case that determine the trajectory (a restart
 /// warns when they differ from the checkpoint's).
@@ -45,87 +60,186 @@ fn physics_fingerprint(case: &ResolvedCase) -> String {
     c.case.integrator.steps = 0;
     c.case.integrator.equilibration = 0;
     c.case.output = Default::default();
-    c.to_toml()
+    // Without the comments (they name the case file's path).
+    c.to_toml().lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n")
+}
+
+/// Refuses a case whose memory estimate ([`crate::memory`]) exceeds the
+/// memory this machine has available, before anything is allocated.
+fn check_memory(case: &ResolvedCase) -> Result<()> {
+    let est = crate::memory::estimate(case);
+    match crate::memory::available() {
+        Some(avail) if est.total() > avail => Err(Error::input(
+            &case.file,
+            "particles",
+            format!(
+                "the run needs {} but this machine has {:.1} MB available; make the box or the density smaller",
+                est.describe(),
+                avail / 1e6
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Refuses a checkpoint that does not belong to this case: dimension,
+/// particle number, box, cutoffs, species (count, names, by particle) and
+/// masses must be the case's; a checkpoint at or past `integrator.steps`
+/// leaves nothing to run.
+fn check_restart(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()> {
+    let c = &case.case;
+    let n = case.particle_count() as usize;
+    let refuse = |key: &str, m: String| Err(Error::input(name, key, m));
+    if ck.dimension != c.system.dimension {
+        return refuse("dimension", format!("checkpoint is {}-D, the case is {}-D", ck.dimension, c.system.dimension));
+    }
+    if ck.tag.len() != n {
+        return refuse("particles", format!("checkpoint holds {} particles, the case creates {n}", ck.tag.len()));
+    }
+    // What the storage order and the list depend on must not change.
+    let case_box = &c.system.box_;
+    if ck.box_edges.iter().zip(case_box).any(|(a, b)| a.to_bits() != b.to_bits()) {
+        return refuse(
+            "system.box",
+            format!(
+                "checkpoint box {:?} differs from the case's {:?}; a restart keeps the box",
+                ck.box_edges, case_box
+            ),
+        );
+    }
+    if ck.cutoff.to_bits() != case.max_cutoff().to_bits() {
+        return refuse(
+            "pair.cutoff",
+            format!(
+                "checkpoint was built for a largest cutoff of {}, the case has {}; a restart keeps the cutoffs",
+                ck.cutoff,
+                case.max_cutoff()
+            ),
+        );
+    }
+    let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
+    if !ck.species_names.is_empty() && ck.species_names != names {
+        return refuse(
+            "particles",
+            format!(
+                "checkpoint species are [{}], the case's are [{}]; a restart keeps the species",
+                ck.species_names.join(", "),
+                names.join(", ")
+            ),
+        );
+    }
+    // Particles of each species, in tag order, as the case creates them.
+    let mut expected = Vec::with_capacity(n);
+    for s in 0..c.particles.len() {
+        expected.extend(std::iter::repeat_n(s as u16, case.species_count(s) as usize));
+    }
+    for (i, (&sp, &m)) in ck.species.iter().zip(&ck.mass).enumerate() {
+        let t = ck.tag[i] as usize;
+        match c.particles.get(sp as usize) {
+            Some(p) if p.mass.to_bits() == m.to_bits() && expected.get(t) == Some(&sp) => {}
+            Some(p) if p.mass.to_bits() != m.to_bits() => {
+                return refuse(
+                    &format!("particles.{sp}.mass"),
+                    format!("checkpoint mass {m} differs from the case's {}", p.mass),
+                );
+            }
+            Some(_) => {
+                return refuse(
+                    "particles",
+                    format!(
+                        "checkpoint particle tag {t} is of species {sp}, the case makes it species {}; a restart keeps the species and their counts",
+                        expected.get(t).copied().unwrap_or(0)
+                    ),
+                );
+            }
+            None => {
+                return refuse(
+                    "particles",
+                    format!("checkpoint particle {i} has species {sp}, the case defines {}", c.particles.len()),
+                );
+            }
+        }
+    }
+    // The state itself: finite, and positions inside the box (the list and
+    // the minimum image assume both).
+    let d = c.system.dimension;
+    let inside = |x: &[f64]| x.chunks_exact(d).all(|p| p.iter().zip(case_box).all(|(x, l)| (0.0..*l).contains(x)));
+    if !inside(&ck.x) || !inside(&ck.x_ref) {
+        return refuse("(checkpoint)", "holds positions outside the box or not finite".into());
+    }
+    if !ck.v.iter().chain(&ck.f).all(|x| x.is_finite()) {
+        return refuse("(checkpoint)", "holds velocities or forces that are not finite".into());
+    }
+    if !(ck.skin.is_finite()
+        && ck.skin >= 0.0
+        && ck.skin + ck.cutoff <= 0.5 * case_box.iter().copied().fold(f64::INFINITY, f64::min))
+    {
+        return refuse("(checkpoint)", format!("holds a neighbour skin of {} that does not fit the box", ck.skin));
+    }
+    if !ck.field_state.iter().all(|x| x.is_finite()) {
+        return refuse("(checkpoint)", "holds a field state (SPH density) that is not finite".into());
+    }
+    let steps = c.integrator.steps;
+    if ck.step >= steps {
+        return refuse(
+            "integrator.steps",
+            format!(
+                "the checkpoint is at step {}, the case asks for {steps} steps in all: nothing to run; raise integrator.steps (e.g. --set integrator.steps={}) to continue",
+                ck.step,
+                ck.step.max(steps) * 2
+            ),
+        );
+    }
+    Ok(())
 }
 
 /// Runs a case to its `integrator.steps`. Returns the summary that was
 /// written; an instability is written as status "unstable" and returned as
 /// [`Error::Unstable`] after all outputs are safe on disk.
 pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
-    let out = opts.out_dir.as_path();
-    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
     let c = &case.case;
+    check_memory(case)?;
     let fingerprint = physics_fingerprint(case);
     let restart = match &opts.restart {
         Some(p) => {
             let ck = Checkpoint::read(p)?;
             let name = p.display().to_string();
-            let n = case.particle_count() as usize;
-            if ck.dimension != c.system.dimension {
-                return Err(Error::input(
-                    &name,
-                    "dimension",
-                    format!("checkpoint is {}-D, the case is {}-D", ck.dimension, c.system.dimension),
-                ));
-            }
-            if ck.tag.len() != n {
-                return Err(Error::input(
-                    &name,
-                    "particles",
-                    format!("checkpoint holds {} particles, the case creates {n}", ck.tag.len()),
-                ));
-            }
-            // What the storage order and the list depend on must not change.
-            let case_box = &c.system.box_;
-            if ck.box_edges.iter().zip(case_box).any(|(a, b)| a.to_bits() != b.to_bits()) {
-                return Err(Error::input(
-                    &name,
-                    "system.box",
-                    format!(
-                        "checkpoint box {:?} differs from the case's {:?}; a restart keeps the box",
-                        ck.box_edges, case_box
-                    ),
-                ));
-            }
-            if ck.cutoff.to_bits() != case.max_cutoff().to_bits() {
-                return Err(Error::input(
-                    &name,
-                    "pair.cutoff",
-                    format!(
-                        "checkpoint was built for a largest cutoff of {}, the case has {}; a restart keeps the cutoffs",
-                        ck.cutoff,
-                        case.max_cutoff()
-                    ),
-                ));
-            }
-            for (i, (&sp, &m)) in ck.species.iter().zip(&ck.mass).enumerate() {
-                match c.particles.get(sp as usize) {
-                    Some(p) if p.mass.to_bits() == m.to_bits() => {}
-                    Some(p) => {
-                        return Err(Error::input(
-                            &name,
-                            format!("particles.{sp}.mass"),
-                            format!("checkpoint mass {m} differs from the case's {}", p.mass),
-                        ));
-                    }
-                    None => {
-                        return Err(Error::input(
-                            &name,
-                            "particles",
-                            format!("checkpoint particle {i} has species {sp}, the case defines {}", c.particles.len()),
-                        ));
-                    }
-                }
-            }
+            check_restart(case, &ck, &name)?;
             if ck.case_text != fingerprint {
                 log::warn!(
                     "{name}: the case's physics differs from the checkpoint's; the continuation will not equal the uninterrupted run"
                 );
             }
+            log::info!("{}: restarting from step {} of {name} (to step {})", case.file, ck.step, c.integrator.steps);
             Some(ck)
         }
         None => None,
     };
+    // A fresh run moves an earlier run's results aside; a restart continues
+    // the folder's files (thermo rows and frames up to the checkpoint).
+    let (dir, moved) = OutputDir::acquire(&opts.out_dir, &RESULTS, restart.is_none())?;
+    if let Some(m) = moved {
+        log::warn!("{}: an earlier run's results were moved to {}", opts.out_dir.display(), m.display());
+    }
+    let res = run_in(case, opts, dir.path(), restart, fingerprint);
+    if let Err(e) = &res
+        && !matches!(e, Error::Unstable { .. } | Error::Interrupted { .. })
+    {
+        // Only the folder's owner writes here (we hold its lock).
+        let _ = crate::io::summary::write_error(&dir.path().join(SUMMARY), &case.file, &e.to_string());
+    }
+    res
+}
+
+/// The run proper, in a folder this run holds.
+fn run_in(
+    case: &ResolvedCase,
+    opts: RunOptions<'_>,
+    out: &Path,
+    restart: Option<Checkpoint>,
+    fingerprint: String,
+) -> Result<Summary> {
+    let c = &case.case;
     let start_step = restart.as_ref().map_or(0, |ck| ck.step);
     let mut engine = build_engine(case, restart.as_ref())?;
     for w in crate::case::check_time_step(case, Some(engine.max_acceleration()))? {
@@ -149,6 +263,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
         }
     }
     let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
+    let species_names: Vec<String> = c.particles.iter().map(|p| p.species.clone()).collect();
     let mut traj = if c.output.trajectory_every > 0 {
         let path = out.join(TRAJECTORY);
         Some(if restart.is_some() {
@@ -169,6 +284,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     let write_checkpoint = |e: &dyn Engine, o: &Observers| -> Result<()> {
         let mut ck = e.checkpoint();
         ck.case_text = fingerprint.clone();
+        ck.species_names = species_names.clone();
         ck.observers = o.save();
         ck.write(&out.join(CHECKPOINT))
     };
@@ -176,7 +292,13 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     let mut unstable: Option<(u64, String)> = None;
     let mut last_traj = if restart.is_none() { Some(0) } else { None };
     let mut output_error: Option<Error> = None;
+    let stop_signal = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::SeqCst));
+    let mut interrupted: Option<usize> = None;
     while engine.step() < steps {
+        if let sig @ 1.. = stop_signal() {
+            interrupted = Some(sig);
+            break;
+        }
         if let Err(cause) = engine.advance() {
             unstable = Some((engine.step() + 1, cause));
             break;
@@ -201,6 +323,10 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
             }
             if every(c.output.checkpoint_every) {
                 write_checkpoint(engine.as_ref(), &observers)?;
+                // As durable as the checkpoint: frames are not synced one by one.
+                if let Some(t) = traj.as_ref() {
+                    t.sync()?;
+                }
             }
             Ok(th)
         };
@@ -216,9 +342,7 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     }
     if let Some(e) = output_error {
         write_checkpoint(engine.as_ref(), &observers)?;
-        let _ =
-            crate::io::summary::write_error(&out.join(SUMMARY), &case.file, &format!("step {}: {e}", engine.step()));
-        return Err(e);
+        return Err(Error::Other(format!("step {}: {e}", engine.step())));
     }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
@@ -232,21 +356,31 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     }
     let done = engine.step() - start_step;
     let mut summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
+    summary.restarted_from_step = restart.as_ref().map(|ck| ck.step);
+    if let Some(sig) = interrupted {
+        summary.status = "interrupted".into();
+        summary.message = Some(format!(
+            "interrupted by {} after step {}; continue with --restart {}",
+            crate::error::signal_name(sig as i32),
+            engine.step(),
+            out.join(CHECKPOINT).display()
+        ));
+    }
     let results = observers.finish(summary.observables.temperature.mean, engine.volume());
     for w in &results.warnings {
         log::warn!("{}: {w}", case.file);
     }
     summary.files = crate::io::series::write_all(out, &results.series)?;
     if let Some(t) = traj.take() {
-        // Drop the free space the per-frame rewrites left behind, and add
-        // the observables' series.
-        t.compact(&results.series)?;
+        // Add the observables' series and sync the file.
+        t.finish(&results.series)?;
     }
     apply_results(&mut summary, results);
     summary.write(&out.join(SUMMARY))?;
-    match unstable {
-        Some((step, cause)) => Err(Error::Unstable { step, cause }),
-        None => Ok(summary),
+    match (unstable, interrupted) {
+        (Some((step, cause)), _) => Err(Error::Unstable { step, cause }),
+        (None, Some(sig)) => Err(Error::Interrupted { step: engine.step(), signal: sig as i32 }),
+        (None, None) => Ok(summary),
     }
 }
 
@@ -292,6 +426,7 @@ fn make_summary(
         },
         files: Vec::new(),
         warnings: Vec::new(),
+        restarted_from_step: None,
     }
 }
 

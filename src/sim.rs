@@ -210,16 +210,23 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
             mass: ck.mass.clone(),
         };
         if p.x.len() != n || p.img.len() != n {
-            return Err(Error::Other("checkpoint arrays have inconsistent lengths".into()));
+            return Err(Error::input("(checkpoint)", "particles", "the arrays have inconsistent lengths"));
         }
         let mut s = Self::new_from(field, case, p, ck.skin);
-        s.field.restore_state(&ck.field_state).map_err(|e| Error::Other(format!("checkpoint: {e}")))?;
+        s.field.restore_state(&ck.field_state).map_err(|e| Error::input("(checkpoint)", "field state", e))?;
         s.step = ck.step;
         s.samples = ck.samples.clone();
         s.tally = ForceTally { virial: ck.virial, energy: ck.energy, ..Default::default() };
         // The list as it was: built from the reference positions, in the
         // stored (already cell-sorted) order.
         let x_ref = vecs(&ck.x_ref);
+        if x_ref.len() != n || !s.nl.is_cell_sorted(&x_ref) {
+            return Err(Error::input(
+                "(checkpoint)",
+                "x_ref",
+                "the particles are not stored in the cell order of the neighbour list's reference positions",
+            ));
+        }
         s.nl.build(&x_ref);
         s.nl.builds = ck.builds;
         Ok(s)
@@ -245,6 +252,19 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
 /// The skin (the case's, or its physics' default), clamped so that
 /// cutoff + skin stays within half the shortest edge.
 pub fn effective_skin(case: &ResolvedCase) -> f64 {
+    let (asked, skin) = skin_asked_and_used(case);
+    if skin < asked {
+        log::warn!("neighbour skin reduced from {asked} to {skin} to fit the box");
+    }
+    skin
+}
+
+/// [`effective_skin`] without the warning.
+pub fn effective_skin_quiet(case: &ResolvedCase) -> f64 {
+    skin_asked_and_used(case).1
+}
+
+fn skin_asked_and_used(case: &ResolvedCase) -> (f64, f64) {
     let rc = case.max_cutoff();
     let lmin = case.case.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
     let asked = case
@@ -252,11 +272,7 @@ pub fn effective_skin(case: &ResolvedCase) -> f64 {
         .neighbour
         .skin
         .unwrap_or_else(|| case.pairs.iter().map(|p| p.physics.default_skin()).fold(0.0, f64::max));
-    let skin = asked.min(0.5 * lmin - rc).max(0.0);
-    if skin < asked {
-        log::warn!("neighbour skin reduced from {asked} to {skin} to fit the box");
-    }
-    skin
+    (asked, asked.min(0.5 * lmin - rc).max(0.0))
 }
 
 impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
@@ -303,9 +319,12 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
                                 v[i] * dt + a * (hdt * dt)
                             }
                         };
+                        // The check comes first: a refused displacement is
+                        // never wrapped or used.
                         let d2 = disp.norm_squared();
-                        if bad.is_none() && (d2.is_nan() || d2 > lim2) {
-                            bad = Some(i);
+                        if d2.is_nan() || d2 > lim2 {
+                            bad = bad.or(Some(i));
+                            continue;
                         }
                         xn[l] = x[i] + disp;
                         imgn[l] = img[i];
@@ -323,9 +342,14 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
                 IntegratorKind::GwVv => self.p.v[i] * dt + self.p.f[i] * self.p.inv_mass[i] * (hdt * dt),
             };
             let dn = d.norm();
-            return Err(if dn.is_finite() {
+            return Err(if d.iter().all(|c| c.is_finite()) {
+                let dn = match dn {
+                    x if x < 1e6 => format!("{x:.4}"),
+                    x if x.is_finite() => format!("{x:.4e}"),
+                    _ => "more than 1e154".into(),
+                };
                 format!(
-                    "particle tag {} would move {dn:.4} in one step, more than half the cutoff ({:.4}); reduce integrator.dt",
+                    "particle tag {} would move {dn} in one step, more than half the cutoff ({:.4}); reduce integrator.dt",
                     self.p.tag[i], self.max_step_move
                 )
             } else {
@@ -496,6 +520,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             observers: Vec::new(),
             builds: self.nl.builds,
             case_text: String::new(),
+            species_names: Vec::new(),
         }
     }
 

@@ -15,9 +15,14 @@ use serde::Serialize;
 /// Fewest blocks a level may have to take part in the plateau search.
 pub const MIN_BLOCKS: usize = 16;
 
+/// A mean with its error. With no samples the mean is NaN, and with fewer
+/// than two the error is NaN: both are written as JSON `null` (never a
+/// made-up 0 ± 0).
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct MeanEstimate {
+    #[serde(serialize_with = "finite_or_null")]
     pub mean: f64,
+    #[serde(serialize_with = "finite_or_null")]
     pub stderr: f64,
     pub samples: usize,
     /// Blocking level (block length 2^level) at which the plateau was read.
@@ -25,6 +30,22 @@ pub struct MeanEstimate {
     /// False when the blocking curve never reached a plateau (stderr is then
     /// the largest value seen, likely an underestimate).
     pub converged: bool,
+}
+
+/// A float as itself, or `null` when it is not finite.
+pub fn finite_or_null<S: serde::Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+    if x.is_finite() { s.serialize_f64(*x) } else { s.serialize_none() }
+}
+
+impl MeanEstimate {
+    /// `mean ± stderr` with `prec` decimals, or what is missing.
+    pub fn display(&self, prec: usize) -> String {
+        match self.samples {
+            0 => "(no samples)".into(),
+            1 => format!("{:.prec$} (one sample, no error)", self.mean),
+            _ => format!("{:.prec$} ± {:.prec$}", self.mean, self.stderr),
+        }
+    }
 }
 
 /// The blocking curve: for each level k (block length 2^k) with at least two
@@ -48,9 +69,8 @@ pub fn block_average(data: &[f64]) -> MeanEstimate {
     let n = data.len();
     let mean = if n > 0 { data.iter().sum::<f64>() / n as f64 } else { f64::NAN };
     if n < 2 {
-        // No error can be estimated (and JSON has no NaN): zeros, flagged.
-        let mean = if n == 1 { mean } else { 0.0 };
-        return MeanEstimate { mean, stderr: 0.0, samples: n, block_level: 0, converged: false };
+        // No error can be estimated (no mean either without samples).
+        return MeanEstimate { mean, stderr: f64::NAN, samples: n, block_level: 0, converged: false };
     }
     let usable: Vec<(usize, f64, f64)> = blocking_curve(data).into_iter().filter(|l| l.0 >= MIN_BLOCKS).collect();
     if usable.is_empty() {
@@ -94,7 +114,14 @@ mod tests {
     #[test]
     fn short_or_strongly_correlated_series_are_flagged() {
         assert!(!block_average(&[]).converged);
-        assert_eq!(block_average(&[]).stderr, 0.0);
+        assert!(block_average(&[]).mean.is_nan() && block_average(&[]).stderr.is_nan());
+        assert_eq!(block_average(&[2.5]).mean, 2.5);
+        assert!(block_average(&[2.5]).stderr.is_nan());
+        let json = serde_json::to_string(&block_average(&[])).unwrap();
+        assert!(
+            json.contains("\"mean\":null") && json.contains("\"stderr\":null") && json.contains("\"samples\":0"),
+            "{json}"
+        );
         assert!(!block_average(&[1.0]).converged);
         // A slow drift never plateaus.
         let drift: Vec<f64> = (0..4096).map(|k| (k as f64 / 4096.0 * 3.0).sin()).collect();

@@ -33,19 +33,34 @@ impl<const D: usize> SimBox<D> {
         }
         d
     }
-    /// Wraps x into [0, L) and counts the box crossings in `img`.
+    /// Wraps x into [0, L) and counts the box crossings in `img`, in O(1) for
+    /// any finite coordinate. A coordinate within one edge of the box (every
+    /// step the integrator accepts) takes the subtraction path, bit for bit
+    /// x ± L; a farther one is first reduced by the exact remainder x mod L
+    /// (the crossings, ⌊x/L⌋, saturate at the i32 range). A non-finite
+    /// coordinate is left as it is (the step is refused before any use).
     #[inline(always)]
     pub fn wrap(&self, x: &mut Vector<D>, img: &mut [i32; D]) {
         for k in 0..D {
-            // A loop, not one test: x slightly below 0 becomes exactly L after
-            // the addition, which then wraps to 0.
+            let l = self.l[k];
+            if !x[k].is_finite() {
+                continue;
+            }
+            if x[k] >= 2.0 * l || x[k] < -l {
+                let n = (x[k] / l).floor();
+                x[k] = x[k].rem_euclid(l);
+                img[k] = img[k].saturating_add(n.clamp(i32::MIN as f64, i32::MAX as f64) as i32);
+            }
+            // At most two passes: x slightly below 0 becomes exactly L after
+            // the addition, which then wraps to 0 (`rem_euclid` may round to
+            // exactly L in the same way).
             loop {
-                if x[k] >= self.l[k] {
-                    x[k] -= self.l[k];
-                    img[k] += 1;
+                if x[k] >= l {
+                    x[k] -= l;
+                    img[k] = img[k].saturating_add(1);
                 } else if x[k] < 0.0 {
-                    x[k] += self.l[k];
-                    img[k] -= 1;
+                    x[k] += l;
+                    img[k] = img[k].saturating_sub(1);
                 } else {
                     break;
                 }
@@ -113,5 +128,39 @@ impl<const D: usize> Particles<D> {
             p += self.v[i] * self.mass[i];
         }
         p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_is_immediate_for_any_displacement_and_exact_near_the_box() {
+        let b = SimBox::<3>::new(Vector::<3>::new(10.0, 7.5, 3.0));
+        for x0 in [1e300, -1e300, 1e30, -7.3e12, 123.456, -0.5 * f64::MAX, f64::MAX] {
+            let mut x = Vector::<3>::new(x0, x0, x0);
+            let mut img = [0; 3];
+            b.wrap(&mut x, &mut img);
+            for k in 0..3 {
+                assert!((0.0..b.l[k]).contains(&x[k]), "{x0} -> {}", x[k]);
+                assert_eq!(img[k].signum(), x0.signum() as i32);
+            }
+        }
+        // Within one edge: exactly x ± L, and the crossings counted.
+        let mut x = Vector::<3>::new(10.25, -0.125, 2.0);
+        let mut img = [0, 5, 0];
+        b.wrap(&mut x, &mut img);
+        assert_eq!(x, Vector::<3>::new(10.25 - 10.0, -0.125 + 7.5, 2.0));
+        assert_eq!(img, [1, 4, 0]);
+        // x slightly below 0 rounds to L and wraps on to 0.
+        let mut x = Vector::<3>::new(-1e-17, 0.0, 0.0);
+        let mut img = [0; 3];
+        b.wrap(&mut x, &mut img);
+        assert_eq!((x[0], img[0]), (0.0, 0));
+        // Non-finite coordinates are left for the caller's check.
+        let mut x = Vector::<3>::new(f64::INFINITY, f64::NAN, f64::NEG_INFINITY);
+        b.wrap(&mut x, &mut [0; 3]);
+        assert!(x[0].is_infinite() && x[1].is_nan() && x[2].is_infinite());
     }
 }

@@ -50,7 +50,7 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     let cases: &[(&str, &str, &[&str])] = &[
         ("integrator.dtt=0.1", "integrator.dtt", &["unknown field", "expected one of", "`dt`"]),
-        ("integrator.dt=\"fast\"", "integrator.dt", &["invalid type", "f64"]),
+        ("integrator.dt=\"fast\"", "integrator.dt", &["invalid type", "expected a number"]),
         ("pair.0.gamma=-4.5", "pair.0.gamma", &["must be ≥ 0", "-4.5"]),
         ("pair.0.cutoff=0", "pair.0.cutoff", &["must be > 0"]),
         ("pair.0.cutoff=-1", "pair.0.cutoff", &["must be > 0"]),

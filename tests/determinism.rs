@@ -117,14 +117,32 @@ fn restart_continues_bit_for_bit() {
             let part_dir = dir.join(format!("part{k}{skin}"));
             let case = case_from(&dir, text, &[skin]);
             let full = with_threads(2, || {
-                run(&case, RunOptions { out_dir: full_dir.clone(), threads: 2, restart: None, progress: &mut |_| {} })
+                run(
+                    &case,
+                    RunOptions {
+                        out_dir: full_dir.clone(),
+                        threads: 2,
+                        restart: None,
+                        progress: &mut |_| {},
+                        stop: None,
+                    },
+                )
             })
             .expect("full run");
             // First leg: 170 steps, so the checkpoint falls between rebuilds
             // of the Verlet list when there is a skin.
             let first = case_from(&dir, text, &[skin, "integrator.steps=170"]);
             with_threads(1, || {
-                run(&first, RunOptions { out_dir: part_dir.clone(), threads: 1, restart: None, progress: &mut |_| {} })
+                run(
+                    &first,
+                    RunOptions {
+                        out_dir: part_dir.clone(),
+                        threads: 1,
+                        restart: None,
+                        progress: &mut |_| {},
+                        stop: None,
+                    },
+                )
             })
             .expect("first leg");
             // Second leg, other thread count, from the checkpoint.
@@ -136,6 +154,7 @@ fn restart_continues_bit_for_bit() {
                         threads: 3,
                         restart: Some(part_dir.join("checkpoint.bin")),
                         progress: &mut |_| {},
+                        stop: None,
                     },
                 )
             })

@@ -38,7 +38,10 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     let dir = temp_dir(&format!("lammps-{}", r.dt));
     let case = case_from(&dir, &standard_fluid(10.0, r.dt, steps, equilibration, 2024), &[]);
     let s = with_threads(2, || {
-        run(&case, RunOptions { out_dir: dir.join("out"), threads: 2, restart: None, progress: &mut |_| {} })
+        run(
+            &case,
+            RunOptions { out_dir: dir.join("out"), threads: 2, restart: None, progress: &mut |_| {}, stop: None },
+        )
     })
     .expect("run");
     let t = s.observables.temperature;

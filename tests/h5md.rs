@@ -1,5 +1,5 @@
 //! H5MD trajectories end to end: small runs through the library API, checked
-//! in Rust (through `hdf5-pure`'s reader) and by `tests/py/check_h5md.py`
+//! in Rust (through `rust-hdf5`'s reader) and by `tests/py/check_h5md.py`
 //! (h5py, and MDAnalysis for 3-D files).
 //!
 //! The Python checks use the interpreter in `FLUCTUS_PYTHON` or, if that is
@@ -9,8 +9,8 @@
 //! with a notice on stderr, unless the environment variable `CI` is set: then
 //! the test fails, because CI must check the files with the real readers.
 //!
-//! `cargo test --test h5md -- --ignored --nocapture append_cost` times the
-//! appends for N = 3000 and N = 24000.
+//! `cargo test --release --test h5md -- --ignored --nocapture append_cost`
+//! times 1 000 appends at N = 24 000 (the README's figures).
 
 mod common;
 use common::temp_dir;
@@ -62,7 +62,8 @@ trajectory_every = 10
 }
 
 fn run_case(case: &ResolvedCase, out: &Path, restart: Option<PathBuf>) {
-    run(case, RunOptions { out_dir: out.to_path_buf(), threads: 1, restart, progress: &mut |_| {} }).expect("run");
+    run(case, RunOptions { out_dir: out.to_path_buf(), threads: 1, restart, progress: &mut |_| {}, stop: None })
+        .expect("run");
 }
 
 /// The frame at `steps`, from an engine advanced there (runs are deterministic).
@@ -96,30 +97,29 @@ struct Stored {
 }
 
 fn read_back(path: &Path) -> Stored {
-    let f = hdf5_pure::File::open(path).expect("open trajectory");
+    let f = rust_hdf5::H5File::open(path).expect("open trajectory");
     let t = "particles/trajectory";
     let pos = f.dataset(&format!("{t}/position/value")).unwrap();
-    let shape = pos.shape().unwrap();
-    let steps = f.dataset(&format!("{t}/position/step")).unwrap().read_i64().unwrap();
+    let shape: Vec<u64> = pos.shape().iter().map(|&x| x as u64).collect();
+    let steps = f.dataset(&format!("{t}/position/step")).unwrap().read_raw::<i64>().unwrap();
     for el in ["velocity", "image", "box/edges"] {
         let s = f.dataset(&format!("{t}/{el}/step")).unwrap();
-        assert_eq!(s.read_i64().unwrap(), steps, "{el}/step");
+        assert_eq!(s.read_raw::<i64>().unwrap(), steps, "{el}/step");
         let v = f.dataset(&format!("{t}/{el}/value")).unwrap();
-        assert_eq!(v.shape().unwrap()[0], shape[0], "{el}/value frames");
+        assert_eq!(v.shape()[0] as u64, shape[0], "{el}/value frames");
     }
-    let times = f.dataset(&format!("{t}/position/time")).unwrap().read_f64().unwrap();
-    let last = shape[0].checked_sub(1).expect("at least one frame");
+    let times = f.dataset(&format!("{t}/position/time")).unwrap().read_raw::<f64>().unwrap();
+    let last = shape[0].checked_sub(1).expect("at least one frame") as usize;
+    let (n, d) = (shape[1] as usize, shape[2] as usize);
     let rows = |el: &str| f.dataset(&format!("{t}/{el}/value")).unwrap();
-    let dimension = match f.group(&format!("{t}/box")).unwrap().attrs().unwrap()["dimension"] {
-        hdf5_pure::AttrValue::I32(d) => d,
-        ref other => panic!("box/dimension is {other:?}"),
-    };
+    let dimension =
+        f.root_group().group(&format!("{t}/box")).unwrap().attr("dimension").unwrap().read_numeric::<i32>().unwrap();
     Stored {
         steps,
         times,
-        last_positions: rows("position").read_f64_rows(last, 1).unwrap(),
-        last_velocities: rows("velocity").read_f64_rows(last, 1).unwrap(),
-        last_images: rows("image").read_i32_rows(last, 1).unwrap(),
+        last_positions: rows("position").read_slice::<f64>(&[last, 0, 0], &[1, n, d]).unwrap(),
+        last_velocities: rows("velocity").read_slice::<f64>(&[last, 0, 0], &[1, n, d]).unwrap(),
+        last_images: rows("image").read_slice::<i32>(&[last, 0, 0], &[1, n, d]).unwrap(),
         shape,
         dimension,
     }
@@ -131,10 +131,6 @@ fn assert_last_frame_is(s: &Stored, f: &Frame) {
     assert_eq!(bits(&s.last_positions), bits(&f.positions), "positions");
     assert_eq!(bits(&s.last_velocities), bits(&f.velocities), "velocities");
     assert_eq!(s.last_images, f.images, "images");
-}
-
-fn persists_free_space(path: &Path) -> bool {
-    hdf5_pure::File::open(path).unwrap().file_space_info().is_some_and(|i| i.persist)
 }
 
 /// The Python to check files with, or `None` (after a notice) to skip.
@@ -277,13 +273,10 @@ fn open_append_drops_later_frames_and_keeps_steps_increasing() {
     let s = read_back(&path);
     assert_eq!(s.steps, [0, 10, 40]);
     assert_last_frame_is(&s, &e.frame());
-    // Compaction keeps the contents and the file's record of free space, and
+    // Finishing (observables added, file synced) keeps the frames, and
     // appending continues after it.
-    let before = std::fs::metadata(&path).unwrap().len();
-    w.compact(&[]).unwrap();
-    assert!(std::fs::metadata(&path).unwrap().len() < before);
+    w.finish(&[]).unwrap();
     assert_eq!(read_back(&path).steps, [0, 10, 40]);
-    assert!(persists_free_space(&path));
     for _ in 0..10 {
         e.advance().unwrap();
     }
@@ -291,17 +284,13 @@ fn open_append_drops_later_frames_and_keeps_steps_increasing() {
     let s = read_back(&path);
     assert_eq!(s.steps, [0, 10, 40, 50]);
     assert_last_frame_is(&s, &e.frame());
+    // A file grows by its frames' payload, not by a rewrite per frame.
+    let size = std::fs::metadata(&path).unwrap().len();
+    w.append(&Frame { step: 60, ..e.frame() }).unwrap();
+    let grown = std::fs::metadata(&path).unwrap().len() - size;
+    let payload = (e.particles() * 3 * (8 + 8 + 4) + 3 * 8) as u64;
+    assert!(grown < payload + 4096, "one frame of {payload} B grew the file by {grown} B");
     drop(w);
-
-    // A file that does not record its free space (as `h5repack` leaves it)
-    // is rebuilt to one that does when a run continues it.
-    let packed = dir.join("packed.h5");
-    hdf5_pure::repack(&path, &packed, &hdf5_pure::RepackOptions::new()).unwrap();
-    assert!(!persists_free_space(&packed));
-    let w = TrajectoryWriter::open_append(&packed, e.as_ref(), 50).unwrap();
-    assert_eq!(w.frames(), 4);
-    assert!(persists_free_space(&packed));
-    assert_eq!(read_back(&packed).steps, [0, 10, 40, 50]);
 
     // Restarting before the first frame leaves none; a missing file is created.
     let w = TrajectoryWriter::open_append(&path, e.as_ref(), 0).unwrap();
@@ -337,38 +326,108 @@ fn trajectory_2d_reads_in_h5py() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Time per appended frame at N = 3000 and N = 24000 (not a correctness test).
+/// The cost of a frame does not grow with the frames already written: the
+/// median time of the last 50 of 400 appends is within 2× that of the first
+/// 50 (appending by rewriting, as before, made it ≈ 100× at frame 400).
+#[test]
+fn trajectory_cost_does_not_grow_with_frames() {
+    let dir = temp_dir("cost");
+    let case = load(&write_case(&dir, 3, 6.0), &[]).unwrap();
+    let e = build_engine(&case, None).unwrap();
+    let path = dir.join("cost.h5");
+    let mut w = TrajectoryWriter::create(&path, e.as_ref()).unwrap();
+    let mut f = e.frame();
+    let mut ms = Vec::new();
+    for k in 0..400u64 {
+        f.step = k;
+        let t = Instant::now();
+        w.append(&f).unwrap();
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let median = |v: &[f64]| {
+        let mut v = v.to_vec();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (first, last) = (median(&ms[..50]), median(&ms[350..]));
+    eprintln!("N = {}: median append {first:.3} ms (frames 1-50), {last:.3} ms (351-400)", e.particles());
+    assert!(last < 2.0 * first, "frames 351-400 take {last:.3} ms each, frames 1-50 {first:.3} ms");
+    assert_eq!(read_back(&path).steps.len(), 400);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Time per appended frame at N = 24 000 over 1 000 frames: the last 100
+/// against the first 100 (the README's figures; not run by default).
 #[test]
 #[ignore]
 fn append_cost() {
     let dir = temp_dir("bench");
-    for l in [10.0, 20.0] {
-        let case = load(&write_case(&dir, 3, l), &[]).unwrap();
-        let e = build_engine(&case, None).unwrap();
-        let path = dir.join(format!("bench-{l}.h5"));
-        let mut w = TrajectoryWriter::create(&path, e.as_ref()).unwrap();
-        let mut f = e.frame();
-        let mut ms = Vec::new();
-        for k in 0..50u64 {
-            f.step = k * 10;
-            let t = Instant::now();
-            w.append(&f).unwrap();
-            ms.push(t.elapsed().as_secs_f64() * 1e3);
-        }
-        let size = std::fs::metadata(&path).unwrap().len() as f64 / 1048576.0;
+    let case = load(&write_case(&dir, 3, 20.0), &[]).unwrap();
+    let e = build_engine(&case, None).unwrap();
+    let path = dir.join("bench.h5");
+    let mut w = TrajectoryWriter::create(&path, e.as_ref()).unwrap();
+    let mut f = e.frame();
+    let mut ms = Vec::new();
+    for k in 0..1000u64 {
+        f.step = k * 10;
         let t = Instant::now();
-        w.compact(&[]).unwrap();
-        let compact_ms = t.elapsed().as_secs_f64() * 1e3;
-        let packed = std::fs::metadata(&path).unwrap().len() as f64 / 1048576.0;
-        eprintln!(
-            "N = {}: frame 1 {:.1} ms, frame 10 {:.1} ms, frame 50 {:.1} ms, total {:.0} ms; \
-             file {size:.1} MiB, compacted in {compact_ms:.0} ms to {packed:.1} MiB",
-            e.particles(),
-            ms[0],
-            ms[9],
-            ms[49],
-            ms.iter().sum::<f64>()
-        );
+        w.append(&f).unwrap();
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    let t = Instant::now();
+    w.finish(&[]).unwrap();
+    let finish_ms = t.elapsed().as_secs_f64() * 1e3;
+    let size = std::fs::metadata(&path).unwrap().len() as f64 / 1048576.0;
+    let first: f64 = ms[..100].iter().sum();
+    let last: f64 = ms[900..].iter().sum();
+    let mut sorted = ms.clone();
+    sorted.sort_by(f64::total_cmp);
+    eprintln!(
+        "N = {}: 1000 frames, first 100 {first:.0} ms, last 100 {last:.0} ms (ratio {:.2}), median {:.2} ms, \
+         max {:.1} ms; finish {finish_ms:.0} ms; file {size:.1} MiB",
+        e.particles(),
+        last / first,
+        sorted[500],
+        sorted[999]
+    );
+    assert!(last < 1.5 * first, "the last 100 frames took {last:.0} ms, the first 100 {first:.0} ms");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// kill -9 at random moments of a run that writes a frame every step: h5py
+/// opens the file every time and reads every frame whose step had finished
+/// (`thermo.csv` is written just before the frame: at most its last row's
+/// frame may be missing).
+#[test]
+fn sigkill_during_a_trajectory_leaves_every_completed_frame() {
+    let Some(py) = python() else { return };
+    let dir = temp_dir("sigkill");
+    let case = write_case(&dir, 3, 8.0);
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_killed.py");
+    for (k, delay_ms) in [310u64, 777, 1234, 1650].into_iter().enumerate() {
+        let out = dir.join(format!("o{k}"));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fluctus"))
+            .args(["run", case.to_str().unwrap(), "--out", out.to_str().unwrap(), "--threads", "1"])
+            .args(["--set", "integrator.steps=1000000", "--set", "output.trajectory_every=1"])
+            .args(["--set", "output.thermo_every=1"])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let rows = std::fs::read_to_string(out.join("thermo.csv")).unwrap().lines().count() - 1;
+        let o = Command::new(&py).arg(&script).arg(out.join(TRAJECTORY)).output().unwrap();
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert!(o.status.success(), "h5py cannot open the killed run's file: {}", String::from_utf8_lossy(&o.stderr));
+        let words: Vec<&str> = text.split_whitespace().collect();
+        let readable: usize = words[1].parse().unwrap();
+        let steps: Vec<u64> = words[3..].iter().map(|w| w.parse().unwrap()).collect();
+        eprintln!("killed after {delay_ms} ms: {rows} thermo rows, {readable} frames readable");
+        assert!(rows > 1, "the run had not started");
+        assert!(readable + 1 >= rows, "{rows} steps done but only {readable} frames readable");
+        assert_eq!(steps, (0..readable as u64).collect::<Vec<_>>());
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -242,8 +242,8 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
     }
     let png = std::fs::read(dir.join("two/vacf.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-    let h5 = hdf5_pure::File::open(dir.join("two/trajectory.h5")).unwrap();
-    let g = h5.dataset("observables/rdf/g").unwrap().read_f64().unwrap();
+    let h5 = rust_hdf5::H5File::open(dir.join("two/trajectory.h5")).unwrap();
+    let g = h5.dataset("observables/rdf/g").unwrap().read_raw::<f64>().unwrap();
     let csv = std::fs::read_to_string(dir.join("two/rdf.csv")).unwrap();
     assert_eq!(csv.lines().count() - 1, g.len());
     // With no observable, no tally: the engine reports no tensor.
@@ -372,6 +372,7 @@ fn observables_continue_across_a_restart() {
                     std::fs::copy(dir.join("full/checkpoint.bin"), &mid).unwrap();
                 }
             },
+            stop: None,
         },
     )
     .unwrap();

@@ -1,5 +1,5 @@
 //! H5MD 1.1 trajectories (`trajectory.h5`), written with the pure-Rust
-//! `hdf5-pure` crate (no HDF5 C library at build or run time).
+//! `rust-hdf5` crate (no HDF5 C library at build or run time).
 //!
 //! # Layout
 //!
@@ -14,7 +14,7 @@
 //!     species                            (N,) int32, time-independent, species index by tag
 //!     box/                               attr dimension = D (int32), boundary = "periodic" × D
 //!         edges/{value, step, time}      value (F, D) float64 (constant within a run)
-//! /parameters                            attr dt = time step (float64)
+//! /parameters                            attr dt = time step (float64), fluctus_layout = 2
 //! /observables/<series>/<column>         (n,) float64: the `[[observe]]` series
 //!                                        (the CSV files' columns; written when
 //!                                        the run ends)
@@ -34,25 +34,25 @@
 //! u.load_new("trajectory.h5", format="H5MD", convert_units=False)` (or with a
 //! topology file). A 2-D run is written truthfully, with `box/dimension = 2`
 //! and `(…, 2)` arrays: **MDAnalysis cannot read 2-D files** ("MDAnalysis only
-//! supports 3-dimensional simulation boxes"); use h5py.
+//! supports 3-dimensional simulation boxes"); use h5py. MDAnalysis 2.11 also
+//! refuses a file whose `/observables` holds plain datasets (it expects every
+//! entry there to be a time series with `value`): read the observables of a
+//! finished run with h5py, or from the CSV files.
 //!
-//! # How frames are appended
+//! # How frames are appended: O(1) per frame
 //!
-//! `hdf5-pure` 0.47 grows only rank-1 datasets in place, so each frame is one
-//! edit session whose single commit
-//! * replaces every `value` dataset by one a frame longer (the old contents
-//!   plus the new frame; a delete and a create at the same path in one commit
-//!   is an atomic replacement), and
-//! * appends to the rank-1 `step`/`time` datasets.
-//!
-//! The commit writes the new objects first and repoints the superblock last, so
-//! a crash (even mid-commit) leaves the file at its previous frame count. The
-//! price is that appending frame F rewrites all F frames: the cost of a frame
-//! grows linearly with the frames already written (quadratic over a run), so
-//! keep `trajectory_every` such that runs hold tens to a few hundred frames.
-//! Free space is persisted on disk (`FsmAggr`, persist = true) so space freed
-//! by a replacement is reused by later frames instead of growing the file.
-//! [`TrajectoryWriter::compact`] rewrites the file compactly.
+//! Every `value` dataset is chunked one frame per chunk and unlimited along
+//! the frame axis; `step`/`time` are chunked 512 frames per chunk. Appending
+//! frame F opens the file, appends one chunk to each `value` and one entry to
+//! each `step`/`time` in place, and closes it: its cost does not depend on F
+//! (N = 24 000: see the README). The library writes the new chunk at a fresh
+//! place, then the chunk indices and object headers, the superblock last, so
+//! a crash (SIGKILL) leaves the file at its previous frame count or, if it
+//! falls between the headers and the superblock, with only the newest frame
+//! unreadable; opening the file for writing again (a restart does) repairs
+//! that. Frames are not synced to disk one by one (that would cost one
+//! `fdatasync` per dataset per frame): the file is synced when the run ends
+//! and at every checkpoint, so a power loss can lose the frames since then.
 //!
 //! The file is opened for one frame and closed again, so no lock is held
 //! between frames and h5py can read during a run: open, read, close. While a
@@ -62,25 +62,23 @@
 //! `h5py.File(path, "r", locking=False)` reads the last committed frame. A
 //! reader that *keeps* the file open (an open `h5py.File`, an MDAnalysis
 //! `Universe`) holds a shared lock that blocks the writer: `append` then waits
-//! up to [`LOCK_WAIT`] (with a warning in the log) and fails after that. Do
-//! not keep a lock-free handle open across frames either: a later frame may
-//! reuse the space it is reading.
+//! up to [`LOCK_WAIT`] (with a warning in the log) and fails after that.
 //!
-//! Memory: appending frame F holds one element's F frames (F·N·D·8 bytes) at
-//! a time.
+//! Memory: appending holds one frame.
 
 use crate::error::{Error, Result};
 use crate::observe::Series;
 use crate::sim::{Engine, Frame};
-use hdf5_pure::{
-    AttrValue, Datatype, File, FileAccessProperties, FileBuilder, FileSpaceStrategy, MaxExtent, SyncPolicy,
-};
+use rust_hdf5::{H5File, Hdf5Error};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 const TRAJ: &str = "particles/trajectory";
 /// The time-dependent elements, as paths below [`TRAJ`].
 const ELEMENTS: [&str; 4] = ["position", "velocity", "image", "box/edges"];
+/// The layout this writer appends to in place (`/parameters` attribute);
+/// files without it (written by fluctus before 0.2) are rebuilt once.
+const LAYOUT: i32 = 2;
 /// How long [`TrajectoryWriter::append`] waits for a reader to release the file.
 pub const LOCK_WAIT: Duration = Duration::from_secs(60);
 
@@ -103,27 +101,19 @@ pub struct TrajectoryWriter {
     last_step: Option<u64>,
 }
 
-/// The frames a file is built with: each element's `value` as little-endian
-/// bytes of its datatype, in [`ELEMENTS`] order, and the shared steps and times.
+/// Frames held in memory (a rebuild of an old file): each element's
+/// `value`, and the shared steps and times.
 struct Frames {
-    values: Vec<(Datatype, Vec<u8>)>,
+    positions: Vec<f64>,
+    velocities: Vec<f64>,
+    images: Vec<i32>,
+    edges: Vec<f64>,
     steps: Vec<i64>,
     times: Vec<f64>,
 }
 
-impl Frames {
-    fn none() -> Self {
-        let f64s = || (hdf5_pure::make_f64_type(), Vec::new());
-        Frames {
-            values: vec![f64s(), f64s(), (hdf5_pure::make_i32_type(), Vec::new()), f64s()],
-            steps: Vec::new(),
-            times: Vec::new(),
-        }
-    }
-}
-
 impl TrajectoryWriter {
-    /// New file (truncating any old one), holding no frames yet. Species (by
+    /// New file (replacing any old one), holding no frames yet. Species (by
     /// tag) from `e.species_by_tag()`, box from `e.box_edges()`, dimension
     /// `e.dimension()`, N `e.particles()`.
     ///
@@ -131,7 +121,7 @@ impl TrajectoryWriter {
     /// leaves a torn file at `path`.
     pub fn create(path: &Path, e: &dyn Engine) -> Result<Self> {
         let w = Self::for_engine(path, e)?;
-        w.build(Frames::none(), &[])?;
+        w.build(None)?;
         Ok(w)
     }
 
@@ -142,24 +132,44 @@ impl TrajectoryWriter {
     /// dimension and species).
     ///
     /// Frames are dropped from the first one whose step exceeds `after` on (the
-    /// steps of a file this writer made increase). Dropping frames, like
-    /// continuing a file that does not record its free space (one compacted by
-    /// `h5repack`, say), rebuilds the file from the frames it keeps: other
-    /// objects a user may have added to it are not kept.
+    /// steps of a file this writer made increase), by shrinking the datasets
+    /// in place. A file of the older layout (rewritten whole per frame, by
+    /// fluctus before 0.2) is rebuilt once from the frames it keeps.
     pub fn open_append(path: &Path, e: &dyn Engine, after: u64) -> Result<Self> {
         if !path.exists() {
             return Self::create(path, e);
         }
         let mut w = Self::for_engine(path, e)?;
-        let file = File::open_streaming(path).map_err(|err| w.h5(err))?;
-        let steps = w.check_file(&file)?;
+        let (steps, layout) = {
+            let file = H5File::open(path).map_err(|err| w.h5(err))?;
+            let steps = w.check_file(&file)?;
+            let layout = file
+                .root_group()
+                .group("parameters")
+                .and_then(|g| g.attr("fluctus_layout"))
+                .and_then(|a| a.read_numeric::<i32>())
+                .ok();
+            (steps, layout)
+        };
         let frames = steps.len();
         let keep = steps.iter().position(|&s| s < 0 || s as u64 > after).unwrap_or(frames);
-        let persists = file.file_space_info().is_some_and(|i| i.persist);
-        if keep < frames || !persists {
-            let kept = w.read_frames(&file, keep as u64)?;
-            drop(file);
-            w.build(kept, &[])?;
+        if layout == Some(LAYOUT) {
+            // Opening for writing also repairs a frame a crash left half-committed.
+            let file = w.open_rw()?;
+            if keep < frames {
+                for el in ELEMENTS {
+                    let mut shape = w.inner_shape(el);
+                    shape.insert(0, keep);
+                    w.ds(&file, &format!("{TRAJ}/{el}/value"))?.set_extent(&shape).map_err(|err| w.h5(err))?;
+                    for s in ["step", "time"] {
+                        w.ds(&file, &format!("{TRAJ}/{el}/{s}"))?.set_extent(&[keep]).map_err(|err| w.h5(err))?;
+                    }
+                }
+            }
+            file.close().map_err(|err| w.h5(err))?;
+        } else {
+            let kept = w.read_frames(keep)?;
+            w.build(Some(kept))?;
         }
         w.frames = keep as u64;
         w.last_step = keep.checked_sub(1).map(|i| steps[i] as u64);
@@ -188,47 +198,17 @@ impl TrajectoryWriter {
             _ => {}
         }
         let step = i64::try_from(f.step).map_err(|_| self.err(format!("step {} does not fit an int64", f.step)))?;
-        let new_bytes = [le_f64(&f.positions), le_f64(&f.velocities), le_i32(&f.images), le_f64(&self.edges)];
         let file = self.open_rw()?;
         let h5 = |err| self.h5(err);
-        let root = file.root();
-        for (el, frame_bytes) in ELEMENTS.into_iter().zip(new_bytes) {
-            let p = format!("{TRAJ}/{el}/value");
-            let old = file.dataset(&p).map_err(h5)?;
-            let dtype = old.datatype().map_err(h5)?;
-            let mut shape = old.shape().map_err(h5)?;
-            let inner = self.inner_shape(el);
-            if shape.len() != inner.len() + 1 || shape[1..] != inner[..] || shape[0] != self.frames {
-                return Err(
-                    self.err(format!("`{el}/value` has shape {shape:?}, expected [{}, {inner:?}]", self.frames))
-                );
-            }
-            // O(frames so far): hdf5-pure 0.47 cannot grow a rank-3 dataset in place.
-            let mut bytes = old.read_raw().map_err(h5)?;
-            drop(old);
-            bytes.extend_from_slice(&frame_bytes);
-            shape[0] += 1;
-            // Delete + create at one path in one commit: an atomic replacement.
-            root.delete(&p).map_err(h5)?;
-            root.create_dataset(&p, |b| value_dataset(b, dtype, bytes, &inner, shape[0])).map_err(h5)?;
-            file.dataset(&format!("{TRAJ}/{el}/step"))
-                .and_then(|mut ds| {
-                    ds.append_staged(|a| {
-                        a.append_i64(&[step]);
-                    })
-                })
-                .map_err(h5)?;
-            file.dataset(&format!("{TRAJ}/{el}/time"))
-                .and_then(|mut ds| {
-                    ds.append_staged(|a| {
-                        a.append_f64(&[f.time]);
-                    })
-                })
-                .map_err(h5)?;
+        self.ds(&file, &format!("{TRAJ}/position/value"))?.append(&f.positions).map_err(h5)?;
+        self.ds(&file, &format!("{TRAJ}/velocity/value"))?.append(&f.velocities).map_err(h5)?;
+        self.ds(&file, &format!("{TRAJ}/image/value"))?.append(&f.images).map_err(h5)?;
+        self.ds(&file, &format!("{TRAJ}/box/edges/value"))?.append(&self.edges).map_err(h5)?;
+        for el in ELEMENTS {
+            self.ds(&file, &format!("{TRAJ}/{el}/step"))?.append(&[step]).map_err(h5)?;
+            self.ds(&file, &format!("{TRAJ}/{el}/time"))?.append(&[f.time]).map_err(h5)?;
         }
-        drop(root);
-        file.commit().map_err(h5)?;
-        file.close().map_err(h5)?;
+        file.close_no_sync().map_err(h5)?;
         self.frames += 1;
         self.last_step = Some(f.step);
         Ok(())
@@ -239,20 +219,33 @@ impl TrajectoryWriter {
         self.frames
     }
 
-    /// Rewrites the file compactly, dropping the free space the per-frame
-    /// replacements leave (the file shrinks to about its payload), through a
-    /// temporary file renamed over it. Appending may continue afterwards. Holds
-    /// all frames in memory while it runs.
-    /// `observables` are written under `/observables/<name>/<column>`.
-    pub fn compact(&self, observables: &[Series]) -> Result<()> {
-        let file = File::open_streaming(&self.path).map_err(|err| self.h5(err))?;
-        let steps = self.check_file(&file)?;
-        if steps.len() as u64 != self.frames {
-            return Err(self.err(format!("holds {} frames, the writer wrote {}", steps.len(), self.frames)));
+    /// Syncs the file to disk (at checkpoints, so that the trajectory is as
+    /// durable as the checkpoint).
+    pub fn sync(&self) -> Result<()> {
+        let f = std::fs::File::open(&self.path).map_err(|e| Error::io(&self.path, e))?;
+        f.sync_all().map_err(|e| Error::io(&self.path, e))
+    }
+
+    /// Ends the run's writing: adds the observables' series under
+    /// `/observables/<name>/<column>` (replacing those of an earlier leg of
+    /// the run) and syncs the file. Appending may continue afterwards.
+    pub fn finish(&self, observables: &[Series]) -> Result<()> {
+        let file = self.open_rw()?;
+        let h5 = |err| self.h5(err);
+        if !observables.is_empty() {
+            if file.root_group().group_names().map_err(h5)?.iter().any(|g| g == "observables") {
+                file.delete_group("observables").map_err(h5)?;
+            }
+            let obs = file.create_group("observables").map_err(h5)?;
+            for s in observables {
+                let g = obs.create_group(&s.name).map_err(h5)?;
+                for (name, v) in &s.columns {
+                    let ds = g.new_dataset::<f64>().shape([v.len()]).create(name).map_err(h5)?;
+                    ds.write_raw(v).map_err(h5)?;
+                }
+            }
         }
-        let frames = self.read_frames(&file, self.frames)?;
-        drop(file);
-        self.build(frames, observables)
+        file.close().map_err(h5)
     }
 
     fn for_engine(path: &Path, e: &dyn Engine) -> Result<Self> {
@@ -279,15 +272,19 @@ impl TrajectoryWriter {
     }
 
     /// The shape of one frame of `el`.
-    fn inner_shape(&self, el: &str) -> Vec<u64> {
-        if el == "box/edges" { vec![self.dim as u64] } else { vec![self.n as u64, self.dim as u64] }
+    fn inner_shape(&self, el: &str) -> Vec<usize> {
+        if el == "box/edges" { vec![self.dim] } else { vec![self.n, self.dim] }
+    }
+
+    fn ds(&self, file: &H5File, path: &str) -> Result<rust_hdf5::H5Dataset> {
+        file.dataset_writer(path).map_err(|err| self.h5(err))
     }
 
     /// Checks that `file` holds this run's particles and that all elements
     /// hold the same frames; returns their steps.
-    fn check_file(&self, file: &File) -> Result<Vec<i64>> {
+    fn check_file(&self, file: &H5File) -> Result<Vec<i64>> {
         let h5 = |err| self.h5(err);
-        let species = file.dataset(&format!("{TRAJ}/species")).and_then(|ds| ds.read_i32()).map_err(h5)?;
+        let species = file.dataset(&format!("{TRAJ}/species")).and_then(|ds| ds.read_raw::<i32>()).map_err(h5)?;
         if species != self.species {
             return Err(self.err(format!(
                 "holds {} particles (species by tag) that differ from the run's {}",
@@ -297,10 +294,10 @@ impl TrajectoryWriter {
         }
         let mut steps: Option<Vec<i64>> = None;
         for el in ELEMENTS {
-            let s = file.dataset(&format!("{TRAJ}/{el}/step")).and_then(|ds| ds.read_i64()).map_err(h5)?;
-            let t = file.dataset(&format!("{TRAJ}/{el}/time")).and_then(|ds| ds.shape()).map_err(h5)?;
-            let v = file.dataset(&format!("{TRAJ}/{el}/value")).and_then(|ds| ds.shape()).map_err(h5)?;
-            let frames = s.len() as u64;
+            let s = file.dataset(&format!("{TRAJ}/{el}/step")).and_then(|ds| ds.read_raw::<i64>()).map_err(h5)?;
+            let t = file.dataset(&format!("{TRAJ}/{el}/time")).map_err(h5)?.shape();
+            let v = file.dataset(&format!("{TRAJ}/{el}/value")).map_err(h5)?.shape();
+            let frames = s.len();
             let inner = self.inner_shape(el);
             if t != [frames] || v.len() != inner.len() + 1 || v[0] != frames || v[1..] != inner[..] {
                 return Err(self.err(format!(
@@ -319,102 +316,53 @@ impl TrajectoryWriter {
         Ok(steps.unwrap_or_default())
     }
 
-    /// The first `keep` frames of `file`.
-    fn read_frames(&self, file: &File, keep: u64) -> Result<Frames> {
+    /// The first `keep` frames of the file.
+    fn read_frames(&self, keep: usize) -> Result<Frames> {
+        let file = H5File::open(&self.path).map_err(|err| self.h5(err))?;
         let h5 = |err| self.h5(err);
-        let mut values = Vec::new();
-        for el in ELEMENTS {
-            let ds = file.dataset(&format!("{TRAJ}/{el}/value")).map_err(h5)?;
-            let bytes = if keep > 0 { ds.read_raw_rows(0, keep).map_err(h5)? } else { Vec::new() };
-            values.push((ds.datatype().map_err(h5)?, bytes));
-        }
-        let rows = |name: &str| file.dataset(&format!("{TRAJ}/position/{name}"));
-        let (steps, times) = if keep > 0 {
-            (
-                rows("step").and_then(|ds| ds.read_i64_rows(0, keep)).map_err(h5)?,
-                rows("time").and_then(|ds| ds.read_f64_rows(0, keep)).map_err(h5)?,
-            )
-        } else {
-            (Vec::new(), Vec::new())
+        let nd = self.n * self.dim;
+        let rows = |inner: &[usize]| -> (Vec<usize>, Vec<usize>) {
+            (vec![0; inner.len() + 1], std::iter::once(keep).chain(inner.iter().copied()).collect())
         };
-        Ok(Frames { values, steps, times })
+        let read_f64 = |el: &str| -> Result<Vec<f64>> {
+            if keep == 0 {
+                return Ok(Vec::new());
+            }
+            let (s, c) = rows(&self.inner_shape(el));
+            file.dataset(&format!("{TRAJ}/{el}/value")).and_then(|ds| ds.read_slice::<f64>(&s, &c)).map_err(h5)
+        };
+        let images = if keep == 0 {
+            Vec::new()
+        } else {
+            let (s, c) = rows(&[self.n, self.dim]);
+            file.dataset(&format!("{TRAJ}/image/value")).and_then(|ds| ds.read_slice::<i32>(&s, &c)).map_err(h5)?
+        };
+        let steps: Vec<i64> =
+            file.dataset(&format!("{TRAJ}/position/step")).and_then(|ds| ds.read_raw::<i64>()).map_err(h5)?;
+        let times: Vec<f64> =
+            file.dataset(&format!("{TRAJ}/position/time")).and_then(|ds| ds.read_raw::<f64>()).map_err(h5)?;
+        let frames = Frames {
+            positions: read_f64("position")?,
+            velocities: read_f64("velocity")?,
+            images,
+            edges: read_f64("box/edges")?,
+            steps: steps[..keep.min(steps.len())].to_vec(),
+            times: times[..keep.min(times.len())].to_vec(),
+        };
+        if frames.positions.len() != keep * nd || frames.images.len() != keep * nd {
+            return Err(self.err(format!("could not read its first {keep} frames")));
+        }
+        Ok(frames)
     }
 
-    /// Writes the whole file, holding `frames`, beside the path and renames it
-    /// over the path.
-    fn build(&self, frames: Frames, observables: &[Series]) -> Result<()> {
-        let mut b = FileBuilder::new();
-        b.with_file_space_strategy(FileSpaceStrategy::FsmAggr, true, 1);
-
-        let mut h5md = b.create_group("h5md");
-        h5md.set_attr("version", AttrValue::I32Array(vec![1, 1]));
-        let mut author = h5md.create_group("author");
-        author.set_attr("name", AttrValue::VarLenString(author_name()));
-        h5md.add_group(author.finish());
-        let mut creator = h5md.create_group("creator");
-        creator.set_attr("name", AttrValue::VarLenString("fluctus".into()));
-        creator.set_attr("version", AttrValue::VarLenString(env!("CARGO_PKG_VERSION").into()));
-        h5md.add_group(creator.finish());
-        b.add_group(h5md.finish());
-
-        let count = frames.steps.len() as u64;
-        let mut values = frames.values.into_iter();
-        let mut series = |g: &mut hdf5_pure::GroupBuilder, el: &str| {
-            if let Some((dtype, bytes)) = values.next() {
-                value_dataset(g.create_dataset("value"), dtype, bytes, &self.inner_shape(el), count);
-            }
-            g.create_dataset("step")
-                .with_i64_data(&frames.steps)
-                .with_shape(&[count])
-                .with_maxshape(&[MaxExtent::Unlimited])
-                .with_chunks(&[512]);
-            g.create_dataset("time")
-                .with_f64_data(&frames.times)
-                .with_shape(&[count])
-                .with_maxshape(&[MaxExtent::Unlimited])
-                .with_chunks(&[512]);
-        };
-
-        let mut particles = b.create_group("particles");
-        let mut traj = particles.create_group("trajectory");
-        for el in ["position", "velocity", "image"] {
-            let mut g = traj.create_group(el);
-            series(&mut g, el);
-            traj.add_group(g.finish());
-        }
-        traj.create_dataset("species").with_i32_data(&self.species);
-        let mut bx = traj.create_group("box");
-        bx.set_attr("dimension", AttrValue::I32(self.dim as i32));
-        bx.set_attr("boundary", AttrValue::VarLenStringArray(vec!["periodic".into(); self.dim]));
-        let mut edges = bx.create_group("edges");
-        series(&mut edges, "box/edges");
-        bx.add_group(edges.finish());
-        traj.add_group(bx.finish());
-        particles.add_group(traj.finish());
-        b.add_group(particles.finish());
-
-        if !observables.is_empty() {
-            let mut obs = b.create_group("observables");
-            for s in observables {
-                let mut g = obs.create_group(&s.name);
-                for (name, v) in &s.columns {
-                    g.create_dataset(name).with_f64_data(v).with_shape(&[v.len() as u64]);
-                }
-                obs.add_group(g.finish());
-            }
-            b.add_group(obs.finish());
-        }
-
-        let mut params = b.create_group("parameters");
-        params.set_attr("dt", AttrValue::F64(self.dt));
-        b.add_group(params.finish());
-
-        let mut tmp = self.path.as_os_str().to_owned();
-        tmp.push(".tmp");
-        let tmp = PathBuf::from(tmp);
-        if let Err(err) = b.write(&tmp) {
+    /// Writes the whole file, holding `frames` (if any), beside the path and
+    /// renames it over the path.
+    fn build(&self, frames: Option<Frames>) -> Result<()> {
+        let tmp = crate::io::unique_tmp(&self.path);
+        let res = self.build_at(&tmp, frames);
+        if let Err(e) = res {
             let _ = std::fs::remove_file(&tmp);
-            return Err(self.h5(err));
+            return Err(e);
         }
         std::fs::rename(&tmp, &self.path).map_err(|err| {
             let _ = std::fs::remove_file(&tmp);
@@ -422,20 +370,94 @@ impl TrajectoryWriter {
         })
     }
 
+    fn build_at(&self, path: &Path, frames: Option<Frames>) -> Result<()> {
+        let h5 = |err| self.h5(err);
+        let f = H5File::create(path).map_err(h5)?;
+        let h5md = f.create_group("h5md").map_err(h5)?;
+        h5md.set_attr_array_numeric::<i32>("version", &[1, 1]).map_err(h5)?;
+        h5md.create_group("author").and_then(|g| g.set_attr_string("name", &author_name())).map_err(h5)?;
+        let creator = h5md.create_group("creator").map_err(h5)?;
+        creator.set_attr_string("name", "fluctus").map_err(h5)?;
+        creator.set_attr_string("version", env!("CARGO_PKG_VERSION")).map_err(h5)?;
+
+        let traj = f.create_group("particles").and_then(|p| p.create_group("trajectory")).map_err(h5)?;
+        let (n, d) = (self.n, self.dim);
+        let series = |g: &rust_hdf5::H5Group, steps: &[i64], times: &[f64]| -> Result<()> {
+            let s =
+                g.new_dataset::<i64>().shape([0usize]).chunk(&[512]).max_shape(&[None]).create("step").map_err(h5)?;
+            let t =
+                g.new_dataset::<f64>().shape([0usize]).chunk(&[512]).max_shape(&[None]).create("time").map_err(h5)?;
+            if !steps.is_empty() {
+                s.append(steps).map_err(h5)?;
+                t.append(times).map_err(h5)?;
+            }
+            Ok(())
+        };
+        let (steps, times) = frames.as_ref().map_or((&[][..], &[][..]), |fr| (&fr.steps[..], &fr.times[..]));
+        for el in ["position", "velocity", "image"] {
+            let g = traj.create_group(el).map_err(h5)?;
+            if el == "image" {
+                let v = g
+                    .new_dataset::<i32>()
+                    .shape([0usize, n, d])
+                    .chunk(&[1, n, d])
+                    .max_shape(&[None, Some(n), Some(d)])
+                    .create("value")
+                    .map_err(h5)?;
+                if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
+                    v.append(&fr.images).map_err(h5)?;
+                }
+            } else {
+                let v = g
+                    .new_dataset::<f64>()
+                    .shape([0usize, n, d])
+                    .chunk(&[1, n, d])
+                    .max_shape(&[None, Some(n), Some(d)])
+                    .create("value")
+                    .map_err(h5)?;
+                if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
+                    v.append(if el == "position" { &fr.positions } else { &fr.velocities }).map_err(h5)?;
+                }
+            }
+            series(&g, steps, times)?;
+        }
+        let sp = traj.new_dataset::<i32>().shape([n]).create("species").map_err(h5)?;
+        sp.write_raw(&self.species).map_err(h5)?;
+        let bx = traj.create_group("box").map_err(h5)?;
+        bx.set_attr_numeric::<i32>("dimension", &(d as i32)).map_err(h5)?;
+        bx.set_attr_string_array("boundary", &vec!["periodic"; d]).map_err(h5)?;
+        let edges = bx.create_group("edges").map_err(h5)?;
+        let ev = edges
+            .new_dataset::<f64>()
+            .shape([0usize, d])
+            .chunk(&[1, d])
+            .max_shape(&[None, Some(d)])
+            .create("value")
+            .map_err(h5)?;
+        if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
+            ev.append(&fr.edges).map_err(h5)?;
+        }
+        series(&edges, steps, times)?;
+
+        let params = f.create_group("parameters").map_err(h5)?;
+        params.set_attr_numeric::<f64>("dt", &self.dt).map_err(h5)?;
+        params.set_attr_numeric::<i32>("fluctus_layout", &LAYOUT).map_err(h5)?;
+        f.close().map_err(h5)
+    }
+
     /// Opens the file for one edit session, waiting up to [`LOCK_WAIT`] for a
     /// reader that holds it open.
-    fn open_rw(&self) -> Result<File> {
-        let props = FileAccessProperties::new().with_sync_policy(SyncPolicy::Always);
+    fn open_rw(&self) -> Result<H5File> {
         let t0 = Instant::now();
         let mut pause = Duration::from_millis(10);
         let mut warned = false;
         loop {
-            match File::open_rw_with_options(&self.path, props) {
+            match H5File::open_rw(&self.path) {
                 Ok(f) => return Ok(f),
-                Err(hdf5_pure::Error::FileLocked(reason)) => {
+                Err(Hdf5Error::Io(e)) if e.kind() == std::io::ErrorKind::WouldBlock => {
                     if t0.elapsed() >= LOCK_WAIT {
                         return Err(self.err(format!(
-                            "still locked after {} s ({reason}); a reader keeps it open: close it \
+                            "still locked after {} s ({e}); a reader keeps it open: close it \
                              in h5py/MDAnalysis between reads",
                             LOCK_WAIT.as_secs()
                         )));
@@ -461,26 +483,12 @@ impl TrajectoryWriter {
         Error::Other(format!("{}: {message}", self.path.display()))
     }
 
-    fn h5(&self, err: hdf5_pure::Error) -> Error {
+    fn h5(&self, err: Hdf5Error) -> Error {
         match err {
-            hdf5_pure::Error::Io(source) => Error::io(&self.path, source),
+            Hdf5Error::Io(source) => Error::io(&self.path, source),
             other => self.err(other.to_string()),
         }
     }
-}
-
-/// Configures `b` as a `value` dataset: `frames` frames of shape `inner` from
-/// `bytes` (little-endian elements of `dtype`), unlimited along the frame axis,
-/// one frame per chunk.
-fn value_dataset(b: &mut hdf5_pure::DatasetBuilder, dtype: Datatype, bytes: Vec<u8>, inner: &[u64], frames: u64) {
-    let shape: Vec<u64> = std::iter::once(frames).chain(inner.iter().copied()).collect();
-    let chunks: Vec<u64> = std::iter::once(1).chain(inner.iter().copied()).collect();
-    let maxshape: Vec<MaxExtent> =
-        std::iter::once(MaxExtent::Unlimited).chain(inner.iter().map(|&d| MaxExtent::Fixed(d))).collect();
-    b.with_raw_data(dtype, bytes, shape.iter().product())
-        .with_shape(&shape)
-        .with_maxshape(&maxshape)
-        .with_chunks(&chunks);
 }
 
 /// `h5md/author/name`: the user running fluctus.
@@ -489,12 +497,4 @@ fn author_name() -> String {
         .iter()
         .find_map(|k| std::env::var(k).ok().filter(|s| !s.is_empty()))
         .unwrap_or_else(|| "unknown".into())
-}
-
-fn le_f64(v: &[f64]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
-fn le_i32(v: &[i32]) -> Vec<u8> {
-    v.iter().flat_map(|x| x.to_le_bytes()).collect()
 }

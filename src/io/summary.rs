@@ -49,7 +49,7 @@ pub struct DecayRate {
 pub struct Summary {
     pub fluctus_version: String,
     pub case: String,
-    /// "ok", "unstable" or "error".
+    /// "ok", "unstable", "interrupted" or "error".
     pub status: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
@@ -75,15 +75,27 @@ pub struct Summary {
     /// What the observables could not do as asked.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// The checkpoint step a `--restart` continued from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restarted_from_step: Option<u64>,
 }
 
 impl Summary {
     pub fn write(&self, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self).map_err(|e| Error::Other(e.to_string()))?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text + "\n").map_err(|e| Error::io(&tmp, e))?;
-        std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+        write_atomic(path, &(text + "\n"))
     }
+}
+
+/// Writes `text` to a temporary file unique to this process and renames it
+/// over `path`: a reader sees the old file or the new one, never a torn one.
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let tmp = crate::io::unique_tmp(path);
+    if let Err(e) = std::fs::write(&tmp, text) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(&tmp, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
 /// Writes a minimal summary with status "error" (for failures after the
@@ -95,5 +107,5 @@ pub fn write_error(path: &Path, case: &str, message: &str) -> Result<()> {
         "status": "error",
         "message": message,
     });
-    std::fs::write(path, serde_json::to_string_pretty(&v).unwrap_or_default() + "\n").map_err(|e| Error::io(path, e))
+    write_atomic(path, &(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"))
 }

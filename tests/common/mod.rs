@@ -69,7 +69,13 @@ pub fn run_on(
     with_threads(threads, || {
         fluctus::run::run(
             case,
-            fluctus::run::RunOptions { out_dir: out.to_path_buf(), threads, restart, progress: &mut |_| {} },
+            fluctus::run::RunOptions {
+                out_dir: out.to_path_buf(),
+                threads,
+                restart,
+                progress: &mut |_| {},
+                stop: None,
+            },
         )
     })
 }
