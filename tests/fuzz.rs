@@ -108,7 +108,7 @@ fn mutate_case(text: &str, rng: &mut impl Rng) -> Vec<u8> {
         let i = rng.random_range(0..lines.len());
         match rng.random_range(0..8) {
             // A value replaced.
-            0 | 1 | 2 => {
+            0..=2 => {
                 if let Some((k, _)) = lines[i].split_once('=') {
                     let pool = if rng.random_range(0..2) == 0 { NUMBERS } else { STRINGS };
                     lines[i] = format!("{k}= {}", pool[rng.random_range(0..pool.len())]);
@@ -289,7 +289,7 @@ fn mutated_cases_are_run_or_refused_as_bad_input() {
 
 /// Re-seals a mutated checkpoint body with a valid checksum, so that the
 /// parser behind the checksum is exercised too.
-fn reseal(b: &mut Vec<u8>) {
+fn reseal(b: &mut [u8]) {
     use sha2::{Digest, Sha256};
     if b.len() < 40 {
         return;

@@ -644,7 +644,7 @@ fn copy_dir(from: &Path, to: &Path) {
     }
 }
 
-/// 8. `check --emit-case` prints a case that `check` accepts and that runs
+/// Defect 8: `check --emit-case` prints a case that `check` accepts and that runs
 /// the same trajectory: for every shipped case, the digests after a few
 /// steps agree bit for bit.
 #[test]
