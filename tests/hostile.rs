@@ -498,7 +498,7 @@ fn one_run_per_folder_and_stale_results_moved_aside() {
 /// continuation ends on the uninterrupted run's digest.
 fn interrupt_and_restart(sig: &str, expect: i32, seed: u64) {
     let dir = temp_dir(&format!("hostile-{sig}"));
-    let full = good_run(&dir, "full", &["integrator.steps=1500", "output.trajectory_every=100"]);
+    let full = good_run(&dir, "full", &["integrator.steps=20000", "output.trajectory_every=1000"]);
     let want = summary(&full)["state_digest"].clone();
     // A pseudo-random delay from the seed (fixed, so a failure reproduces).
     let delay = Duration::from_millis(150 + (seed * 2654435761 % 900));
@@ -511,9 +511,9 @@ fn interrupt_and_restart(sig: &str, expect: i32, seed: u64) {
             "--threads",
             "1",
             "--set",
-            "integrator.steps=1500",
+            "integrator.steps=20000",
             "--set",
-            "output.trajectory_every=100",
+            "output.trajectory_every=1000",
         ])
         .current_dir(&dir)
         .env("FLUCTUS_MODELS", Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
@@ -521,6 +521,11 @@ fn interrupt_and_restart(sig: &str, expect: i32, seed: u64) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    // The handlers are installed before the run creates thermo.csv.
+    let t0 = Instant::now();
+    while !dir.join("cut/thermo.csv").exists() && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     std::thread::sleep(delay);
     let pid = child.id().to_string();
     Command::new("kill").args([&format!("-{sig}"), &pid]).status().unwrap();
@@ -547,9 +552,9 @@ fn interrupt_and_restart(sig: &str, expect: i32, seed: u64) {
             "--restart",
             "cut/checkpoint.bin",
             "--set",
-            "integrator.steps=1500",
+            "integrator.steps=20000",
             "--set",
-            "output.trajectory_every=100",
+            "output.trajectory_every=1000",
         ],
         &dir,
     );
