@@ -39,7 +39,7 @@ pub struct Case {
 pub enum ObserveSpec {
     /// Green–Kubo shear viscosity from the traceless pressure tensor,
     /// sampled every step (the random stress is white: its lag-0 term needs
-    /// every step, ../shared/physics.md §6).
+    /// every step; README, "Observables").
     Viscosity {
         window: f64,
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -245,7 +245,7 @@ pub enum PairPhysics {
     Sph(SphSpec),
 }
 
-/// SPH/SDPD parameters (../shared/physics.md §§2–3).
+/// SPH/SDPD parameters (README, "SPH and SDPD").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SphSpec {

@@ -1,4 +1,4 @@
-//! Equations of state for SPH/SDPD (../shared/physics.md §2).
+//! Equations of state for SPH/SDPD (README, "SPH and SDPD").
 //!
 //! * Ideal (isothermal): p = c² ρ.
 //! * Tait (Monaghan 1994; Batchelor's form): p = p₀[(ρ/ρ_r)^γ − 1] + p_b, with

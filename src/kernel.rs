@@ -1,4 +1,4 @@
-//! SPH smoothing kernels (../shared/physics.md §1): W(r) = C_D f(r/h) on the
+//! SPH smoothing kernels (README, "SPH and SDPD"): W(r) = C_D f(r/h) on the
 //! support r < h, zero beyond, normalised so that ∫ W dV = 1 in D dimensions.
 //!
 //! Each kernel is a zero-sized type with associated functions for its shape

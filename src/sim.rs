@@ -3,7 +3,7 @@
 //! with its density state), and the samples of the
 //! summary's observables.
 //!
-//! # Integrators (../shared/physics.md §5)
+//! # Integrators (README, "Case files")
 //! * `vv` — velocity-Verlet with the dissipative force at the half-step
 //!   velocity (LAMMPS `fix nve` + `pair dpd`):
 //!   v½ = v + ½Δt f/m;  x' = x + Δt v½;  f' = F(x', v½);  v' = v½ + ½Δt f'/m.

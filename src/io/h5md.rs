@@ -396,28 +396,11 @@ impl TrajectoryWriter {
         let (steps, times) = frames.as_ref().map_or((&[][..], &[][..]), |fr| (&fr.steps[..], &fr.times[..]));
         for el in ["position", "velocity", "image"] {
             let g = traj.create_group(el).map_err(h5)?;
-            if el == "image" {
-                let v = g
-                    .new_dataset::<i32>()
-                    .shape([0usize, n, d])
-                    .chunk(&[1, n, d])
-                    .max_shape(&[None, Some(n), Some(d)])
-                    .create("value")
-                    .map_err(h5)?;
-                if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
-                    v.append(&fr.images).map_err(h5)?;
-                }
-            } else {
-                let v = g
-                    .new_dataset::<f64>()
-                    .shape([0usize, n, d])
-                    .chunk(&[1, n, d])
-                    .max_shape(&[None, Some(n), Some(d)])
-                    .create("value")
-                    .map_err(h5)?;
-                if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
-                    v.append(if el == "position" { &fr.positions } else { &fr.velocities }).map_err(h5)?;
-                }
+            let has = frames.as_ref().filter(|fr| !fr.steps.is_empty());
+            match el {
+                "image" => frames_dataset(&g, &[n, d], has.map(|fr| &fr.images[..])).map_err(h5)?,
+                "position" => frames_dataset(&g, &[n, d], has.map(|fr| &fr.positions[..])).map_err(h5)?,
+                _ => frames_dataset(&g, &[n, d], has.map(|fr| &fr.velocities[..])).map_err(h5)?,
             }
             series(&g, steps, times)?;
         }
@@ -427,16 +410,8 @@ impl TrajectoryWriter {
         bx.set_attr_numeric::<i32>("dimension", &(d as i32)).map_err(h5)?;
         bx.set_attr_string_array("boundary", &vec!["periodic"; d]).map_err(h5)?;
         let edges = bx.create_group("edges").map_err(h5)?;
-        let ev = edges
-            .new_dataset::<f64>()
-            .shape([0usize, d])
-            .chunk(&[1, d])
-            .max_shape(&[None, Some(d)])
-            .create("value")
-            .map_err(h5)?;
-        if let Some(fr) = frames.as_ref().filter(|fr| !fr.steps.is_empty()) {
-            ev.append(&fr.edges).map_err(h5)?;
-        }
+        let has = frames.as_ref().filter(|fr| !fr.steps.is_empty());
+        frames_dataset(&edges, &[d], has.map(|fr| &fr.edges[..])).map_err(h5)?;
         series(&edges, steps, times)?;
 
         let params = f.create_group("parameters").map_err(h5)?;
@@ -489,6 +464,24 @@ impl TrajectoryWriter {
             other => self.err(other.to_string()),
         }
     }
+}
+
+/// The `value` dataset of a time-dependent element in `g`: frames of shape
+/// `inner`, one frame per chunk, unlimited along the frame axis; filled with
+/// `data` (whole frames) when given.
+fn frames_dataset<T: rust_hdf5::H5Type>(
+    g: &rust_hdf5::H5Group,
+    inner: &[usize],
+    data: Option<&[T]>,
+) -> std::result::Result<(), Hdf5Error> {
+    let shape: Vec<usize> = std::iter::once(0).chain(inner.iter().copied()).collect();
+    let chunk: Vec<usize> = std::iter::once(1).chain(inner.iter().copied()).collect();
+    let max: Vec<Option<usize>> = std::iter::once(None).chain(inner.iter().map(|&x| Some(x))).collect();
+    let v = g.new_dataset::<T>().shape(shape).chunk(&chunk).max_shape(&max).create("value")?;
+    if let Some(data) = data {
+        v.append(data)?;
+    }
+    Ok(())
 }
 
 /// `h5md/author/name`: the user running fluctus.

@@ -88,7 +88,7 @@ pub trait PairEvaluator<const D: usize>: Sync + Send {
     const CURVATURE: bool = false;
     /// The conservative force on i, −∇_i u(r_ij), and ∇_i² u(r_ij) =
     /// u″ + (D−1) u′/r, the pair's term of the Laplacian sum of the
-    /// configurational temperature (../shared/physics.md §6; the same term
+    /// configurational temperature (README, "Observables"; the same term
     /// belongs to j). Zero beyond the cutoff; physics without a conservative
     /// part return zeros.
     fn curvature(&self, _g: &PairGeom<D>) -> (Vector<D>, f64) {

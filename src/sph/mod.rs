@@ -1,7 +1,7 @@
 //! Deterministic SPH and SDPD (smoothed dissipative particle dynamics) pair
 //! physics; [`field`] drives them (density pass, force pass, density update).
 //!
-//! # Equations (../shared/physics.md §§2–3)
+//! # Equations (README, "SPH and SDPD")
 //! With the kernel W of support h, F_ij = −W′(r_ij)/r_ij ≥ 0 (so
 //! ∇_i W_ij = −F_ij r_ij), e = r_ij/r, v_ij = v_i − v_j, and P_i = p_i/ρ_i²,
 //! the force on i from j (Español & Revenga, Phys. Rev. E 67, 026705 (2003),
