@@ -11,7 +11,7 @@ fn bench(c: &mut Criterion) {
     let l: f64 = std::env::var("FLUCTUS_BENCH_L").ok().and_then(|s| s.parse().ok()).unwrap_or(20.0);
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dpd-equilibrium.toml");
     let rc = case::load(&path, &[format!("system.box=[{l},{l},{l}]")]).expect("case");
-    let mut engine = fluctus::sim::build_engine(&rc, None).expect("engine");
+    let mut engine = fluctus::setup::build_engine(&rc, None).expect("engine");
     for _ in 0..50 {
         engine.advance().expect("stable");
     }

@@ -1,7 +1,7 @@
 //! Times the neighbour build and the force pass separately (development aid).
 use fluctus::driver::{ForceInput, ForceScratch, compute_forces};
 use fluctus::neighbour::NeighbourList;
-use fluctus::noise::{NoiseKind, StepKey, Stream};
+use fluctus::noise::NoiseKind;
 use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
 use fluctus::pair::{PairTable, StepContext, Sum, Vector};
 use fluctus::system::SimBox;
@@ -45,13 +45,13 @@ fn main() {
     let t = Instant::now();
     let mut pairs = 0;
     for s in 0..reps {
-        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0, stress: false };
+        let ctx = StepContext::new(1, s as u64, 0.04);
         pairs = compute_forces(&e, &ctx, &inp, &mut nl, false, &mut buf, &mut f).interacting_pairs;
     }
     let t_force = t.elapsed().as_secs_f64() / reps as f64;
     let t = Instant::now();
     for s in 0..reps {
-        let ctx = StepContext { noise: StepKey::new(1, Stream::DpdPair, s as u64, 0), inv_sqrt_dt: 5.0, stress: false };
+        let ctx = StepContext::new(1, s as u64, 0.04);
         compute_forces(&e, &ctx, &inp, &mut nl, true, &mut buf, &mut f);
     }
     let t_fused = t.elapsed().as_secs_f64() / reps as f64;

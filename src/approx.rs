@@ -23,8 +23,8 @@
 //! These functions loop over all particles (O(N) per point): they are for
 //! analysis and tests, not for the force loop.
 
+use crate::geom::Vector;
 use crate::kernel::{Kernel, Smoothing};
-use crate::pair::Vector;
 use crate::system::SimBox;
 
 /// Particles carrying field values: positions, volumes V_j = m_j/ρ_j, and

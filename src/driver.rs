@@ -36,23 +36,12 @@
 //! P_xy — which is why the tensor is kept whole. Off, the tally costs one
 //! predictable branch per pair.
 
-use crate::neighbour::{BIN, CHUNK, NeighbourList};
+use crate::neighbour::{BIN, NeighbourList};
 use crate::pair::{PairEvaluator, PairForce, PairGeom, StepContext, Vector};
-use crate::system::SimBox;
+use crate::system::{Particles, SimBox};
 use rayon::prelude::*;
 
-/// A 3 × 3 tensor, row-major (index 3α + β); 2-D uses the upper-left 2 × 2.
-pub type Tensor = [f64; 9];
-
-/// Adds a_α b_β to `t`.
-#[inline(always)]
-pub fn add_outer<const D: usize>(t: &mut Tensor, a: &Vector<D>, b: &Vector<D>) {
-    for al in 0..D {
-        for be in 0..D {
-            t[3 * al + be] += a[al] * b[be];
-        }
-    }
-}
+pub use crate::geom::{Tensor, add_outer};
 
 /// Sums over all pairs of one force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -281,7 +270,19 @@ pub struct ForceInput<'a, const D: usize> {
     pub n_species: usize,
 }
 
-impl<const D: usize> ForceInput<'_, D> {
+impl<'a, const D: usize> ForceInput<'a, D> {
+    /// The input of a force evaluation of the particles `p` at positions
+    /// `x` and force velocities `v` (storage order; the particles' own
+    /// arrays, or an integrator's trial arrays).
+    pub fn new(
+        sim_box: &'a SimBox<D>,
+        p: &'a Particles<D>,
+        x: &'a [Vector<D>],
+        v: &'a [Vector<D>],
+        n_species: usize,
+    ) -> Self {
+        ForceInput { sim_box, x, v, tag: &p.tag, species: &p.species, n_species }
+    }
     /// The geometry of pair (i, j) as evaluators see it.
     #[inline(always)]
     pub fn geom(&self, i: usize, j: usize, rij: Vector<D>, r2: f64) -> PairGeom<D> {
@@ -393,11 +394,7 @@ impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for CurvatureVisitor<'_
     }
 }
 
-/// Sums in fixed chunks, added in chunk order (thread-count independent).
-pub fn ordered_sum<T: Sync>(v: &[T], f: impl Fn(&T) -> f64 + Sync) -> f64 {
-    let parts: Vec<f64> = v.par_chunks(CHUNK).map(|c| c.iter().map(&f).sum::<f64>()).collect();
-    parts.iter().sum()
-}
+pub use crate::reduce::ordered_sum;
 
 /// The two sums of the configurational temperature of a pair potential
 /// U = Σ_{i<j} u(r_ij) at `inp.x`, on the stored list:

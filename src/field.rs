@@ -1,22 +1,21 @@
 //! Force fields: what the integrator asks for the forces. A force field may
-//! carry per-particle state of its own (SPH's density), which it predicts at
-//! the start of a step, commits at the end of a good step, permutes with the
-//! particles and stores in checkpoints. [`Pairwise`] is the stateless field
+//! carry per-particle state of its own (SPH's density) with a rate: a
+//! working copy that the integrator drifts where its scheme says
+//! ([`ForceField::drift_state`]) and accepts at the end of a good step; the
+//! committed state is permuted with the particles and stored in checkpoints. [`Pairwise`] is the stateless field
 //! of a [`PairEvaluator`] (DPD, LJ, …); [`crate::sph::field::SphField`] is
 //! SPH/SDPD.
 
 use crate::driver::{CurvatureAcc, ForceInput, ForceScratch, ForceTally, SweepScratch, compute_forces, curvature_sums};
 use crate::neighbour::NeighbourList;
-use crate::noise::Stream;
 use crate::pair::{PairEvaluator, StepContext, Vector};
 
 pub trait ForceField<const D: usize>: Send + Sync {
     /// The interaction range (the neighbour list's cutoff).
     fn max_cutoff(&self) -> f64;
-    /// The counter-based stream the field's pair noise is drawn from.
-    fn noise_stream(&self) -> Stream;
-    /// Forces at the predicted state (storage order) into `f`. With
-    /// `rebuild`, the list is rebuilt at `inp.x` in the first sweep.
+    /// Forces at the trial state (storage order) into `f`, and the rates of
+    /// the field's working state there. With `rebuild`, the list is rebuilt
+    /// at `inp.x` in the first sweep.
     fn forces(
         &mut self,
         ctx: &StepContext,
@@ -26,12 +25,17 @@ pub trait ForceField<const D: usize>: Send + Sync {
         rebuild: bool,
         f: &mut [Vector<D>],
     ) -> ForceTally;
-    /// Start of a step of length `dt`: the field state at which the next
-    /// forces are evaluated.
-    fn predict(&mut self, _dt: f64) {}
-    /// End of a good step: the field state at the new time.
-    fn commit(&mut self, _dt: f64) {}
-    /// The particles were re-ordered: new index k holds old index perm[k].
+    /// Start of a step: the working state becomes the committed one.
+    fn start_state(&mut self) {}
+    /// Moves the working state by `h` times its current rate (the last
+    /// [`ForceField::forces`] set it): an integrator places these drifts
+    /// where its scheme needs them (velocity-Verlet: ½Δt before the forces,
+    /// ½Δt after). Fields without a rate do nothing.
+    fn drift_state(&mut self, _h: f64) {}
+    /// End of a good step: the working state becomes the committed one.
+    fn accept_state(&mut self) {}
+    /// The particles were re-ordered: new index k holds old index perm[k]
+    /// (the committed state moves; call before [`ForceField::start_state`]).
     fn permute(&mut self, _perm: &[u32]) {}
     /// The field's per-particle state, flattened, in storage order (for
     /// checkpoints and the state digest); empty if it has none.
@@ -42,12 +46,13 @@ pub trait ForceField<const D: usize>: Send + Sync {
     fn restore_state(&mut self, state: &[f64]) -> std::result::Result<(), String> {
         if state.is_empty() { Ok(()) } else { Err("the checkpoint holds field state this physics has none of".into()) }
     }
-    /// After [`ForceField::forces`]: a particle whose field state at the
-    /// trial point or after [`ForceField::commit`] with `dt` would be
-    /// unphysical, with the reason.
-    fn bad_particle(&self, _dt: f64) -> Option<(usize, String)> {
+    /// A particle whose working state is unphysical, with the reason.
+    fn bad_state(&self) -> Option<(usize, String)> {
         None
     }
+    /// The thermostat of the pair as data ([`PairEvaluator::friction`]).
+    #[inline(always)]
+    fn friction(&self, _g: &crate::pair::PairGeom<D>, _visit: &mut impl FnMut(crate::pair::PairFriction)) {}
     /// Energy held by the field state (SPH: Σ m u(ρ)); pair potentials are
     /// tallied by the sweep instead.
     fn field_energy(&self, _mass: &[f64]) -> f64 {
@@ -93,9 +98,6 @@ impl<const D: usize, E: PairEvaluator<D>> ForceField<D> for Pairwise<D, E> {
     fn max_cutoff(&self) -> f64 {
         self.eval.max_cutoff()
     }
-    fn noise_stream(&self) -> Stream {
-        Stream::DpdPair
-    }
     fn forces(
         &mut self,
         ctx: &StepContext,
@@ -106,6 +108,10 @@ impl<const D: usize, E: PairEvaluator<D>> ForceField<D> for Pairwise<D, E> {
         f: &mut [Vector<D>],
     ) -> ForceTally {
         compute_forces(&self.eval, ctx, inp, nl, rebuild, &mut self.scratch, f)
+    }
+    #[inline(always)]
+    fn friction(&self, g: &crate::pair::PairGeom<D>, visit: &mut impl FnMut(crate::pair::PairFriction)) {
+        self.eval.friction(g, visit);
     }
     fn configurational(
         &mut self,

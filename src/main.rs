@@ -294,7 +294,7 @@ fn derived(rc: &ResolvedCase) -> String {
             s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt);
         }
         if let Some((spec, noisy)) = p.physics.sph() {
-            let accel = fluctus::sim::build_engine(rc, None).ok().map(|e| e.max_acceleration());
+            let accel = fluctus::setup::build_engine(rc, None).ok().map(|e| e.max_acceleration());
             s += &format!(
                 "{kind} ({} kernel, h = {}, {} viscous form, {} density{}): time-step limits (Morris, Fox & Zhu 1997, h_s = h/2; run refuses dt > {}× the smallest):\n",
                 spec.kernel,

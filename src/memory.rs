@@ -55,7 +55,7 @@ pub fn estimate(rc: &ResolvedCase) -> MemoryEstimate {
     let vol: f64 = c.system.box_.iter().product();
     let rho = n / vol;
     let sph = rc.pairs.iter().any(|p| p.physics.sph().is_some());
-    let skin = crate::sim::effective_skin_quiet(rc);
+    let skin = crate::setup::effective_skin_quiet(rc);
     let range = rc.max_cutoff() + skin;
     let ball = if c.system.dimension == 3 {
         4.0 / 3.0 * std::f64::consts::PI * range.powi(3)

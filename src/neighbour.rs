@@ -30,7 +30,7 @@
 //! particle — far less than storing every pair force or evaluating every pair
 //! twice.
 
-use crate::pair::Vector;
+use crate::geom::Vector;
 use crate::system::SimBox;
 use rayon::prelude::*;
 

@@ -26,6 +26,8 @@
 //! and the rise beyond it is missed (the warnings say when |b(t*)| > σ(t*)).
 //! The whole running integral is written out for inspection.
 
+pub mod samples;
+
 use crate::case::{ObserveSpec, ResolvedCase};
 use crate::correlator::{MultiTau, msd_fft, running_integral};
 use crate::driver::Tensor;

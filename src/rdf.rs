@@ -7,7 +7,7 @@
 //! All pairs are visited (O(N²) per frame): an analysis tool for frames a
 //! few thousand particles large, r_max at most half the shortest edge.
 
-use crate::pair::Vector;
+use crate::geom::Vector;
 use crate::system::SimBox;
 
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]

@@ -16,8 +16,10 @@ use crate::io::h5md::TrajectoryWriter;
 use crate::io::outdir::OutputDir;
 use crate::io::summary::{DecayRate, Observables, Summary};
 use crate::io::thermo::ThermoWriter;
+use crate::observe::samples::ThermoSamples;
 use crate::observe::{Observers, Results};
-use crate::sim::{Engine, Thermo, build_engine};
+use crate::setup::build_engine;
+use crate::sim::{Engine, Thermo};
 use crate::stats::block_average;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -246,6 +248,8 @@ fn run_in(
         log::warn!("{}: {w}", case.file);
     }
     let mut observers = Observers::new(case, engine.as_mut());
+    let mut samples =
+        ThermoSamples::new(c.integrator.equilibration, restart.as_ref().map_or(Vec::new(), |ck| ck.samples.clone()));
     if let Some(ck) = restart.as_ref()
         && !observers.is_empty()
         && start_step > c.integrator.equilibration
@@ -281,8 +285,9 @@ fn run_in(
         }
     }
     let steps = c.integrator.steps;
-    let write_checkpoint = |e: &dyn Engine, o: &Observers| -> Result<()> {
+    let write_checkpoint = |e: &dyn Engine, o: &Observers, samples: &ThermoSamples| -> Result<()> {
         let mut ck = e.checkpoint();
+        ck.samples = samples.samples.clone();
         ck.case_text = fingerprint.clone();
         ck.species_names = species_names.clone();
         ck.observers = o.save();
@@ -300,9 +305,10 @@ fn run_in(
             break;
         }
         if let Err(cause) = engine.advance() {
-            unstable = Some((engine.step() + 1, cause));
+            unstable = Some((engine.step() + 1, cause.to_string()));
             break;
         }
+        samples.sample(engine.as_ref());
         observers.sample(engine.as_mut());
         let s = engine.step();
         let rate = engine.particles() as f64 * (s - start_step) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
@@ -322,7 +328,7 @@ fn run_in(
                 last_traj = Some(s);
             }
             if every(c.output.checkpoint_every) {
-                write_checkpoint(engine.as_ref(), &observers)?;
+                write_checkpoint(engine.as_ref(), &observers, &samples)?;
                 // As durable as the checkpoint: frames are not synced one by one.
                 if let Some(t) = traj.as_ref() {
                     t.sync()?;
@@ -341,12 +347,12 @@ fn run_in(
         }
     }
     if let Some(e) = output_error {
-        write_checkpoint(engine.as_ref(), &observers)?;
+        write_checkpoint(engine.as_ref(), &observers, &samples)?;
         return Err(Error::Other(format!("step {}: {e}", engine.step())));
     }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
-    write_checkpoint(engine.as_ref(), &observers)?;
+    write_checkpoint(engine.as_ref(), &observers, &samples)?;
     thermo.flush()?;
     if let Some(t) = traj.as_mut()
         && unstable.is_some()
@@ -355,7 +361,8 @@ fn run_in(
         t.append(&engine.frame())?;
     }
     let done = engine.step() - start_step;
-    let mut summary = make_summary(case, engine.as_ref(), opts.threads, wall, done, unstable.as_ref());
+    let mut summary =
+        make_summary(case, engine.as_ref(), &samples.samples, opts.threads, wall, done, unstable.as_ref());
     summary.restarted_from_step = restart.as_ref().map(|ck| ck.step);
     if let Some(sig) = interrupted {
         summary.status = "interrupted".into();
@@ -387,12 +394,12 @@ fn run_in(
 fn make_summary(
     case: &ResolvedCase,
     e: &dyn Engine,
+    s: &[(u64, f64, f64)],
     threads: usize,
     wall: f64,
     steps_done: u64,
     unstable: Option<&(u64, String)>,
 ) -> Summary {
-    let s = e.samples();
     let temps: Vec<f64> = s.iter().map(|x| x.1).collect();
     let press: Vec<f64> = s.iter().map(|x| x.2).collect();
     let c = &case.case;

@@ -4,7 +4,7 @@
 //! list re-sorts particles by cell for memory locality); everything physical is
 //! keyed by the stable `tag`, and every output is written in tag order.
 
-use crate::pair::Vector;
+use crate::geom::Vector;
 
 /// Periodic orthorhombic box [0, L_1) × … × [0, L_D).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -76,6 +76,19 @@ pub fn permuted<T: Copy + Send + Sync>(v: &[T], perm: &[u32]) -> Vec<T> {
     perm.par_iter().with_min_len(4096).map(|&p| v[p as usize]).collect()
 }
 
+/// Degrees of freedom of `n` free particles in `dim` dimensions with their
+/// total momentum fixed: dim (n − 1) ([`Particles::dof`]).
+pub fn dof(dim: usize, n: usize) -> f64 {
+    dim as f64 * (n as f64 - 1.0)
+}
+
+/// Σ m v² of `n` free particles at `kt`: kT times [`dof`], evaluated as
+/// (kT D)(n − 1), the order the initial velocities of 0.1.0 were scaled in
+/// (kept so that trajectories stay bit for bit).
+pub fn equipartition_mv2(kt: f64, dim: usize, n: usize) -> f64 {
+    kt * dim as f64 * (n as f64 - 1.0)
+}
+
 /// Per-particle arrays in storage order.
 #[derive(Clone, Debug)]
 pub struct Particles<const D: usize> {
@@ -111,6 +124,13 @@ impl<const D: usize> Particles<D> {
         apply(&mut self.species, perm);
         apply(&mut self.mass, perm);
         apply(&mut self.inv_mass, perm);
+    }
+    /// Degrees of freedom of the kinetic temperature, D (N − 1): the total
+    /// momentum is conserved (and zero at the start). The one place that
+    /// counts them: particles that do not move (frozen walls) and rigid
+    /// bodies will subtract theirs here.
+    pub fn dof(&self) -> f64 {
+        dof(D, self.len())
     }
     /// Storage index of each tag (tags are 0..N).
     pub fn index_of_tags(&self) -> Vec<u32> {

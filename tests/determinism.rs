@@ -5,7 +5,7 @@
 mod common;
 use common::*;
 use fluctus::run::{RunOptions, run};
-use fluctus::sim::build_engine;
+use fluctus::setup::build_engine;
 
 /// A case with two species of unequal mass: a DPD fluid, lattice-placed
 /// particles with WCA + dpd-tstat among themselves (generalised weight s = 1),
@@ -178,7 +178,7 @@ fn restart_continues_bit_for_bit() {
 /// brute-force sum over all pairs with the same evaluator and noise.
 #[test]
 fn forces_and_virials_match_a_brute_force_sum() {
-    use fluctus::noise::{NoiseKind, StepKey, Stream};
+    use fluctus::noise::NoiseKind;
     use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
     use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Sum, Vector};
     let dir = temp_dir("brute");
@@ -191,8 +191,7 @@ fn forces_and_virials_match_a_brute_force_sum() {
     let mut t = PairTable::new(1, ThermostatParams::default());
     t.set(0, 0, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
     let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)));
-    let ctx =
-        StepContext { noise: StepKey::new(3, Stream::DpdPair, 0, 0), inv_sqrt_dt: 1.0 / 0.04f64.sqrt(), stress: false };
+    let ctx = StepContext::new(3, 0, 0.04);
     let l = 5.0;
     let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
     let vel = |i: usize| Vector::<3>::from_column_slice(&f.velocities[3 * i..3 * i + 3]);

@@ -11,7 +11,7 @@
 mod common;
 use common::*;
 use fluctus::run::{RunOptions, run};
-use fluctus::sim::build_engine;
+use fluctus::setup::build_engine;
 use statrs::distribution::Normal;
 use statrs::stats_tests::NaNPolicy;
 use statrs::stats_tests::ks_test::{KSOneSampleAlternativeMethod, ks_onesample};

@@ -679,7 +679,7 @@ fn emitted_cases_check_again_and_run_the_same_bits() {
             ["integrator.steps=3".to_string(), "integrator.equilibration=0".to_string(), "observe=[]".to_string()];
         let digest = |path: &Path| {
             let rc = fluctus::case::load(path, &sets).unwrap();
-            let mut e = fluctus::sim::build_engine(&rc, None).unwrap();
+            let mut e = fluctus::setup::build_engine(&rc, None).unwrap();
             for _ in 0..3 {
                 e.advance().unwrap();
             }

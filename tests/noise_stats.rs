@@ -64,3 +64,57 @@ fn pair_noise_is_symmetric_in_the_tags() {
         );
     }
 }
+
+/// Two noisy evaluators on one species pair — two DPD thermostats, as a
+/// fluid thermostat and a wall's would be — each own their stream: their
+/// random forces are uncorrelated (|ρ| < 4σ, σ = 1/√n for n = 200 000 pairs,
+/// various separations), while two evaluators on one stream give ρ = 1
+/// (which would pass unnoticed if the key ignored the evaluator's stream).
+#[test]
+fn two_noisy_evaluators_on_one_pair_draw_independent_numbers() {
+    use fluctus::pair::dpd::{DpdThermostat, ThermostatParams};
+    use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Vector};
+    let thermostat = |stream: Stream| {
+        let mut t = PairTable::new(1, ThermostatParams::default());
+        t.set(0, 0, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
+        DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)).with_stream(stream)
+    };
+    let fluid = thermostat(Stream::DpdPair);
+    let other = thermostat(Stream::SdpdPair);
+    let same = thermostat(Stream::DpdPair);
+    let n = 200_000u32;
+    let (mut saa, mut sbb, mut sab, mut sa, mut sb, mut s_same) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let ctx = StepContext::new(77, 5 + (i % 7) as u64, 0.01);
+        let r = 0.1 + 0.8 * ((i % 97) as f64 / 97.0);
+        let rij = Vector::<3>::new(r * 0.6, r * 0.8, 0.0);
+        let g = PairGeom {
+            rij,
+            r2: rij.norm_squared(),
+            r: rij.norm(),
+            inv_r: 1.0 / rij.norm(),
+            vij: Vector::<3>::zeros(),
+            tag_i: i,
+            tag_j: i + 1 + i % 13,
+            kind: 0,
+        };
+        let e = rij / rij.norm();
+        let w = 1.0 - r;
+        // θ of each evaluator: the random force over σ w_R / √Δt along e.
+        let scale = (2.0f64 * 4.5).sqrt() * w * ctx.inv_sqrt_dt;
+        let a = PairEvaluator::<3>::eval(&fluid, &g, &ctx).random.dot(&e) / scale;
+        let b = PairEvaluator::<3>::eval(&other, &g, &ctx).random.dot(&e) / scale;
+        let c = PairEvaluator::<3>::eval(&same, &g, &ctx).random.dot(&e) / scale;
+        sa += a;
+        sb += b;
+        saa += a * a;
+        sbb += b * b;
+        sab += a * b;
+        s_same += (a - c).abs();
+    }
+    let nf = n as f64;
+    let cov = sab / nf - (sa / nf) * (sb / nf);
+    let rho = cov / ((saa / nf - (sa / nf).powi(2)) * (sbb / nf - (sb / nf).powi(2))).sqrt();
+    assert!(rho.abs() < 4.0 / nf.sqrt(), "correlation of two evaluators' random forces: {rho}");
+    assert_eq!(s_same, 0.0, "two evaluators on one stream draw the same numbers");
+}

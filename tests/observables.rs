@@ -12,10 +12,9 @@ use fluctus::eos::Eos;
 use fluctus::field::{ForceField, Pairwise};
 use fluctus::kernel::Lucy;
 use fluctus::neighbour::NeighbourList;
-use fluctus::noise::{StepKey, Stream};
 use fluctus::pair::dpd::{SoftParams, SoftRepulsion};
 use fluctus::pair::{PairTable, StepContext, Vector};
-use fluctus::sim::build_engine;
+use fluctus::setup::build_engine;
 use fluctus::sph::field::SphField;
 use fluctus::sph::{DensityMode, Sdpd, ViscousForm};
 use fluctus::system::SimBox;
@@ -70,7 +69,7 @@ fn check_curvature<F: ForceField<3>>(
 }
 
 fn ctx0() -> StepContext {
-    StepContext { noise: StepKey::new(1, Stream::DpdPair, 0, 0), inv_sqrt_dt: 0.0, stress: false }
+    StepContext { inv_sqrt_dt: 0.0, ..StepContext::new(1, 0, 1.0) }
 }
 
 /// DPD soft repulsion: U = Σ ½ a r_c w² (standard density, 80 particles),
@@ -115,9 +114,9 @@ fn sph_pressure_curvature_sums_are_the_derivatives_of_u() {
         let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1 };
         let mut out = vec![Vector::<3>::zeros(); n];
         let mass = vec![1.0; n];
-        f.predict(0.0);
+        f.start_state();
         f.forces(&ctx0(), &inp, &mass, nl, nl.builds == 0, &mut out);
-        f.commit(0.0);
+        f.accept_state();
         f.field_energy(&mass)
     };
     check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "SPH");

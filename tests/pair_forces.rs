@@ -1,7 +1,7 @@
 //! Pair-force physics against its formulas: kT = 0 analytic forces, exact
 //! antisymmetry, and the variance of the random part.
 
-use fluctus::noise::{NoiseKind, StepKey, Stream};
+use fluctus::noise::{NoiseKind, Stream};
 use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
 use fluctus::pair::lj::{LennardJones, LjParams};
 use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Sum, Vector};
@@ -19,7 +19,7 @@ fn geom(rij: Vector<3>, vij: Vector<3>, ti: u32, tj: u32) -> PairGeom<3> {
 }
 
 fn ctx(step: u64, dt: f64) -> StepContext {
-    StepContext { noise: StepKey::new(99, Stream::DpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
+    StepContext::new(99, step, dt)
 }
 
 /// At kT = 0: F = [a w − γ w² (e·v)] e, w = 1 − r/r_c, exactly the formula.
@@ -159,4 +159,37 @@ fn wca_is_shifted_lj_cut_at_the_minimum() {
         &ctx(0, 0.01),
     );
     assert!(at_rc.conservative.norm() < 1e-9 && at_rc.energy.abs() < 1e-9);
+}
+
+/// The thermostat as per-pair data ([`PairEvaluator::friction`]) is the
+/// force it applies: −γ w_D (e·v) e and σ w_R θ Δt^{−½} e, θ drawn from the
+/// evaluator's stream; none beyond the cutoff; `Sum` reports its parts.
+#[test]
+fn friction_data_reproduces_the_thermostat_force() {
+    use fluctus::pair::PairFriction;
+    let ev = dpd(25.0, 4.5, 1.3, 1.1, 1.5);
+    let c = ctx(12, 0.02);
+    for (k, r) in [0.2, 0.55, 0.93, 1.2].into_iter().enumerate() {
+        let rij = Vector::<3>::new(r * 0.48, -r * 0.6, r * 0.64);
+        let vij = Vector::<3>::new(0.3, -1.1, 0.7);
+        let g = geom(rij, vij, 3 + k as u32, 40);
+        let mut parts: Vec<PairFriction> = Vec::new();
+        PairEvaluator::<3>::friction(&ev, &g, &mut |p| parts.push(p));
+        let f = ev.eval(&g, &c);
+        if r >= 1.1 {
+            assert!(parts.is_empty());
+            continue;
+        }
+        assert_eq!(parts.len(), 1);
+        let p = parts[0];
+        assert_eq!(p.stream, Stream::DpdPair);
+        let e = rij / rij.norm();
+        let dissipative = e * (-p.gamma_wd * e.dot(&vij));
+        let theta = c.key(p.stream).pair_variate(g.tag_i, g.tag_j, p.noise);
+        let random = e * (p.sigma_wr * theta * c.inv_sqrt_dt);
+        approx::assert_relative_eq!(f.dissipative, dissipative, max_relative = 1e-14);
+        approx::assert_relative_eq!(f.random, random, max_relative = 1e-14);
+        // σ² = 2γkT with w_D = w^s, w_R = w^{s/2}: (σ w_R)² = 2 kT γ w_D.
+        approx::assert_relative_eq!(p.sigma_wr * p.sigma_wr, 2.0 * 1.3 * p.gamma_wd, max_relative = 1e-14);
+    }
 }

@@ -15,7 +15,7 @@
 
 mod common;
 use common::*;
-use fluctus::sim::build_engine;
+use fluctus::setup::build_engine;
 use fluctus::stats::{MeanEstimate, block_average};
 
 /// Runs `case` and returns kT and P_cons = (Σ m v² + W_C)/(D V) over the

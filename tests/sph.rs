@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use fluctus::sim::build_engine;
+use fluctus::setup::build_engine;
 
 fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> String {
     with_threads(threads, || {

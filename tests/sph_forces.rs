@@ -4,7 +4,7 @@
 //! conserve angular momentum.
 
 use fluctus::kernel::{Kernel, Lucy, Smoothing, WendlandC2};
-use fluctus::noise::{NoiseKind, StepKey, Stream};
+use fluctus::noise::NoiseKind;
 use fluctus::pair::{PairGeom, StepContext, Vector};
 use fluctus::sph::{Sdpd, SphPoint, ViscousForm};
 use rand::{RngExt, SeedableRng};
@@ -16,7 +16,7 @@ fn geom<const D: usize>(rij: Vector<D>, vij: Vector<D>, ti: u32, tj: u32) -> Pai
 }
 
 fn ctx(step: u64, dt: f64) -> StepContext {
-    StepContext { noise: StepKey::new(31, Stream::SdpdPair, step, 0), inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
+    StepContext::new(31, step, dt)
 }
 
 fn point(rng: &mut Xoshiro256PlusPlus) -> SphPoint {

@@ -14,8 +14,8 @@
 //! the dissipative and random parts, which can sit on top of any conservative
 //! force (LAMMPS `pair_style dpd/tstat`). Groot–Warren DPD is their [`Sum`](super::Sum).
 
-use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext, Vector};
-use crate::noise::NoiseKind;
+use super::{PairEvaluator, PairForce, PairFriction, PairGeom, PairTable, StepContext, Vector};
+use crate::noise::{NoiseKind, Stream};
 
 /// The soft conservative force a w(r) e, U = ½ a r_c w².
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,12 +91,27 @@ pub struct DpdThermostat {
     /// True when every species pair has s = 2, so w^s = w² and w^{s/2} = w
     /// avoid `powf` in the inner loop.
     pub standard_weights: bool,
+    /// The stream θ_ij is drawn from: [`Stream::DpdPair`] for the case's DPD
+    /// thermostat; another thermostat on the same pairs (a wall's, a body's)
+    /// takes a stream of its own ([`DpdThermostat::with_stream`]).
+    pub stream: Stream,
 }
 
 impl DpdThermostat {
     pub fn new(table: PairTable<ThermostatParams>, noise: PairTable<NoiseKind>) -> Self {
         let standard_weights = table.entries.iter().all(|p| p.s == 2.0);
-        DpdThermostat { table, noise, standard_weights }
+        DpdThermostat { table, noise, standard_weights, stream: Stream::DpdPair }
+    }
+    /// The same thermostat drawing from `stream`.
+    pub fn with_stream(mut self, stream: Stream) -> Self {
+        self.stream = stream;
+        self
+    }
+    /// The weights (w^s, w^{s/2}) at r < r_c, w = 1 − r/r_c.
+    #[inline(always)]
+    fn weights(&self, p: &ThermostatParams, r: f64) -> (f64, f64) {
+        let w = 1.0 - r * p.inv_cutoff;
+        if self.standard_weights { (w * w, w) } else { (w.powf(p.s), w.powf(0.5 * p.s)) }
     }
 }
 
@@ -109,14 +124,13 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
         let p = self.table.get(g.kind);
         let mut f = PairForce::zero();
         if g.r2 < p.cutoff * p.cutoff && p.gamma > 0.0 {
-            let w = 1.0 - g.r * p.inv_cutoff;
-            let (wd, wr) = if self.standard_weights { (w * w, w) } else { (w.powf(p.s), w.powf(0.5 * p.s)) };
+            let (wd, wr) = self.weights(p, g.r);
             let e: Vector<D> = g.rij * g.inv_r;
             let ev = e.dot(&g.vij);
             f.dissipative = e * (-p.gamma * wd * ev);
             // At kT = 0 the random part is exactly zero and costs no draw.
             if p.sigma > 0.0 {
-                let theta = ctx.noise.pair_variate(g.tag_i, g.tag_j, *self.noise.get(g.kind));
+                let theta = ctx.key(self.stream).pair_variate(g.tag_i, g.tag_j, *self.noise.get(g.kind));
                 f.random = e * (p.sigma * wr * theta * ctx.inv_sqrt_dt);
             }
         }
@@ -124,4 +138,19 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
     }
     /// No conservative part.
     const CURVATURE: bool = true;
+    /// γ w^s and σ w^{s/2} of the pair: the force above is
+    /// −γ w^s (e·v_ij) e + σ w^{s/2} θ_ij Δt^{−½} e with θ_ij from `stream`.
+    #[inline(always)]
+    fn friction(&self, g: &PairGeom<D>, visit: &mut impl FnMut(PairFriction)) {
+        let p = self.table.get(g.kind);
+        if g.r2 < p.cutoff * p.cutoff && p.gamma > 0.0 {
+            let (wd, wr) = self.weights(p, g.r);
+            visit(PairFriction {
+                gamma_wd: p.gamma * wd,
+                sigma_wr: p.sigma * wr,
+                stream: self.stream,
+                noise: *self.noise.get(g.kind),
+            });
+        }
+    }
 }

@@ -14,10 +14,9 @@
 pub mod dpd;
 pub mod lj;
 
-use crate::noise::StepKey;
+use crate::noise::{StepKey, Stream};
 
-/// A D-vector of f64.
-pub type Vector<const D: usize> = nalgebra::SVector<f64, D>;
+pub use crate::geom::Vector;
 
 /// What an evaluator sees of one pair (i, j).
 #[derive(Clone, Copy, Debug)]
@@ -65,14 +64,34 @@ impl<const D: usize> PairForce<D> {
     }
 }
 
-/// Per-step context handed to evaluators: the noise key of this step and the
-/// factor 1/√Δt of the random force.
+/// Per-step context handed to evaluators: what keys this step's noise (seed,
+/// step, sub-step) and the factor 1/√Δt of the random force. Each noisy
+/// evaluator draws from its own stream ([`StepContext::key`] with the
+/// evaluator's [`Stream`]), so two noisy evaluators on one pair never share
+/// numbers.
 #[derive(Clone, Copy, Debug)]
 pub struct StepContext {
-    pub noise: StepKey,
+    pub seed: u64,
+    /// The step the noise belongs to (the evaluation that ends step s is keyed by s).
+    pub step: u64,
+    /// The stage within a step (splitting schemes); 0 otherwise.
+    pub substep: u8,
+    /// The time step, and 1/√Δt.
+    pub dt: f64,
     pub inv_sqrt_dt: f64,
     /// Tally the pressure tensor by part this step (an observable needs it).
     pub stress: bool,
+}
+
+impl StepContext {
+    pub fn new(seed: u64, step: u64, dt: f64) -> Self {
+        StepContext { seed, step, substep: 0, dt, inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
+    }
+    /// The noise key of `stream` at this step and sub-step.
+    #[inline(always)]
+    pub fn key(&self, stream: Stream) -> StepKey {
+        StepKey::new(self.seed, stream, self.step, self.substep)
+    }
 }
 
 /// A pair physics. Implementations must be pure: the same geometry and context
@@ -94,6 +113,24 @@ pub trait PairEvaluator<const D: usize>: Sync + Send {
     fn curvature(&self, _g: &PairGeom<D>) -> (Vector<D>, f64) {
         (Vector::<D>::zeros(), 0.0)
     }
+    /// The thermostat of this physics as data of the pair: one
+    /// [`PairFriction`] per noisy part acting on it (none by default). A
+    /// scheme that applies friction and noise pairwise (a splitting
+    /// integrator) uses this instead of the summed force.
+    #[inline(always)]
+    fn friction(&self, _g: &PairGeom<D>, _visit: &mut impl FnMut(PairFriction)) {}
+}
+
+/// The thermostat of one pair as data: the dissipative force on i is
+/// −`gamma_wd` (e·v_ij) e, the random force `sigma_wr` θ_ij Δt^{−½} e with θ_ij
+/// from `stream` (σ² = 2γkT per species pair, so `sigma_wr`² = 2 kT `gamma_wd`
+/// when w_D = w_R²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairFriction {
+    pub gamma_wd: f64,
+    pub sigma_wr: f64,
+    pub stream: Stream,
+    pub noise: crate::noise::NoiseKind,
 }
 
 /// Two physics acting on the same pairs (e.g. WCA plus a DPD thermostat).
@@ -122,6 +159,11 @@ impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> 
         let (fa, la) = self.0.curvature(g);
         let (fb, lb) = self.1.curvature(g);
         (fa + fb, la + lb)
+    }
+    #[inline(always)]
+    fn friction(&self, g: &PairGeom<D>, visit: &mut impl FnMut(PairFriction)) {
+        self.0.friction(g, visit);
+        self.1.friction(g, visit);
     }
 }
 

@@ -4,7 +4,9 @@
 //! # Time integration of the density
 //! * `summation`: ρ_i = Σ_j m_j W_ij (j = i included) at the predicted
 //!   positions, in a sweep of its own before the force sweep (seed eq. 37).
-//! * `continuity`: the half-step scheme of LAMMPS `fix sph`:
+//! * `continuity`: ρ̇_i from the force sweep, the density moved by the
+//!   drifts the integrator places ([`ForceField::drift_state`]); with
+//!   velocity-Verlet, the half-step scheme of LAMMPS `fix sph`:
 //!   ρ(t + ½Δt) = ρ(t) + ½Δt ρ̇(t) is the density the forces at t + Δt see,
 //!   and ρ(t + Δt) = ρ(t + ½Δt) + ½Δt ρ̇(t + Δt) with ρ̇ from the force sweep.
 //!   The initial density is the case's ρ₀ on every particle (LAMMPS
@@ -16,7 +18,6 @@ use crate::eos::Eos;
 use crate::field::ForceField;
 use crate::kernel::Kernel;
 use crate::neighbour::{CHUNK, NeighbourList};
-use crate::noise::Stream;
 use crate::pair::{StepContext, Vector};
 use rayon::prelude::*;
 
@@ -195,10 +196,6 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         self.pair.kernel.h
     }
 
-    fn noise_stream(&self) -> Stream {
-        Stream::SdpdPair
-    }
-
     fn forces(
         &mut self,
         ctx: &StepContext,
@@ -238,34 +235,26 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         tally
     }
 
-    fn predict(&mut self, dt: f64) {
+    fn start_state(&mut self) {
+        self.rho_t.copy_from_slice(&self.rho);
+        self.drho_t.copy_from_slice(&self.drho);
+    }
+
+    /// Continuity only: ρ ← ρ + h ρ̇ (the summation density is a function
+    /// of the positions and set by the density sweep).
+    fn drift_state(&mut self, h: f64) {
         if self.mode == DensityMode::Continuity {
-            let hdt = 0.5 * dt;
-            self.rho_t
-                .par_iter_mut()
-                .zip(self.rho.par_iter().zip(self.drho.par_iter()))
-                .with_min_len(CHUNK)
-                .for_each(|(t, (r, d))| *t = r + hdt * d);
+            self.rho_t.par_iter_mut().zip(self.drho_t.par_iter()).with_min_len(CHUNK).for_each(|(r, d)| *r += h * d);
         }
     }
 
-    fn commit(&mut self, dt: f64) {
-        if self.mode == DensityMode::Continuity {
-            let hdt = 0.5 * dt;
-            self.rho
-                .par_iter_mut()
-                .zip(self.rho_t.par_iter().zip(self.drho_t.par_iter()))
-                .with_min_len(CHUNK)
-                .for_each(|(r, (t, d))| *r = t + hdt * d);
-        } else {
-            self.rho.copy_from_slice(&self.rho_t);
-        }
-        self.drho.copy_from_slice(&self.drho_t);
+    fn accept_state(&mut self) {
+        std::mem::swap(&mut self.rho, &mut self.rho_t);
+        std::mem::swap(&mut self.drho, &mut self.drho_t);
     }
 
-    /// The trial arrays need no permuting: `predict` and `forces` rewrite
-    /// them (a re-sort happens between the two, but `predict` only reads the
-    /// committed arrays, and is called after it).
+    /// The working arrays need no permuting: `start_state`, called after
+    /// any re-sort, rewrites them.
     fn permute(&mut self, perm: &[u32]) {
         for v in [&mut self.rho, &mut self.drho] {
             *v = crate::system::permuted(v, perm);
@@ -291,19 +280,10 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         Ok(())
     }
 
-    fn bad_particle(&self, dt: f64) -> Option<(usize, String)> {
-        // The trial density, and (continuity) the one `commit` will store.
-        let hdt = if self.mode == DensityMode::Continuity { 0.5 * dt } else { 0.0 };
+    fn bad_state(&self) -> Option<(usize, String)> {
         let ok = |r: f64| r.is_finite() && r > 0.0;
-        let bad = self
-            .rho_t
-            .par_iter()
-            .zip(self.drho_t.par_iter())
-            .enumerate()
-            .with_min_len(CHUNK)
-            .filter(|(_, (r, d))| !(ok(**r) && ok(**r + hdt * **d)))
-            .map(|(i, _)| i)
-            .min()?;
+        let bad =
+            self.rho_t.par_iter().enumerate().with_min_len(CHUNK).filter(|(_, r)| !ok(**r)).map(|(i, _)| i).min()?;
         let (r, d) = (self.rho_t[bad], self.drho_t[bad]);
         Some((bad, format!("density {r} (rate {d}) is not positive and finite")))
     }
@@ -350,13 +330,7 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
 
     fn field_energy(&self, mass: &[f64]) -> f64 {
         let eos = self.eos;
-        let parts: Vec<f64> = self
-            .rho
-            .par_chunks(CHUNK)
-            .zip(mass.par_chunks(CHUNK))
-            .map(|(r, m)| r.iter().zip(m).map(|(r, m)| m * eos.internal_energy(*r)).sum::<f64>())
-            .collect();
-        parts.iter().sum()
+        crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * eos.internal_energy(self.rho[i]))
     }
 
     fn sweeps_per_step(&self) -> usize {
@@ -364,7 +338,6 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
     }
 
     fn mean_density(&self) -> Option<f64> {
-        let parts: Vec<f64> = self.rho.par_chunks(CHUNK).map(|c| c.iter().sum::<f64>()).collect();
-        Some(parts.iter().sum::<f64>() / self.rho.len().max(1) as f64)
+        Some(ordered_sum(&self.rho, |r| *r) / self.rho.len().max(1) as f64)
     }
 }

@@ -55,7 +55,7 @@
 pub mod field;
 
 use crate::kernel::{Kernel, Smoothing};
-use crate::noise::NoiseKind;
+use crate::noise::{NoiseKind, Stream};
 use crate::pair::{PairForce, PairGeom, StepContext, Vector};
 use rand_distr::{Distribution, StandardNormal};
 
@@ -166,6 +166,8 @@ pub struct Sdpd<K: Kernel, const D: usize> {
     kind: NoiseKind,
     /// Philox blocks one pair's increments take.
     blocks: usize,
+    /// The stream the Wiener increments are drawn from.
+    pub stream: Stream,
 }
 
 /// One pair's force on i and its contributions to dρ_i/dt and dρ_j/dt.
@@ -197,7 +199,16 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
                 ViscousForm::Central => Noise::Central { s: (2.0 * kt * b).sqrt() },
             }
         };
-        let mut s = Sdpd { kernel: Smoothing::new(h), form, a, b, noise, kind: NoiseKind::Gaussian, blocks: 1 };
+        let mut s = Sdpd {
+            kernel: Smoothing::new(h),
+            form,
+            a,
+            b,
+            noise,
+            kind: NoiseKind::Gaussian,
+            blocks: 1,
+            stream: Stream::SdpdPair,
+        };
         s.blocks = s.blocks_needed();
         s
     }
@@ -262,12 +273,13 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
     fn random(&self, g: &PairGeom<D>, fp: f64, e: Vector<D>, ctx: &StepContext) -> Vector<D> {
         // The blocks a pair needs (a Gaussian takes two words, a uniform one;
         // a rare ziggurat rejection draws more blocks on demand).
+        let key = ctx.key(self.stream);
         match self.blocks {
-            1 => self.increments(&mut ctx.noise.pair_blocks::<1>(g.tag_i, g.tag_j), fp, e, ctx),
-            2 => self.increments(&mut ctx.noise.pair_blocks::<2>(g.tag_i, g.tag_j), fp, e, ctx),
-            3 => self.increments(&mut ctx.noise.pair_blocks::<3>(g.tag_i, g.tag_j), fp, e, ctx),
-            4 => self.increments(&mut ctx.noise.pair_blocks::<4>(g.tag_i, g.tag_j), fp, e, ctx),
-            _ => self.increments(&mut ctx.noise.pair_blocks::<5>(g.tag_i, g.tag_j), fp, e, ctx),
+            1 => self.increments(&mut key.pair_blocks::<1>(g.tag_i, g.tag_j), fp, e, ctx),
+            2 => self.increments(&mut key.pair_blocks::<2>(g.tag_i, g.tag_j), fp, e, ctx),
+            3 => self.increments(&mut key.pair_blocks::<3>(g.tag_i, g.tag_j), fp, e, ctx),
+            4 => self.increments(&mut key.pair_blocks::<4>(g.tag_i, g.tag_j), fp, e, ctx),
+            _ => self.increments(&mut key.pair_blocks::<5>(g.tag_i, g.tag_j), fp, e, ctx),
         }
     }
 
@@ -348,11 +360,7 @@ mod tests {
             kind: 0,
         };
         let p = SphPoint::new(1.0, 0.3, 1.0);
-        let ctx = StepContext {
-            noise: crate::noise::StepKey::new(1, crate::noise::Stream::SdpdPair, 1, 0),
-            inv_sqrt_dt: 10.0,
-            stress: false,
-        };
+        let ctx = StepContext::new(1, 1, 0.01);
         assert_eq!(s.eval(&g, &p, &p, &ctx).force.random, Vector::<3>::zeros());
     }
 }

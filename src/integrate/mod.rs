@@ -1,0 +1,278 @@
+//! Time integration: one [`Integrator`], matched once per step; each scheme a
+//! monomorphised function in its own file over the [`Core`] of a simulation.
+//!
+//! A step is all or nothing: the scheme writes positions, velocities and
+//! forces into the [`Trial`] buffers and swaps them in only when the step is
+//! good, so an unstable step ([`Instability`]) leaves the last good state for
+//! the checkpoint. (If the failing step re-sorted the particles and rebuilt
+//! the list, storage order and the list's reference positions are the
+//! failing step's: physics-neutral, since the list is checked against the
+//! positions before every use.) The forces of the evaluation that ends step s
+//! draw the noise of step s (the initial evaluation: step 0).
+//!
+//! Field state with a rate (the SPH continuity density) moves only where a
+//! scheme says: [`ForceField::start_state`] after any re-sort,
+//! [`ForceField::drift_state`] by the step fractions the scheme needs,
+//! [`ForceField::accept_state`] when the step is good. The thermostat is also
+//! available per pair as data ([`ForceField::friction`]), for schemes that
+//! apply friction and noise pairwise.
+//!
+//! # Adding an integrator
+//! 1. Its scheme in a file of its own here (`integrate/NAME.rs`): a function
+//!    over `&mut Core<D, F>` returning the step's [`ForceTally`], built from
+//!    [`Core::drift`] (checked positions), [`Core::evaluate`] (re-sort, forces,
+//!    field check) and [`Core::finish`] (checked velocities, swap), with its
+//!    equations and source in the doc comment.
+//! 2. A variant of [`Integrator`] and its arm in [`Integrator::step`], and
+//!    its name in [`IntegratorKind`](crate::case::IntegratorKind) (the case
+//!    key `integrator.kind`; its parameters are validated there).
+//!
+//! Those are the three files; `Integrator::ALL` lists the schemes for the
+//! tests that every scheme must pass (determinism, restart, momentum).
+
+pub mod vv;
+
+use crate::driver::{ForceInput, ForceTally};
+use crate::field::ForceField;
+use crate::geom::Vector;
+use crate::neighbour::{CHUNK, NeighbourList};
+use crate::pair::StepContext;
+use crate::system::{Particles, SimBox, permuted};
+use rayon::prelude::*;
+
+/// The time-integration scheme of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integrator {
+    /// Velocity-Verlet, the dissipative force at the half-step velocity
+    /// (λ = ½; LAMMPS `fix nve` + `pair dpd`).
+    Vv,
+    /// Groot–Warren modified velocity-Verlet with its λ.
+    GwVv { lambda: f64 },
+}
+
+impl Integrator {
+    /// One of each scheme (with a typical parameter), for tests that every
+    /// scheme must pass.
+    pub const ALL: [Integrator; 2] = [Integrator::Vv, Integrator::GwVv { lambda: 0.65 }];
+
+    /// Advances `core` by one step of length `ctx`'s Δt; `ctx` keys the
+    /// noise of the new step.
+    pub fn step<const D: usize, F: ForceField<D>>(
+        &self,
+        core: &mut Core<D, F>,
+        ctx: &StepContext,
+    ) -> Result<ForceTally, Instability> {
+        match *self {
+            Integrator::Vv => vv::velocity_verlet(core, ctx),
+            Integrator::GwVv { lambda } => vv::groot_warren(core, ctx, lambda),
+        }
+    }
+}
+
+/// Why a step was refused. The state stays at the last good step.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Instability {
+    /// A particle would move farther than half the cutoff in one step.
+    Displacement { tag: u32, distance: f64, limit: f64 },
+    /// A predicted position or velocity is not finite.
+    NonFinitePosition { tag: u32 },
+    /// A new force or velocity is not finite.
+    NonFiniteForce { tag: u32 },
+    /// The force field's state (an SPH density) became unphysical.
+    FieldState { tag: u32, why: String },
+}
+
+impl std::fmt::Display for Instability {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Instability::Displacement { tag, distance, limit } => {
+                let d = match *distance {
+                    x if x < 1e6 => format!("{x:.4}"),
+                    x if x.is_finite() => format!("{x:.4e}"),
+                    _ => "more than 1e154".into(),
+                };
+                write!(
+                    f,
+                    "particle tag {tag} would move {d} in one step, more than half the cutoff ({limit:.4}); reduce integrator.dt"
+                )
+            }
+            Instability::NonFinitePosition { tag } => {
+                write!(f, "non-finite position or velocity of particle tag {tag}")
+            }
+            Instability::NonFiniteForce { tag } => write!(f, "non-finite force or velocity on particle tag {tag}"),
+            Instability::FieldState { tag, why } => write!(f, "particle tag {tag}: {why}"),
+        }
+    }
+}
+
+/// One particle at the end of a step: what its new velocity is made of.
+pub struct Kick<'a, const D: usize> {
+    /// Velocity and force at the start of the step.
+    pub v: &'a Vector<D>,
+    pub f: &'a Vector<D>,
+    /// The velocity the new force was evaluated at, and the new force.
+    pub v_force: &'a Vector<D>,
+    pub f_new: &'a Vector<D>,
+    pub inv_mass: f64,
+}
+
+/// The scratch arrays of a step in progress (storage order).
+#[derive(Clone, Debug, Default)]
+pub struct Trial<const D: usize> {
+    pub x: Vec<Vector<D>>,
+    /// The velocity the force is evaluated at.
+    pub v_force: Vec<Vector<D>>,
+    pub v: Vec<Vector<D>>,
+    pub f: Vec<Vector<D>>,
+    pub img: Vec<[i32; D]>,
+}
+
+impl<const D: usize> Trial<D> {
+    pub fn new(n: usize) -> Self {
+        Trial {
+            x: vec![Vector::<D>::zeros(); n],
+            v_force: vec![Vector::<D>::zeros(); n],
+            v: vec![Vector::<D>::zeros(); n],
+            f: vec![Vector::<D>::zeros(); n],
+            img: vec![[0; D]; n],
+        }
+    }
+}
+
+/// What a scheme works on: the particles, their box and neighbour list, the
+/// force field, the trial buffers.
+pub struct Core<const D: usize, F> {
+    pub field: F,
+    pub sim_box: SimBox<D>,
+    pub p: Particles<D>,
+    pub nl: NeighbourList<D>,
+    pub trial: Trial<D>,
+    pub n_species: usize,
+    /// Half the largest cutoff: the largest displacement allowed in one step.
+    pub max_move: f64,
+}
+
+impl<const D: usize, F: ForceField<D>> Core<D, F> {
+    /// Trial positions x + d and the velocity the force will see, from
+    /// `predict(v, a) = (v_force, d)` with a = f/m; refused when a
+    /// displacement is not finite or longer than [`Core::max_move`]
+    /// (checked before it is wrapped or used; the lowest storage index is
+    /// reported).
+    pub fn drift(
+        &mut self,
+        predict: impl Fn(&Vector<D>, Vector<D>) -> (Vector<D>, Vector<D>) + Sync,
+    ) -> Result<(), Instability> {
+        let lim2 = self.max_move * self.max_move;
+        let b = self.sim_box;
+        let (x, img, v, f, im) = (&self.p.x, &self.p.img, &self.p.v, &self.p.f, &self.p.inv_mass);
+        let predict = |i: usize| predict(&v[i], f[i] * im[i]);
+        let t = &mut self.trial;
+        let bad: Option<usize> =
+            t.x.par_chunks_mut(CHUNK)
+                .zip(t.v_force.par_chunks_mut(CHUNK))
+                .zip(t.img.par_chunks_mut(CHUNK))
+                .enumerate()
+                .map(|(c, ((xn, vt), imgn))| {
+                    let mut bad = None;
+                    for l in 0..xn.len() {
+                        let i = c * CHUNK + l;
+                        let (v_force, disp) = predict(i);
+                        vt[l] = v_force;
+                        let d2 = disp.norm_squared();
+                        if d2.is_nan() || d2 > lim2 {
+                            bad = bad.or(Some(i));
+                            continue;
+                        }
+                        xn[l] = x[i] + disp;
+                        imgn[l] = img[i];
+                        b.wrap(&mut xn[l], &mut imgn[l]);
+                    }
+                    bad
+                })
+                .flatten()
+                .min();
+        match bad {
+            None => Ok(()),
+            Some(i) => {
+                let d = predict(i).1;
+                let tag = self.p.tag[i];
+                Err(if d.iter().all(|c| c.is_finite()) {
+                    Instability::Displacement { tag, distance: d.norm(), limit: self.max_move }
+                } else {
+                    Instability::NonFinitePosition { tag }
+                })
+            }
+        }
+    }
+
+    /// Forces at the trial positions and velocities into `trial.f`: re-sorts
+    /// the particles first when the list must be rebuilt, starts the field
+    /// state and drifts it by `h_before` (the rebuild itself happens in the
+    /// force sweep); refused when the field state there is unphysical.
+    pub fn evaluate(&mut self, ctx: &StepContext, h_before: f64) -> Result<ForceTally, Instability> {
+        let rebuild = self.nl.needs_rebuild(&self.trial.x);
+        if rebuild {
+            let perm = self.nl.sort_permutation(&self.trial.x);
+            self.p.permute(&perm);
+            for v in [&mut self.trial.x, &mut self.trial.v_force] {
+                *v = permuted(v, &perm);
+            }
+            self.trial.img = permuted(&self.trial.img, &perm);
+            self.field.permute(&perm);
+        }
+        self.field.start_state();
+        if h_before != 0.0 {
+            self.field.drift_state(h_before);
+        }
+        let inp = ForceInput::new(&self.sim_box, &self.p, &self.trial.x, &self.trial.v_force, self.n_species);
+        let tally = self.field.forces(ctx, &inp, &self.p.mass, &mut self.nl, rebuild, &mut self.trial.f);
+        self.check_field()?;
+        Ok(tally)
+    }
+
+    /// Refuses an unphysical field state.
+    pub fn check_field(&self) -> Result<(), Instability> {
+        match self.field.bad_state() {
+            Some((i, why)) => Err(Instability::FieldState { tag: self.p.tag[i], why }),
+            None => Ok(()),
+        }
+    }
+
+    /// New velocities `v_new(&Kick)`, refused when a velocity or new force
+    /// is not finite; then the trial state becomes the state (positions,
+    /// velocities, forces, images, field state).
+    pub fn finish(&mut self, v_new: impl Fn(&Kick<'_, D>) -> Vector<D> + Sync) -> Result<(), Instability> {
+        let t = &mut self.trial;
+        let (f_new, v_force) = (&t.f, &t.v_force);
+        let (v, f, im) = (&self.p.v, &self.p.f, &self.p.inv_mass);
+        let v_new =
+            |i: usize| v_new(&Kick { v: &v[i], f: &f[i], v_force: &v_force[i], f_new: &f_new[i], inv_mass: im[i] });
+        let bad: Option<usize> = t
+            .v
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, vn)| {
+                let mut bad = None;
+                for (l, vnl) in vn.iter_mut().enumerate() {
+                    let i = c * CHUNK + l;
+                    *vnl = v_new(i);
+                    if bad.is_none() && !(vnl.iter().all(|c| c.is_finite()) && f_new[i].iter().all(|c| c.is_finite())) {
+                        bad = Some(i);
+                    }
+                }
+                bad
+            })
+            .flatten()
+            .min();
+        if let Some(i) = bad {
+            return Err(Instability::NonFiniteForce { tag: self.p.tag[i] });
+        }
+        let t = &mut self.trial;
+        std::mem::swap(&mut self.p.x, &mut t.x);
+        std::mem::swap(&mut self.p.v, &mut t.v);
+        std::mem::swap(&mut self.p.f, &mut t.f);
+        std::mem::swap(&mut self.p.img, &mut t.img);
+        self.field.accept_state();
+        Ok(())
+    }
+}

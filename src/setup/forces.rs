@@ -1,0 +1,59 @@
+//! Case → force tables: the per-species-pair parameter tables of the
+//! pair evaluators the case names.
+
+use crate::case::{PairPhysics, ResolvedCase};
+use crate::noise::NoiseKind;
+use crate::pair::PairTable;
+use crate::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
+use crate::pair::lj::{LennardJones, LjParams};
+
+/// The force-field parts a case names; physics it does not name is absent
+/// from the evaluator type altogether.
+pub struct Parts {
+    pub soft: Option<SoftRepulsion>,
+    pub tstat: Option<DpdThermostat>,
+    pub lj: Option<LennardJones>,
+}
+
+pub fn build_parts(case: &ResolvedCase) -> Parts {
+    let ns = case.case.particles.len();
+    let kt = case.case.system.kt;
+    let mut soft = PairTable::new(ns, SoftParams::default());
+    let mut tstat = PairTable::new(ns, ThermostatParams::default());
+    let mut tstat_noise = PairTable::new(ns, NoiseKind::Gaussian);
+    let mut lj = PairTable::new(ns, LjParams::default());
+    let (mut has_soft, mut has_tstat, mut has_lj) = (false, false, false);
+    for p in &case.pairs {
+        let a = case.species_index(&p.between[0]).unwrap_or(0);
+        let b = case.species_index(&p.between[1]).unwrap_or(0);
+        match &p.physics {
+            PairPhysics::Dpd(d) => {
+                soft.set(a, b, SoftParams::new(d.a, d.cutoff));
+                tstat.set(a, b, ThermostatParams::new(d.gamma, kt, d.cutoff, d.s));
+                tstat_noise.set(a, b, d.noise);
+                has_soft = true;
+                has_tstat = true;
+            }
+            PairPhysics::DpdTstat(d) => {
+                tstat.set(a, b, ThermostatParams::new(d.gamma, kt, d.cutoff, d.s));
+                tstat_noise.set(a, b, d.noise);
+                has_tstat = true;
+            }
+            PairPhysics::Lj(d) => {
+                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, d.cutoff, d.shift));
+                has_lj = true;
+            }
+            PairPhysics::Wca(d) => {
+                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, 2f64.powf(1.0 / 6.0) * d.sigma, true));
+                has_lj = true;
+            }
+            // Built by `sph_engine`.
+            PairPhysics::Sdpd(_) | PairPhysics::Sph(_) => {}
+        }
+    }
+    Parts {
+        soft: has_soft.then_some(SoftRepulsion { table: soft }),
+        tstat: has_tstat.then(|| DpdThermostat::new(tstat, tstat_noise)),
+        lj: has_lj.then_some(LennardJones { table: lj }),
+    }
+}

@@ -1,0 +1,140 @@
+//! Setup: the only room that sees both the case and the engine. Case →
+//! force tables ([`forces`]), case → particles ([`place`]), case → engine
+//! ([`build_engine`]: the evaluator type chosen from the physics the case
+//! names, so physics a case does not name is absent from the inner loop).
+
+pub mod forces;
+pub mod place;
+
+use crate::case::{IntegratorKind, ResolvedCase, SphSpec};
+use crate::checkpoint::Checkpoint;
+use crate::error::{Error, Result};
+use crate::field::{ForceField, Pairwise};
+use crate::geom::half_shortest_edge;
+use crate::integrate::Integrator;
+use crate::kernel::{CubicSpline, Gaussian, Kernel, Lucy, Quintic, SeedCubic, WendlandC2, WendlandC4};
+use crate::pair::{PairEvaluator, Sum};
+use crate::sim::{Engine, Params, Simulation};
+use crate::sph::Sdpd;
+use crate::sph::field::SphField;
+
+/// The case's integrator.
+pub fn integrator(case: &ResolvedCase) -> Integrator {
+    let it = &case.case.integrator;
+    match it.kind {
+        IntegratorKind::Vv => Integrator::Vv,
+        IntegratorKind::GwVv => Integrator::GwVv { lambda: it.lambda.unwrap_or(0.5) },
+    }
+}
+
+/// The skin (the case's, or its physics' default), clamped so that
+/// cutoff + skin stays within half the shortest edge.
+pub fn effective_skin(case: &ResolvedCase) -> f64 {
+    let (asked, skin) = skin_asked_and_used(case);
+    if skin < asked {
+        log::warn!("neighbour skin reduced from {asked} to {skin} to fit the box");
+    }
+    skin
+}
+
+/// [`effective_skin`] without the warning.
+pub fn effective_skin_quiet(case: &ResolvedCase) -> f64 {
+    skin_asked_and_used(case).1
+}
+
+fn skin_asked_and_used(case: &ResolvedCase) -> (f64, f64) {
+    let rc = case.max_cutoff();
+    let asked = case
+        .case
+        .neighbour
+        .skin
+        .unwrap_or_else(|| case.pairs.iter().map(|p| p.physics.default_skin()).fold(0.0, f64::max));
+    (asked, asked.min(half_shortest_edge(&case.case.system.box_) - rc).max(0.0))
+}
+
+/// The engine of one force field, fresh or from a checkpoint.
+pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
+    field: F,
+    case: &ResolvedCase,
+    restart: Option<&Checkpoint>,
+) -> Result<Box<dyn Engine>> {
+    let params = Params {
+        box_edges: case.case.system.box_.clone(),
+        dt: case.case.integrator.dt,
+        integrator: integrator(case),
+        seed: case.case.system.seed,
+        n_species: case.case.particles.len(),
+        skin: 0.0,
+    };
+    Ok(match restart {
+        Some(ck) => Box::new(Simulation::<D, F>::restore(field, &params, ck)?),
+        None => {
+            let params = Params { skin: effective_skin(case), ..params };
+            Box::new(Simulation::<D, F>::create(field, &params, place::initial_particles::<D>(case)))
+        }
+    })
+}
+
+/// Builds the engine of a case (fresh, or from a checkpoint), choosing the
+/// evaluator type from the physics the case names.
+pub fn build_engine(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
+    match case.case.system.dimension {
+        2 => with_dim::<2>(case, restart),
+        _ => with_dim::<3>(case, restart),
+    }
+}
+
+fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
+    fn make<const D: usize, E: PairEvaluator<D> + 'static>(
+        e: E,
+        case: &ResolvedCase,
+        restart: Option<&Checkpoint>,
+    ) -> Result<Box<dyn Engine>> {
+        engine_of(Pairwise::new(e), case, restart)
+    }
+    if let Some((spec, noisy)) = case.pairs.iter().find_map(|p| p.physics.sph()) {
+        return sph_engine::<D>(spec, noisy, case, restart);
+    }
+    let parts = forces::build_parts(case);
+    match (parts.soft, parts.tstat, parts.lj) {
+        (Some(s), Some(t), None) => make::<D, _>(Sum(s, t), case, restart),
+        (Some(s), Some(t), Some(l)) => make::<D, _>(Sum(Sum(s, t), l), case, restart),
+        (None, Some(t), Some(l)) => make::<D, _>(Sum(l, t), case, restart),
+        (None, Some(t), None) => make::<D, _>(t, case, restart),
+        (None, None, Some(l)) => make::<D, _>(l, case, restart),
+        (Some(s), None, None) => make::<D, _>(s, case, restart),
+        (Some(s), None, Some(l)) => make::<D, _>(Sum(s, l), case, restart),
+        (None, None, None) => Err(Error::Other("the case names no pair physics".into())),
+    }
+}
+
+/// The SPH/SDPD engine of a case: the kernel is a type parameter (one
+/// monomorphised force loop per kernel); `noisy` is false for `sph`.
+fn sph_engine<const D: usize>(
+    spec: &SphSpec,
+    noisy: bool,
+    case: &ResolvedCase,
+    restart: Option<&Checkpoint>,
+) -> Result<Box<dyn Engine>> {
+    fn go<K: Kernel, const D: usize>(
+        spec: &SphSpec,
+        kt: f64,
+        case: &ResolvedCase,
+        restart: Option<&Checkpoint>,
+    ) -> Result<Box<dyn Engine>> {
+        let pair = Sdpd::<K, D>::new(spec.h, spec.form(), spec.eta, spec.zeta, kt).with_noise(spec.noise);
+        let n = case.particle_count() as usize;
+        engine_of(SphField::new(pair, spec.eos(), spec.density_mode(), n, spec.rho0), case, restart)
+    }
+    let kt = if noisy { case.case.system.kt } else { 0.0 };
+    match spec.kernel.as_str() {
+        k if k == SeedCubic::NAME => go::<SeedCubic, D>(spec, kt, case, restart),
+        k if k == Lucy::NAME => go::<Lucy, D>(spec, kt, case, restart),
+        k if k == Quintic::NAME => go::<Quintic, D>(spec, kt, case, restart),
+        k if k == WendlandC2::NAME => go::<WendlandC2, D>(spec, kt, case, restart),
+        k if k == WendlandC4::NAME => go::<WendlandC4, D>(spec, kt, case, restart),
+        k if k == CubicSpline::NAME => go::<CubicSpline, D>(spec, kt, case, restart),
+        k if k == Gaussian::NAME => go::<Gaussian, D>(spec, kt, case, restart),
+        k => Err(Error::Other(format!("unknown kernel `{k}`"))),
+    }
+}
