@@ -1,0 +1,242 @@
+//! What the observables share: the results they add to the summary, the
+//! production segments, the statistics over segments and the plateau rule
+//! (the module doc of [`crate::observe`]), the multiple-tau sizing, and the
+//! per-component kinetic temperatures.
+
+use crate::case::ObserveSpec;
+use crate::sim::{Engine, Frame};
+use crate::stats::MeanEstimate;
+use serde::{Deserialize, Serialize};
+
+use super::configurational::ConfigurationalResult;
+use super::velocity_distribution::VelocityDistributionResult;
+use super::viscosity::ViscosityResult;
+
+/// Points per multiple-tau level and the averaging factor (p/m = 8 keeps
+/// the block-averaging bias below 0.2 % at lags ≤ the correlation time;
+/// [`crate::correlator`]).
+pub(super) const TAU_P: usize = 16;
+pub(super) const TAU_M: usize = 2;
+
+/// A named table of columns, written as `<name>.csv` and as
+/// `/observables/<name>/<column>` in the H5MD file.
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub name: String,
+    pub columns: Vec<(String, Vec<f64>)>,
+}
+
+impl Series {
+    pub fn column(&self, name: &str) -> Option<&[f64]> {
+        self.columns.iter().find(|c| c.0 == name).map(|c| c.1.as_slice())
+    }
+}
+
+/// A value with its standard error.
+#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
+pub struct Estimate {
+    pub value: f64,
+    pub stderr: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct DiffusionResult {
+    /// "vacf" (∫⟨v(0)·v(t)⟩dt / D) or "msd" (slope / 2D).
+    pub method: String,
+    pub species: String,
+    pub value: f64,
+    pub stderr: f64,
+    /// vacf: the plateau time; msd: the end of the fit.
+    pub time: f64,
+    /// vacf: the rise of the running integral from t* to 2t*.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tail: Option<f64>,
+    /// msd: the start of the fit.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_from: Option<f64>,
+    pub segments: usize,
+}
+
+/// What the observables add to the summary and the outputs.
+#[derive(Clone, Debug, Default)]
+pub struct Results {
+    pub viscosity: Option<ViscosityResult>,
+    pub diffusion: Vec<DiffusionResult>,
+    pub temperature_configurational: Option<ConfigurationalResult>,
+    pub temperature_components: Option<Vec<MeanEstimate>>,
+    pub velocity_distribution: Option<VelocityDistributionResult>,
+    pub series: Vec<Series>,
+    pub warnings: Vec<String>,
+}
+
+/// Which production segment a step belongs to.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub(super) struct Segments {
+    pub(super) start: u64,
+    pub(super) len: u64,
+    pub(super) count: u64,
+}
+
+impl Segments {
+    /// Segment k holds steps start + k·len + 1 … start + (k+1)·len.
+    pub(super) fn locate(&self, step: u64) -> Option<(u64, u64)> {
+        if step <= self.start {
+            return None;
+        }
+        let s = step - self.start - 1;
+        let k = s / self.len;
+        (k < self.count).then_some((k, s % self.len + 1))
+    }
+
+    /// Whether `step` is a sample step: inside a segment, on a multiple of
+    /// `every` counted from the segment's start.
+    pub(super) fn due(&self, step: u64, every: u64) -> bool {
+        self.locate(step).is_some_and(|(_, s)| s % every == 0)
+    }
+}
+
+/// Mean and standard error over segments, per index.
+pub(crate) fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    let k = rows.len();
+    let n = rows.iter().map(|r| r.len()).min().unwrap_or(0);
+    let mut mean = vec![0.0; n];
+    let mut se = vec![f64::NAN; n];
+    for j in 0..n {
+        let m = rows.iter().map(|r| r[j]).sum::<f64>() / k as f64;
+        mean[j] = m;
+        if k > 1 {
+            let var = rows.iter().map(|r| (r[j] - m).powi(2)).sum::<f64>() / (k as f64 - 1.0);
+            se[j] = (var / k as f64).sqrt();
+        }
+    }
+    (mean, se)
+}
+
+/// The plateau index (see the module doc) of running integrals, one row per
+/// segment on the lag grid `t`, and b(t*). `None` for fewer than 2 lags.
+pub(crate) fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
+    let (mean, se) = seg_stats(rows);
+    let n = mean.len().min(t.len());
+    if n < 2 {
+        return None;
+    }
+    // R: the second half of the window, each lag weighted by 1/σ² (the
+    // noisiest lags at its end count least); plain mean without errors.
+    let half = 0.5 * t[n - 1];
+    let (mut sw, mut swx) = (0.0, 0.0);
+    for i in (0..n).filter(|&i| t[i] >= half) {
+        let w = if se[i].is_finite() && se[i] > 0.0 { 1.0 / (se[i] * se[i]) } else { 1.0 };
+        sw += w;
+        swx += w * mean[i];
+    }
+    let r = swx / sw;
+    let mut best: Option<(usize, f64, f64)> = None;
+    for j in 1..n {
+        let b = r - mean[j];
+        let s = if se[j].is_finite() { se[j] } else { 0.0 };
+        let cost = b * b + s * s;
+        if best.is_none_or(|x| cost < x.1) {
+            best = Some((j, cost, b));
+        }
+    }
+    best.map(|(j, _, b)| (j, b))
+}
+
+pub(super) fn multitau_levels(window_samples: u64) -> usize {
+    let mut levels = 1;
+    while ((TAU_P - 1) as u64) * (TAU_M as u64).pow(levels as u32 - 1) < window_samples {
+        levels += 1;
+    }
+    levels
+}
+
+/// The lags of a multiple-tau result up to `window` samples.
+pub(super) fn clip(res: Vec<(u64, f64)>, window: u64) -> Vec<(u64, f64)> {
+    res.into_iter().filter(|r| r.0 <= window).collect()
+}
+
+/// A spec's window in samples (0 without a window).
+pub(super) fn window_lags(spec: &ObserveSpec, dt: f64) -> u64 {
+    spec.window().map_or(0, |w| (w / (dt * spec.every() as f64)).round() as u64)
+}
+
+/// Tag-order indices of each species.
+pub(super) fn species_members(e: &dyn Engine) -> Vec<Vec<usize>> {
+    let sp = e.species_by_tag();
+    let n = sp.iter().map(|&s| s as usize + 1).max().unwrap_or(0);
+    let mut m = vec![Vec::new(); n];
+    for (i, &s) in sp.iter().enumerate() {
+        m[s as usize].push(i);
+    }
+    m
+}
+
+/// Per-component kinetic temperatures Σ_i m_i v_iα² / (N − 1) (the total
+/// momentum is conserved: N − 1 degrees of freedom per component).
+pub(super) fn component_temperatures(f: &Frame, mass: &[f64], dim: usize) -> Vec<f64> {
+    let mut t = vec![0.0; dim];
+    for (i, m) in mass.iter().enumerate() {
+        for a in 0..dim {
+            let v = f.velocities[i * dim + a];
+            t[a] += m * v * v;
+        }
+    }
+    let dof = mass.len() as f64 - 1.0;
+    t.iter().map(|x| x / dof).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_cover_the_production_steps() {
+        let s = Segments { start: 100, len: 50, count: 3 };
+        assert_eq!(s.locate(100), None);
+        assert_eq!(s.locate(101), Some((0, 1)));
+        assert_eq!(s.locate(150), Some((0, 50)));
+        assert_eq!(s.locate(151), Some((1, 1)));
+        assert_eq!(s.locate(250), Some((2, 50)));
+        assert_eq!(s.locate(251), None);
+    }
+
+    /// Running integrals 1 − e^{−t} plus independent random walks (σ = 0.01
+    /// per √time) in 8 segments, window 20: b(t) ≈ e^{−t} falls and σ(t) =
+    /// 0.01 √(t/8) grows; e^{−2t} + 1.25·10⁻⁵ t is smallest at t = 6.0 and
+    /// flat beyond, so the noisy estimate must put t* in 4 … 20, where the
+    /// value is 1 within 3σ + |b| + e^{−t*}. A slow linear rise that stops
+    /// at t = 5 (SDPD's pressure part, much like) is read on its plateau,
+    /// not at the first lag.
+    #[test]
+    fn plateau_balances_the_tail_against_the_noise() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let dt: f64 = 0.05;
+        let t: Vec<f64> = (0..400).map(|k| k as f64 * dt).collect();
+        let mut walks = |shape: &dyn Fn(f64) -> f64| -> Vec<Vec<f64>> {
+            (0..8)
+                .map(|_| {
+                    let mut walk = 0.0;
+                    t.iter()
+                        .map(|&t| {
+                            let x: f64 = StandardNormal.sample(&mut rng);
+                            walk += 0.01 * dt.sqrt() * x;
+                            shape(t) + walk
+                        })
+                        .collect()
+                })
+                .collect()
+        };
+        let rows = walks(&|t: f64| 1.0 - (-t).exp());
+        let (j, b) = plateau(&t, &rows).expect("a plateau");
+        assert!(t[j] > 4.0, "t* = {}", t[j]);
+        let (m, se) = seg_stats(&rows);
+        assert!((m[j] - 1.0).abs() < 3.0 * se[j] + b.abs() + (-t[j]).exp(), "I(t*) = {} ± {}", m[j], se[j]);
+        let ramp = walks(&|t: f64| 1.0 + 0.02 * t.min(5.0));
+        let (j, _) = plateau(&t, &ramp).unwrap();
+        let (m, se) = seg_stats(&ramp);
+        assert!(t[j] > 3.5, "ramp read at t* = {}", t[j]);
+        assert!((m[j] - 1.1).abs() < 3.0 * se[j] + 0.02 * (5.0 - t[j]).max(0.0), "ramp I(t*) = {} ± {}", m[j], se[j]);
+    }
+}

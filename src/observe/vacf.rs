@@ -1,0 +1,129 @@
+//! The velocity autocorrelation function and the diffusion coefficient
+//! from its integral (`kind = "vacf"`), per species and production segment.
+
+use crate::case::ObserveSpec;
+use crate::correlator::{MultiTau, running_integral};
+use crate::sim::Frame;
+use serde::{Deserialize, Serialize};
+
+use super::ObserveContext;
+use super::common::{
+    DiffusionResult, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, plateau, seg_stats, window_lags,
+};
+
+/// Velocity autocorrelation per species, ⟨v_α(0) v_α(t)⟩ averaged over
+/// particles and components; D = ∫ of it (= (1/D)∫⟨v(0)·v(t)⟩).
+#[derive(Serialize, Deserialize)]
+pub(super) struct Vacf {
+    seg: Segments,
+    every: u64,
+    window: u64,
+    levels: usize,
+    dim: usize,
+    members: Vec<Vec<usize>>,
+    cur: Option<(u64, Vec<MultiTau>)>,
+    done: Vec<Vec<Vec<(u64, f64)>>>,
+    buf: Vec<f64>,
+}
+
+impl Vacf {
+    pub(super) fn new(spec: &ObserveSpec, ctx: &ObserveContext) -> Self {
+        let window = window_lags(spec, ctx.dt);
+        Vacf {
+            seg: ctx.segments(spec.segments()),
+            every: spec.every(),
+            window,
+            levels: multitau_levels(window),
+            dim: ctx.dim,
+            members: ctx.members.clone(),
+            cur: None,
+            done: Vec::new(),
+            buf: Vec::new(),
+        }
+    }
+
+    pub(super) fn due(&self, step: u64) -> bool {
+        self.seg.due(step, self.every)
+    }
+
+    pub(super) fn sample(&mut self, step: u64, f: &Frame) {
+        let Some((k, _)) = self.seg.locate(step) else { return };
+        if self.cur.as_ref().is_some_and(|c| c.0 != k) {
+            self.close();
+        }
+        let (dim, levels) = (self.dim, self.levels);
+        let members = &self.members;
+        let cur = self.cur.get_or_insert_with(|| {
+            (k, members.iter().map(|m| MultiTau::new((m.len() * dim).max(1), TAU_P, TAU_M, levels)).collect())
+        });
+        for (s, m) in self.members.iter().enumerate() {
+            if m.is_empty() {
+                continue;
+            }
+            self.buf.clear();
+            for &i in m {
+                self.buf.extend_from_slice(&f.velocities[i * dim..(i + 1) * dim]);
+            }
+            cur.1[s].push(&self.buf);
+        }
+        if step + self.every > self.seg.start + (k + 1) * self.seg.len {
+            self.close();
+        }
+    }
+    fn close(&mut self) {
+        if let Some((_, c)) = self.cur.take() {
+            self.done.push(c.into_iter().map(|m| clip(m.result(), self.window)).collect());
+        }
+    }
+    pub(super) fn finish(&mut self, ctx: &ObserveContext, res: &mut Results) {
+        let (dt, names) = (ctx.dt, &ctx.names);
+        self.cur = None;
+        if self.done.is_empty() {
+            res.warnings.push("vacf: no complete segment was sampled".into());
+            return;
+        }
+        let dts = dt * self.every as f64;
+        let mut cols = Vec::new();
+        for (s, m) in self.members.iter().enumerate() {
+            if m.is_empty() {
+                continue;
+            }
+            let t: Vec<f64> = self.done[0][s].iter().map(|r| r.0 as f64 * dts).collect();
+            let c_rows: Vec<Vec<f64>> = self.done.iter().map(|seg| seg[s].iter().map(|r| r.1).collect()).collect();
+            let d_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| running_integral(&t, c)).collect();
+            let (c, c_se) = seg_stats(&c_rows);
+            let (d, d_se) = seg_stats(&d_rows);
+            let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len() - 1, f64::NAN));
+            if tail.abs() > d_se[j] {
+                res.warnings.push(format!(
+                    "vacf: D of species {} still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
+                    names[s], t[j], d_se[j]
+                ));
+            }
+            res.diffusion.push(DiffusionResult {
+                method: "vacf".into(),
+                species: names[s].clone(),
+                value: d[j],
+                stderr: d_se[j],
+                time: t[j],
+                tail: Some(tail),
+                fit_from: None,
+                segments: self.done.len(),
+            });
+            if cols.is_empty() {
+                cols.push(("time".to_string(), t.clone()));
+            }
+            let tag = if self.members.iter().filter(|m| !m.is_empty()).count() > 1 {
+                format!("_{}", names[s])
+            } else {
+                String::new()
+            };
+            // ⟨v(0)·v(t)⟩ = D × the per-component mean.
+            cols.push((format!("vacf{tag}"), c.iter().map(|x| x * self.dim as f64).collect()));
+            cols.push((format!("vacf_stderr{tag}"), c_se.iter().map(|x| x * self.dim as f64).collect()));
+            cols.push((format!("diffusion{tag}"), d));
+            cols.push((format!("diffusion_stderr{tag}"), d_se));
+        }
+        res.series.push(Series { name: "vacf".into(), columns: cols });
+    }
+}
