@@ -2,7 +2,8 @@
 //! against finite differences of U, the pressure tensor by part against the
 //! virials, observables that leave the trajectory alone and are
 //! thread-count independent, the outputs they promise, D from the VACF and
-//! from the MSD of the standard fluid, and bad input.
+//! from the MSD of the standard fluid, bad input, and the observables of a
+//! checkpoint written by an earlier fluctus resumed by this one.
 
 mod common;
 
@@ -21,6 +22,10 @@ use fluctus::sph::{DensityMode, Sdpd, ViscousForm};
 use fluctus::system::SimBox;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 /// Random positions in a cubic box L, sorted into the list's cell order.
 fn configuration(n: usize, l: f64, nl: &mut NeighbourList<3>, seed: u64) -> Vec<Vector<3>> {
@@ -404,4 +409,117 @@ fn observables_continue_across_a_restart() {
     let e = obs.restore(&ck.observers).expect_err("a state laid out for 900 steps");
     assert!(e.contains("steps"), "{e}");
     assert!(obs.restore(&ck.observers[..ck.observers.len() / 2]).is_err());
+}
+
+/// The messages logged in this test binary (info and above), for the tests
+/// that check what a run warns.
+struct Captured(Mutex<Vec<String>>);
+
+impl log::Log for Captured {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log::Level::Info
+    }
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) {
+            self.0.lock().unwrap().push(r.args().to_string());
+        }
+    }
+    fn flush(&self) {}
+}
+
+static LOGGED: Captured = Captured(Mutex::new(Vec::new()));
+
+/// Captures what is logged from now on.
+fn capture_log() {
+    static INSTALL: std::sync::Once = std::sync::Once::new();
+    INSTALL.call_once(|| {
+        log::set_logger(&LOGGED).expect("no other logger in this test binary");
+        log::set_max_level(log::LevelFilter::Info);
+    });
+}
+
+/// The captured messages that name `what` (a folder's path).
+fn logged_about(what: &Path) -> Vec<String> {
+    let what = what.display().to_string();
+    LOGGED.0.lock().unwrap().iter().filter(|m| m.contains(&what)).cloned().collect()
+}
+
+/// The fluctus of e3b274d, before the observables had a file each
+/// (`FLUCTUS_BASELINE` names another).
+fn baseline_binary() -> PathBuf {
+    std::env::var_os("FLUCTUS_BASELINE").map_or_else(|| PathBuf::from("/work/baseline/fluctus-e3b274d"), PathBuf::from)
+}
+
+/// Checkpoint compatibility: a run of the earlier fluctus with all six
+/// observables, interrupted (SIGINT) once it has written a checkpoint
+/// (mid-segment, past equilibration), is restarted by this fluctus. Its
+/// observables state is read and written back byte for byte, the run
+/// resumes the observables (no "restart empty" warning) and its summary,
+/// series and thermo rows equal this fluctus's uninterrupted run. Skipped,
+/// with a note, where the earlier binary is not at hand.
+#[test]
+fn observables_resume_from_a_checkpoint_of_the_earlier_layout() {
+    let old = baseline_binary();
+    if !old.is_file() {
+        eprintln!("skipped: no earlier fluctus at {} (set FLUCTUS_BASELINE)", old.display());
+        return;
+    }
+    let dir = temp_dir("observe-old-checkpoint");
+    let steps = 12_000;
+    let text = with_observers(5.0, steps, 100, 7);
+    let sets = ["output.checkpoint_every=500"];
+    let case = case_from(&dir, &text, &sets);
+    let child = Command::new(&old)
+        .args(["run", "case.toml", "--out", "old", "--threads", "1", "--set", sets[0]])
+        .current_dir(&dir)
+        .env("FLUCTUS_MODELS", Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !dir.join("old/checkpoint.bin").exists() && t0.elapsed() < Duration::from_secs(60) {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "the earlier run was not interrupted mid-run: {err}");
+    let saved = dir.join("old.bin");
+    std::fs::copy(dir.join("old/checkpoint.bin"), &saved).unwrap();
+    let ck = fluctus::checkpoint::Checkpoint::read(&saved).unwrap();
+    assert!(ck.step >= 500 && ck.step < steps, "interrupted at step {}", ck.step);
+    assert!(!ck.observers.is_empty(), "no observables state in the earlier checkpoint");
+    // The state reads, and writes back the same bytes.
+    let mut obs = fluctus::observe::Observers::new(&case, build_engine(&case, None).unwrap().as_mut());
+    obs.restore(&ck.observers).expect("the earlier observables state");
+    assert!(obs.save() == ck.observers, "the restored state does not save as the bytes it was read from");
+    capture_log();
+    let resumed = run_on(&case, &dir.join("old"), 1, Some(saved)).unwrap();
+    let full = run_on(&case, &dir.join("full"), 1, None).unwrap();
+    let log = logged_about(&dir);
+    assert!(log.iter().any(|m| m.contains(&format!("restarting from step {}", ck.step))), "not logged: {log:?}");
+    assert!(!log.iter().any(|m| m.contains("restart empty") || m.contains("differs")), "{log:?}");
+    assert_eq!(resumed.restarted_from_step, Some(ck.step));
+    let j = |s: &fluctus::io::summary::Summary| {
+        let mut v = serde_json::to_value(s).unwrap();
+        for k in ["wall_seconds", "particle_steps_per_second", "restarted_from_step"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(j(&full), j(&resumed), "the resumed run's summary differs from the uninterrupted run's");
+    assert!(resumed.observables.viscosity.is_some() && resumed.observables.diffusion.len() == 2);
+    for f in [
+        "stress_acf.csv",
+        "vacf.csv",
+        "msd.csv",
+        "rdf.csv",
+        "velocity_distribution.csv",
+        "configurational_temperature.csv",
+        "thermo.csv",
+    ] {
+        let read = |d: &str| std::fs::read(dir.join(d).join(f)).unwrap();
+        assert!(read("full") == read("old"), "{f} differs after the restart from the earlier checkpoint");
+    }
 }
