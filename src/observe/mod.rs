@@ -1,0 +1,439 @@
+//! Observables a case asks for (`[[observe]]`): sampled after every step of
+//! the production run, finished into `summary.json` fields and time series.
+//! Nothing here runs, and nothing is tallied, unless a case names it: the
+//! pressure tensor by part is only summed in the force sweep while the
+//! `viscosity` observable is on ([`Engine::observe`]).
+//!
+//! # Segments and errors
+//! The correlation observables (`viscosity`, `vacf`, `msd`) split the
+//! production steps into K equal segments (`segments`, default 8). Each
+//! segment is correlated on its own (its own correlator, its own time
+//! origins), so the K estimates are independent up to the correlation across
+//! a segment boundary, which is negligible when a segment is much longer than
+//! the correlation time (`window` ≤ half a segment is enforced). Every
+//! reported error is the standard error over segments, sd/√K.
+//!
+//! # The plateau
+//! A Green–Kubo integral I(t) = ∫₀^t C is read at the plateau time t*, the
+//! lag that balances the two errors of a truncated integral: the rise still
+//! to come, b(t) = R − Ī(t) with R the mean of the segment-mean Ī over the
+//! second half of the window, weighted by 1/σ² (the plateau, if the window
+//! reaches one), and
+//! the statistical error σ(t) of Ī(t) over segments, which grows with t.
+//! t* minimises b(t)² + σ(t)². The value is Ī(t*), `stderr` is σ(t*), and
+//! b(t*) is reported as `tail`. On a reached plateau b is noise and any
+//! t* there is as good; if the window ends before the plateau, R is too low
+//! and the rise beyond it is missed (the warnings say when |b(t*)| > σ(t*)).
+//! The whole running integral is written out for inspection.
+//!
+//! # Adding an observable
+//! * `src/case.rs`: its `ObserveSpec` variant (its keys; what
+//!   `ObserveSpec::{kind, every, segments, window}` say of it) and its checks
+//!   in the case's validation of `[[observe]]`.
+//! * `src/observe/<name>.rs`, its own file: its state (`Serialize` and
+//!   `Deserialize`: it goes into checkpoints), built by `new` from its spec
+//!   and the `ObserveContext` (never from the case), `due(step)`,
+//!   `sample` and `finish`, which adds its series to [`Results::series`]
+//!   (written as `<series>.csv` and into the H5MD file) and its warnings. A
+//!   summary field also needs its result struct (in its file), a field of
+//!   [`Results`] (`common.rs`), one of `io::summary::Observables` and a line
+//!   in `run::apply_results`.
+//! * `src/observe/mod.rs`: `mod <name>;`, a variant of `Observer` and its
+//!   arm in each of `Observer`'s `match`es (`new` is the registration; `rank`
+//!   fixes where it samples and reports), and its field in `Saved` and
+//!   `SavedRef`, appended after `layout` (a checkpoint written before has
+//!   no such field and then restarts its observables empty, with a warning).
+//!   What it needs from the case or the engine that the context lacks
+//!   becomes a field of `ObserveContext`; a tally in the force sweep, an
+//!   argument of [`Engine::observe`].
+//! * `src/observe/plan.rs`: its line for `fluctus check`, and its largest
+//!   buffers in `buffer_numbers` (the memory estimate).
+
+mod common;
+mod configurational;
+mod msd;
+mod plan;
+mod rdf;
+pub mod samples;
+mod vacf;
+mod velocity_distribution;
+mod viscosity;
+
+pub use common::{DiffusionResult, Estimate, Results, Series};
+pub(crate) use common::{plateau, seg_stats};
+pub use configurational::ConfigurationalResult;
+pub use plan::{buffer_bytes, plan};
+pub use velocity_distribution::{KsResult, VelocityDistributionResult, ks_pvalue, ks_statistic_normal};
+pub(crate) use viscosity::PART_NAMES;
+pub use viscosity::ViscosityResult;
+
+use crate::case::{ObserveSpec, ResolvedCase};
+use crate::sim::{Engine, Frame};
+use crate::stats::block_average;
+use common::{Segments, component_temperatures, species_members};
+use configurational::Configurational;
+use msd::Msd;
+use rdf::RadialDistribution;
+use serde::{Deserialize, Serialize};
+use vacf::Vacf;
+use velocity_distribution::VelocityDistribution;
+use viscosity::Viscosity;
+
+/// What the observables need from the case and the engine, gathered once in
+/// [`Observers::new`]: no observable reads the case itself.
+struct ObserveContext {
+    dim: usize,
+    dt: f64,
+    /// The production window: steps `start + 1 ..= start + production`,
+    /// `start` being `integrator.equilibration`.
+    start: u64,
+    production: u64,
+    /// Species names, in the case's order.
+    names: Vec<String>,
+    /// Masses in tag order.
+    mass: Vec<f64>,
+    edges: Vec<f64>,
+    /// The case's kT (`system.kT`).
+    kt: f64,
+    /// Whether every pair force is central ([`central_forces`]).
+    central: bool,
+    /// Tag-order indices of each species.
+    members: Vec<Vec<usize>>,
+}
+
+impl ObserveContext {
+    fn new(case: &ResolvedCase, e: &dyn Engine) -> Self {
+        let c = &case.case;
+        let start = c.integrator.equilibration;
+        ObserveContext {
+            dim: c.system.dimension,
+            dt: c.integrator.dt,
+            start,
+            production: c.integrator.steps.saturating_sub(start),
+            names: c.particles.iter().map(|p| p.species.clone()).collect(),
+            mass: e.masses_by_tag(),
+            edges: e.box_edges(),
+            kt: c.system.kt,
+            central: central_forces(case),
+            members: species_members(e),
+        }
+    }
+
+    /// The production window in `k` equal segments.
+    fn segments(&self, k: u64) -> Segments {
+        Segments { start: self.start, len: self.production / k, count: k }
+    }
+}
+
+/// Whether every pair force of the case is central (a symmetric pressure
+/// tensor): all but the `general` and `morris` SDPD viscous forms.
+fn central_forces(case: &ResolvedCase) -> bool {
+    case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central))
+}
+
+/// One `[[observe]]` entry's state, by kind.
+enum Observer {
+    Viscosity(Viscosity),
+    Vacf(Vacf),
+    Msd(Msd),
+    Rdf(RadialDistribution),
+    VelocityDistribution(VelocityDistribution),
+    Configurational(Configurational),
+}
+
+impl Observer {
+    /// The observer of a spec (the registration of each kind).
+    fn new(spec: &ObserveSpec, ctx: &ObserveContext) -> Self {
+        let every = spec.every();
+        match spec {
+            ObserveSpec::Viscosity { .. } => Observer::Viscosity(Viscosity::new(spec, ctx)),
+            ObserveSpec::Vacf { .. } => Observer::Vacf(Vacf::new(spec, ctx)),
+            ObserveSpec::Msd { window, fit_from, .. } => {
+                Observer::Msd(Msd::new(spec, fit_from.unwrap_or(0.25 * window), ctx))
+            }
+            ObserveSpec::Rdf { r_max, bins, .. } => Observer::Rdf(RadialDistribution::new(every, *r_max, *bins, ctx)),
+            ObserveSpec::VelocityDistribution { bins, .. } => {
+                Observer::VelocityDistribution(VelocityDistribution::new(every, *bins, ctx))
+            }
+            ObserveSpec::ConfigurationalTemperature { .. } => {
+                Observer::Configurational(Configurational::new(every, ctx))
+            }
+        }
+    }
+
+    /// Where it samples and reports among the others, whatever the case's
+    /// order (the order of the summary's `diffusion`, of the series and of
+    /// the warnings).
+    fn rank(&self) -> usize {
+        match self {
+            Observer::Viscosity(_) => 0,
+            Observer::Vacf(_) => 1,
+            Observer::Msd(_) => 2,
+            Observer::Rdf(_) => 3,
+            Observer::VelocityDistribution(_) => 4,
+            Observer::Configurational(_) => 5,
+        }
+    }
+
+    /// Whether it samples after `step`.
+    fn due(&self, step: u64) -> bool {
+        match self {
+            Observer::Viscosity(v) => v.due(step),
+            Observer::Vacf(v) => v.due(step),
+            Observer::Msd(v) => v.due(step),
+            Observer::Rdf(r) => r.due(step),
+            Observer::VelocityDistribution(v) => v.due(step),
+            Observer::Configurational(c) => c.due(step),
+        }
+    }
+
+    /// Whether its samples need the frame (the configurational temperature's
+    /// for the component temperatures it adds).
+    fn needs_frame(&self) -> bool {
+        !matches!(self, Observer::Viscosity(_))
+    }
+
+    /// One sample at a due step, with the frame if [`Observer::needs_frame`].
+    /// `Ok(true)`: the step also counts for the component temperatures;
+    /// `Err`: the observable cannot be computed (it is then dropped).
+    fn sample(
+        &mut self,
+        step: u64,
+        frame: Option<&Frame>,
+        e: &mut dyn Engine,
+        ctx: &ObserveContext,
+    ) -> Result<bool, String> {
+        match (self, frame) {
+            (Observer::Viscosity(v), _) => {
+                if let Some(p) = e.pressure_tensor() {
+                    v.sample(step, &p);
+                }
+            }
+            (Observer::Vacf(v), Some(f)) => v.sample(step, f),
+            (Observer::Msd(v), Some(f)) => v.sample(step, f),
+            (Observer::Rdf(r), Some(f)) => r.sample(f, ctx),
+            (Observer::VelocityDistribution(v), Some(f)) => {
+                v.sample(step, f);
+                return Ok(true);
+            }
+            (Observer::Configurational(c), _) => {
+                return c.sample(e).map(|()| true).map_err(|why| format!("configurational-temperature: {why}"));
+            }
+            // Not reached: a frame is made for every observer that needs one.
+            (_, None) => {}
+        }
+        Ok(false)
+    }
+
+    /// Adds its results; `kt` is the mean kinetic temperature of the
+    /// production run, `volume` the box's.
+    fn finish(&mut self, ctx: &ObserveContext, kt: f64, volume: f64, res: &mut Results) {
+        match self {
+            Observer::Viscosity(v) => v.finish(ctx, volume, kt, res),
+            Observer::Vacf(v) => v.finish(ctx, res),
+            Observer::Msd(v) => v.finish(ctx, res),
+            Observer::Rdf(r) => r.finish(ctx, res),
+            Observer::VelocityDistribution(v) => v.finish(ctx, res),
+            Observer::Configurational(c) => c.finish(res),
+        }
+    }
+}
+
+/// The observables of one run.
+pub struct Observers {
+    ctx: ObserveContext,
+    /// One per `[[observe]]` entry, in the order of [`Observer::rank`].
+    list: Vec<Observer>,
+    /// Per-component kinetic temperatures at the velocity-distribution or
+    /// configurational samples.
+    components: Vec<Vec<f64>>,
+    error: Option<String>,
+    /// What the state's layout depends on (the `[[observe]]` entries, Δt,
+    /// equilibration and steps); a restart resumes the state only if equal.
+    layout: String,
+}
+
+/// The observables' state in a checkpoint (postcard), a contract: these
+/// fields, of these types and in this order, are the checkpoints of fluctus
+/// from before the observables had a file each (a struct is written as the
+/// tuple of its fields, so `rdf` is (segments, every, g(r), frames), `veldist`
+/// (every, the rest), `conf` (segments, every, Σ|∇U|², Σ∇²U)). Reorder
+/// nothing; [`SavedRef`] writes it.
+#[derive(Deserialize)]
+struct Saved {
+    dim: usize,
+    dt: f64,
+    names: Vec<String>,
+    mass: Vec<f64>,
+    edges: Vec<f64>,
+    viscosity: Option<Viscosity>,
+    vacf: Option<Vacf>,
+    msd: Option<Msd>,
+    rdf: Option<RadialDistribution>,
+    veldist: Option<VelocityDistribution>,
+    conf: Option<Configurational>,
+    components: Vec<Vec<f64>>,
+    error: Option<String>,
+    layout: String,
+}
+
+/// [`Saved`] borrowed from the live state (no copy of its buffers): the
+/// same fields, written the same way.
+#[derive(Serialize)]
+struct SavedRef<'a> {
+    dim: usize,
+    dt: f64,
+    names: &'a [String],
+    mass: &'a [f64],
+    edges: &'a [f64],
+    viscosity: Option<&'a Viscosity>,
+    vacf: Option<&'a Vacf>,
+    msd: Option<&'a Msd>,
+    rdf: Option<&'a RadialDistribution>,
+    veldist: Option<&'a VelocityDistribution>,
+    conf: Option<&'a Configurational>,
+    components: &'a [Vec<f64>],
+    error: &'a Option<String>,
+    layout: &'a str,
+}
+
+impl Observers {
+    /// The case's observables for `e`; tells the engine what to tally.
+    pub fn new(case: &ResolvedCase, e: &mut dyn Engine) -> Self {
+        let c = &case.case;
+        let ctx = ObserveContext::new(case, e);
+        let mut list: Vec<Observer> = c.observe.iter().map(|spec| Observer::new(spec, &ctx)).collect();
+        list.sort_by_key(Observer::rank);
+        let o = Observers {
+            components: vec![Vec::new(); ctx.dim],
+            error: None,
+            layout: serde_json::to_string(&(&c.observe, ctx.dt.to_bits(), ctx.start, c.integrator.steps))
+                .unwrap_or_default(),
+            ctx,
+            list,
+        };
+        let stress = o.list.iter().any(|x| matches!(x, Observer::Viscosity(_)));
+        let sweeps = o.list.iter().any(|x| matches!(x, Observer::Configurational(_)));
+        e.observe(stress, sweeps);
+        o
+    }
+
+    /// The whole state (open and finished segments, correlators, buffers)
+    /// for a checkpoint: postcard, numbers bit for bit (the layout of `Saved`). Empty
+    /// without observables.
+    pub fn save(&self) -> Vec<u8> {
+        if self.is_empty() {
+            return Vec::new();
+        }
+        let x = &self.ctx;
+        let mut s = SavedRef {
+            dim: x.dim,
+            dt: x.dt,
+            names: &x.names,
+            mass: &x.mass,
+            edges: &x.edges,
+            viscosity: None,
+            vacf: None,
+            msd: None,
+            rdf: None,
+            veldist: None,
+            conf: None,
+            components: &self.components,
+            error: &self.error,
+            layout: &self.layout,
+        };
+        for o in &self.list {
+            match o {
+                Observer::Viscosity(v) => s.viscosity = Some(v),
+                Observer::Vacf(v) => s.vacf = Some(v),
+                Observer::Msd(v) => s.msd = Some(v),
+                Observer::Rdf(r) => s.rdf = Some(r),
+                Observer::VelocityDistribution(v) => s.veldist = Some(v),
+                Observer::Configurational(c) => s.conf = Some(c),
+            }
+        }
+        postcard::to_allocvec(&s).unwrap_or_default()
+    }
+
+    /// Continues from a checkpoint's [`Observers::save`], so that a run
+    /// restarted from it reports the same observables, bit for bit, as the
+    /// uninterrupted run. Refused (and `self` left as it is) when the saved
+    /// state is unreadable or was laid out for other `[[observe]]` entries,
+    /// Δt, equilibration or steps.
+    pub fn restore(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
+        let s: Saved = postcard::from_bytes(bytes).map_err(|e| format!("unreadable observables state: {e}"))?;
+        if s.layout != self.layout {
+            return Err("the checkpoint's observables were laid out for other [[observe]] entries, dt, \
+                        equilibration or steps"
+                .into());
+        }
+        let x = &mut self.ctx;
+        (x.dim, x.dt, x.names, x.mass, x.edges) = (s.dim, s.dt, s.names, s.mass, s.edges);
+        // In the order of `Observer::rank`.
+        self.list = [
+            s.viscosity.map(Observer::Viscosity),
+            s.vacf.map(Observer::Vacf),
+            s.msd.map(Observer::Msd),
+            s.rdf.map(Observer::Rdf),
+            s.veldist.map(Observer::VelocityDistribution),
+            s.conf.map(Observer::Configurational),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        (self.components, self.error, self.layout) = (s.components, s.error, s.layout);
+        Ok(())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.list.is_empty()
+    }
+
+    /// After a good step. An observable that cannot be computed (a physics
+    /// without configurational temperature) is reported once and dropped.
+    pub fn sample(&mut self, e: &mut dyn Engine) {
+        let step = e.step();
+        let mut frame: Option<Frame> = None;
+        let mut components = false;
+        let mut dropped = None;
+        for (k, o) in self.list.iter_mut().enumerate() {
+            if !o.due(step) {
+                continue;
+            }
+            if o.needs_frame() && frame.is_none() {
+                frame = Some(e.frame());
+            }
+            match o.sample(step, frame.as_ref(), e, &self.ctx) {
+                Ok(c) => components |= c,
+                Err(why) => {
+                    self.error = Some(why);
+                    dropped = Some(k);
+                }
+            }
+        }
+        if let Some(k) = dropped {
+            self.list.remove(k);
+        }
+        if components && let Some(f) = &frame {
+            for (a, t) in component_temperatures(f, &self.ctx.mass, self.ctx.dim).into_iter().enumerate() {
+                self.components[a].push(t);
+            }
+        }
+    }
+
+    /// The results; `kt` is the mean kinetic temperature of the production
+    /// run (Green–Kubo's kT).
+    pub fn finish(&mut self, kt: f64, volume: f64) -> Results {
+        let mut res = Results::default();
+        if let Some(e) = self.error.take() {
+            res.warnings.push(e);
+        }
+        for o in &mut self.list {
+            o.finish(&self.ctx, kt, volume, &mut res);
+        }
+        if !self.components[0].is_empty() {
+            res.temperature_components = Some(self.components.iter().map(|c| block_average(c)).collect());
+        }
+        res
+    }
+}
