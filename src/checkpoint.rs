@@ -173,29 +173,7 @@ impl Checkpoint {
 
     pub fn from_bytes(b: &[u8], name: &str) -> Result<Self> {
         let bad = |m: &str| Error::input(name, "(checkpoint)", format!("not a fluctus checkpoint: {m}"));
-        let b = match b.get(..8) {
-            Some(m) if m == MAGIC => {
-                let Some(body_len) = b.len().checked_sub(SUM_LEN).filter(|&l| l >= 8) else {
-                    return Err(bad("too short"));
-                };
-                let (body, sum) = b.split_at(body_len);
-                if Sha256::digest(body).as_slice() != sum {
-                    return Err(Error::input(
-                        name,
-                        "(checkpoint)",
-                        "checksum mismatch: the file is corrupted or truncated (its SHA-256 does not match \
-                         the one written with it); restart from an earlier checkpoint",
-                    ));
-                }
-                body
-            }
-            Some(m) if m == MAGIC_V1 => {
-                log::warn!("{name}: a checkpoint of the first layout, without a checksum: it is read unverified");
-                b
-            }
-            Some(_) => return Err(bad("wrong magic bytes")),
-            None => return Err(bad("too short")),
-        };
+        let b = verified_body(b, name)?;
         let mut r = Reader { b, pos: 8 };
         let ml = r.u64().ok_or_else(|| bad("truncated header"))? as usize;
         let meta: Meta = serde_json::from_slice(r.take(ml).ok_or_else(|| bad("truncated header"))?)
@@ -254,8 +232,15 @@ impl Checkpoint {
             field_state,
             observers,
         };
-        let n = meta.particles;
-        let d = meta.dimension;
+        ck.check_layout(meta.particles, &bad)?;
+        Ok(ck)
+    }
+
+    /// The arrays agree with `n` particles in the header's dimension, and
+    /// the tags are 0..N, each once.
+    fn check_layout(&self, n: usize, bad: &dyn Fn(&str) -> Error) -> Result<()> {
+        let ck = self;
+        let d = ck.dimension;
         if ck.x.len() != n * d
             || ck.v.len() != n * d
             || ck.f.len() != n * d
@@ -279,7 +264,7 @@ impl Checkpoint {
                 _ => return Err(bad("particle tags are not 0..N, each once")),
             }
         }
-        Ok(ck)
+        Ok(())
     }
 
     /// Writes atomically: streamed to a temporary file unique to this
@@ -332,6 +317,35 @@ impl<'a> Reader<'a> {
         let raw = self.take(n.checked_mul(w)?)?;
         Some(raw.chunks_exact(w).collect())
     }
+}
+
+/// The body of a checkpoint file: checked against its SHA-256 trailer
+/// (`FLUCTCK2`), or read unverified with a warning (`FLUCTCK1`).
+fn verified_body<'b>(b: &'b [u8], name: &str) -> Result<&'b [u8]> {
+    let bad = |m: &str| Error::input(name, "(checkpoint)", format!("not a fluctus checkpoint: {m}"));
+    Ok(match b.get(..8) {
+        Some(m) if m == MAGIC => {
+            let Some(body_len) = b.len().checked_sub(SUM_LEN).filter(|&l| l >= 8) else {
+                return Err(bad("too short"));
+            };
+            let (body, sum) = b.split_at(body_len);
+            if Sha256::digest(body).as_slice() != sum {
+                return Err(Error::input(
+                    name,
+                    "(checkpoint)",
+                    "checksum mismatch: the file is corrupted or truncated (its SHA-256 does not match \
+                     the one written with it); restart from an earlier checkpoint",
+                ));
+            }
+            body
+        }
+        Some(m) if m == MAGIC_V1 => {
+            log::warn!("{name}: a checkpoint of the first layout, without a checksum: it is read unverified");
+            b
+        }
+        Some(_) => return Err(bad("wrong magic bytes")),
+        None => return Err(bad("too short")),
+    })
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@
 //! of each part, W_part,αβ = Σ_{i<j} r_ij,α F_ij,β, in [`ForceTally::stress`]
 //! (row-major, index 3α + β); the pressure tensor is
 //! P_αβ = (1/V)[Σ_i m_i v_i,α v_i,β + W_C,αβ + W_D,αβ + W_R,αβ]
-//! (README, "Observables"): P_αβ is the flux of β-momentum across a
+//! (docs/physics.md, "Pressure and stress"): P_αβ is the flux of β-momentum across a
 //! plane normal to α. Central pair forces (DPD, LJ, the SDPD `central` form)
 //! give a symmetric tensor; the non-central SDPD forms do not (they do not
 //! conserve angular momentum), and their transverse momentum flux P_yx is not
@@ -400,7 +400,7 @@ pub use crate::reduce::ordered_sum;
 /// U = Σ_{i<j} u(r_ij) at `inp.x`, on the stored list:
 /// (Σ_i |∇_i U|², Σ_i ∇_i² U), kT_conf = ⟨first⟩/⟨second⟩
 /// (Rugh 1997; Butler, Ayton, Jepps & Evans, J. Chem. Phys. 109, 6519 (1998);
-/// README, "Observables"). Only the conservative part enters.
+/// docs/physics.md, "Observables"). Only the conservative part enters.
 pub fn curvature_sums<const D: usize, E: PairEvaluator<D>>(
     eval: &E,
     inp: &ForceInput<'_, D>,

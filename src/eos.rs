@@ -1,10 +1,27 @@
-//! Equations of state for SPH/SDPD (README, "SPH and SDPD").
+//! Equations of state for SPH/SDPD (docs/physics.md, "Equations of state").
 //!
 //! * Ideal (isothermal): p = c² ρ.
 //! * Tait (Monaghan 1994; Batchelor's form): p = p₀[(ρ/ρ_r)^γ − 1] + p_b, with
 //!   p₀ = c₀² ρ_r / γ so that c₀ is the sound speed at ρ_r — LAMMPS's
 //!   `sph/taitwater` and `sdpd/taitwater/isothermal` use γ = 7 and
 //!   B = c₀² ρ₀ / 7, and no background pressure.
+
+/// The equation of state a case names (`eos = "tait"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EosKind {
+    Ideal,
+    Tait,
+}
+
+impl std::fmt::Display for EosKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EosKind::Ideal => "ideal",
+            EosKind::Tait => "tait",
+        })
+    }
+}
 
 /// An equation of state p(ρ).
 #[derive(Clone, Copy, Debug, PartialEq)]

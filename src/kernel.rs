@@ -1,4 +1,4 @@
-//! SPH smoothing kernels (README, "SPH and SDPD"): W(r) = C_D f(r/h) on the
+//! SPH smoothing kernels (docs/physics.md, "Kernels"): W(r) = C_D f(r/h) on the
 //! support r < h, zero beyond, normalised so that ∫ W dV = 1 in D dimensions.
 //!
 //! Each kernel is a zero-sized type with associated functions for its shape
@@ -181,9 +181,72 @@ impl Kernel for Gaussian {
     }
 }
 
-/// The names case files may use for `kernel`.
-pub const KERNEL_NAMES: [&str; 7] =
-    [SeedCubic::NAME, Lucy::NAME, Quintic::NAME, WendlandC2::NAME, WendlandC4::NAME, CubicSpline::NAME, Gaussian::NAME];
+/// The kernel a case names (`kernel = "lucy"`); each variant's name is its
+/// type's [`Kernel::NAME`] (tested).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum KernelKind {
+    #[serde(rename = "cubic")]
+    SeedCubic,
+    #[serde(rename = "lucy")]
+    Lucy,
+    #[serde(rename = "quintic")]
+    Quintic,
+    #[serde(rename = "wendland-c2")]
+    WendlandC2,
+    #[serde(rename = "wendland-c4")]
+    WendlandC4,
+    #[serde(rename = "cubic-spline")]
+    CubicSpline,
+    #[serde(rename = "gaussian")]
+    Gaussian,
+}
+
+impl KernelKind {
+    pub const ALL: [KernelKind; 7] = [
+        KernelKind::SeedCubic,
+        KernelKind::Lucy,
+        KernelKind::Quintic,
+        KernelKind::WendlandC2,
+        KernelKind::WendlandC4,
+        KernelKind::CubicSpline,
+        KernelKind::Gaussian,
+    ];
+    /// The name case files use.
+    pub fn name(&self) -> &'static str {
+        match self {
+            KernelKind::SeedCubic => SeedCubic::NAME,
+            KernelKind::Lucy => Lucy::NAME,
+            KernelKind::Quintic => Quintic::NAME,
+            KernelKind::WendlandC2 => WendlandC2::NAME,
+            KernelKind::WendlandC4 => WendlandC4::NAME,
+            KernelKind::CubicSpline => CubicSpline::NAME,
+            KernelKind::Gaussian => Gaussian::NAME,
+        }
+    }
+}
+
+impl std::fmt::Display for KernelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Calls `$go::<K, ...>($args)` with the kernel type of a [`KernelKind`]:
+/// one monomorphised force loop per kernel.
+#[macro_export]
+macro_rules! with_kernel {
+    ($kind:expr, $go:ident::<_ $(, $rest:ty)*>($($args:expr),*)) => {
+        match $kind {
+            $crate::kernel::KernelKind::SeedCubic => $go::<$crate::kernel::SeedCubic $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::Lucy => $go::<$crate::kernel::Lucy $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::Quintic => $go::<$crate::kernel::Quintic $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::WendlandC2 => $go::<$crate::kernel::WendlandC2 $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::WendlandC4 => $go::<$crate::kernel::WendlandC4 $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::CubicSpline => $go::<$crate::kernel::CubicSpline $(, $rest)*>($($args),*),
+            $crate::kernel::KernelKind::Gaussian => $go::<$crate::kernel::Gaussian $(, $rest)*>($($args),*),
+        }
+    };
+}
 
 /// A kernel with support radius h in D dimensions.
 #[derive(Clone, Copy, Debug)]
@@ -380,5 +443,14 @@ mod tests {
     #[test]
     fn gaussian() {
         all::<Gaussian>();
+    }
+
+    #[test]
+    fn kernel_kinds_are_spelled_as_their_types_name_them() {
+        for k in KernelKind::ALL {
+            let v: KernelKind = serde_json::from_value(serde_json::Value::String(k.name().into())).unwrap();
+            assert_eq!(v, k);
+            assert_eq!(serde_json::to_value(k).unwrap(), serde_json::Value::String(k.name().into()));
+        }
     }
 }

@@ -119,6 +119,28 @@ fn check_restart(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()>
             ),
         );
     }
+    check_species(case, ck, name)?;
+    check_state(case, ck, name)?;
+    let steps = c.integrator.steps;
+    if ck.step >= steps {
+        return refuse(
+            "integrator.steps",
+            format!(
+                "the checkpoint is at step {}, the case asks for {steps} steps in all: nothing to run; raise integrator.steps (e.g. --set integrator.steps={}) to continue",
+                ck.step,
+                ck.step.max(steps) * 2
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// The species of the checkpoint's particles (names, per tag, masses) are
+/// the case's.
+fn check_species(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()> {
+    let c = &case.case;
+    let refuse = |key: &str, m: String| Err(Error::input(name, key, m));
+    let n = case.particle_count() as usize;
     let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
     if !ck.species_names.is_empty() && ck.species_names != names {
         return refuse(
@@ -162,6 +184,14 @@ fn check_restart(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()>
             }
         }
     }
+    Ok(())
+}
+
+/// The checkpoint's state is usable: finite, inside the box, a skin that fits.
+fn check_state(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()> {
+    let c = &case.case;
+    let refuse = |key: &str, m: String| Err(Error::input(name, key, m));
+    let case_box = &c.system.box_;
     // The state itself: finite, and positions inside the box (the list and
     // the minimum image assume both).
     let d = c.system.dimension;
@@ -172,25 +202,11 @@ fn check_restart(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()>
     if !ck.v.iter().chain(&ck.f).all(|x| x.is_finite()) {
         return refuse("(checkpoint)", "holds velocities or forces that are not finite".into());
     }
-    if !(ck.skin.is_finite()
-        && ck.skin >= 0.0
-        && ck.skin + ck.cutoff <= 0.5 * case_box.iter().copied().fold(f64::INFINITY, f64::min))
-    {
+    if !(ck.skin.is_finite() && ck.skin >= 0.0 && ck.skin + ck.cutoff <= crate::geom::half_shortest_edge(case_box)) {
         return refuse("(checkpoint)", format!("holds a neighbour skin of {} that does not fit the box", ck.skin));
     }
     if !ck.field_state.iter().all(|x| x.is_finite()) {
         return refuse("(checkpoint)", "holds a field state (SPH density) that is not finite".into());
-    }
-    let steps = c.integrator.steps;
-    if ck.step >= steps {
-        return refuse(
-            "integrator.steps",
-            format!(
-                "the checkpoint is at step {}, the case asks for {steps} steps in all: nothing to run; raise integrator.steps (e.g. --set integrator.steps={}) to continue",
-                ck.step,
-                ck.step.max(steps) * 2
-            ),
-        );
     }
     Ok(())
 }
@@ -248,55 +264,15 @@ fn run_in(
         log::warn!("{}: {w}", case.file);
     }
     let mut observers = Observers::new(case, engine.as_mut());
+    if let Some(ck) = restart.as_ref() {
+        resume_observers(case, ck, &mut observers);
+    }
     let mut samples =
         ThermoSamples::new(c.integrator.equilibration, restart.as_ref().map_or(Vec::new(), |ck| ck.samples.clone()));
-    if let Some(ck) = restart.as_ref()
-        && !observers.is_empty()
-        && start_step > c.integrator.equilibration
-    {
-        let why = if ck.observers.is_empty() {
-            Err("the checkpoint holds no observables state".to_string())
-        } else {
-            observers.restore(&ck.observers)
-        };
-        if let Err(why) = why {
-            log::warn!(
-                "{}: the observables restart empty at step {start_step}: {why}; their samples before the restart are lost",
-                case.file
-            );
-        }
-    }
-    let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.as_ref().map(|ck| ck.step))?;
-    let species_names: Vec<String> = c.particles.iter().map(|p| p.species.clone()).collect();
-    let mut traj = if c.output.trajectory_every > 0 {
-        let path = out.join(TRAJECTORY);
-        Some(if restart.is_some() {
-            TrajectoryWriter::open_append(&path, engine.as_ref(), start_step)?
-        } else {
-            TrajectoryWriter::create(&path, engine.as_ref())?
-        })
-    } else {
-        None
-    };
-    if restart.is_none() {
-        thermo.write(&engine.thermo())?;
-        if let Some(t) = traj.as_mut() {
-            t.append(&engine.frame())?;
-        }
-    }
+    let mut w = Writers::open(case, out, engine.as_ref(), restart.as_ref(), fingerprint)?;
     let steps = c.integrator.steps;
-    let write_checkpoint = |e: &dyn Engine, o: &Observers, samples: &ThermoSamples| -> Result<()> {
-        let mut ck = e.checkpoint();
-        ck.samples = samples.samples.clone();
-        ck.case_text = fingerprint.clone();
-        ck.species_names = species_names.clone();
-        ck.observers = o.save();
-        ck.write(&out.join(CHECKPOINT))
-    };
     let t0 = Instant::now();
     let mut unstable: Option<(u64, String)> = None;
-    let mut last_traj = if restart.is_none() { Some(0) } else { None };
-    let mut output_error: Option<Error> = None;
     let stop_signal = || opts.stop.as_ref().map_or(0, |s| s.load(Ordering::SeqCst));
     let mut interrupted: Option<usize> = None;
     while engine.step() < steps {
@@ -312,51 +288,23 @@ fn run_in(
         observers.sample(engine.as_mut());
         let s = engine.step();
         let rate = engine.particles() as f64 * (s - start_step) as f64 / t0.elapsed().as_secs_f64().max(1e-9);
-        let every = |k: u64| k > 0 && s % k == 0;
-        let mut outputs = || -> Result<Option<Thermo>> {
-            let th = if every(c.output.thermo_every) || s == steps {
-                let t = engine.thermo();
-                thermo.write(&t)?;
-                Some(t)
-            } else {
-                None
-            };
-            if let Some(t) = traj.as_mut()
-                && every(c.output.trajectory_every)
-            {
-                t.append(&engine.frame())?;
-                last_traj = Some(s);
-            }
-            if every(c.output.checkpoint_every) {
-                write_checkpoint(engine.as_ref(), &observers, &samples)?;
-                // As durable as the checkpoint: frames are not synced one by one.
-                if let Some(t) = traj.as_ref() {
-                    t.sync()?;
-                }
-            }
-            Ok(th)
-        };
-        match outputs() {
+        match w.after_step(case, engine.as_ref(), &observers, &samples) {
             Ok(th) => (opts.progress)(&Progress { step: s, steps, thermo: th, particle_steps_per_second: rate }),
             Err(e) => {
                 // An output failed (full disk, a trajectory locked by a
                 // reader): keep the state, then report.
-                output_error = Some(e);
-                break;
+                w.checkpoint(engine.as_ref(), &observers, &samples)?;
+                return Err(Error::Other(format!("step {s}: {e}")));
             }
         }
     }
-    if let Some(e) = output_error {
-        write_checkpoint(engine.as_ref(), &observers, &samples)?;
-        return Err(Error::Other(format!("step {}: {e}", engine.step())));
-    }
     let wall = t0.elapsed().as_secs_f64();
     // Everything below runs on the last good state.
-    write_checkpoint(engine.as_ref(), &observers, &samples)?;
-    thermo.flush()?;
-    if let Some(t) = traj.as_mut()
+    w.checkpoint(engine.as_ref(), &observers, &samples)?;
+    w.thermo.flush()?;
+    if let Some(t) = w.traj.as_mut()
         && unstable.is_some()
-        && last_traj != Some(engine.step())
+        && w.last_traj != Some(engine.step())
     {
         t.append(&engine.frame())?;
     }
@@ -373,21 +321,144 @@ fn run_in(
             out.join(CHECKPOINT).display()
         ));
     }
+    finish_outputs(case, out, engine.as_ref(), &mut observers, w.traj.take(), &mut summary)?;
+    match (unstable, interrupted) {
+        (Some((step, cause)), _) => Err(Error::Unstable { step, cause }),
+        (None, Some(sig)) => Err(Error::Interrupted { step: engine.step(), signal: sig as i32 }),
+        (None, None) => Ok(summary),
+    }
+}
+
+/// Continues the observables from a checkpoint taken after equilibration;
+/// when it holds none, or other ones, they restart empty (with a warning).
+fn resume_observers(case: &ResolvedCase, ck: &Checkpoint, observers: &mut Observers) {
+    if observers.is_empty() || ck.step <= case.case.integrator.equilibration {
+        return;
+    }
+    let why = if ck.observers.is_empty() {
+        Err("the checkpoint holds no observables state".to_string())
+    } else {
+        observers.restore(&ck.observers)
+    };
+    if let Err(why) = why {
+        log::warn!(
+            "{}: the observables restart empty at step {}: {why}; their samples before the restart are lost",
+            case.file,
+            ck.step
+        );
+    }
+}
+
+/// The observables' results into the summary, their series into files
+/// (and the trajectory, which is then closed), and `summary.json`.
+fn finish_outputs(
+    case: &ResolvedCase,
+    out: &Path,
+    engine: &dyn Engine,
+    observers: &mut Observers,
+    traj: Option<TrajectoryWriter>,
+    summary: &mut Summary,
+) -> Result<()> {
     let results = observers.finish(summary.observables.temperature.mean, engine.volume());
     for w in &results.warnings {
         log::warn!("{}: {w}", case.file);
     }
     summary.files = crate::io::series::write_all(out, &results.series)?;
-    if let Some(t) = traj.take() {
+    if let Some(t) = traj {
         // Add the observables' series and sync the file.
         t.finish(&results.series)?;
     }
-    apply_results(&mut summary, results);
-    summary.write(&out.join(SUMMARY))?;
-    match (unstable, interrupted) {
-        (Some((step, cause)), _) => Err(Error::Unstable { step, cause }),
-        (None, Some(sig)) => Err(Error::Interrupted { step: engine.step(), signal: sig as i32 }),
-        (None, None) => Ok(summary),
+    apply_results(summary, results);
+    summary.write(&out.join(SUMMARY))
+}
+
+/// The files a run writes as it goes: thermo rows, trajectory frames,
+/// checkpoints.
+struct Writers<'a> {
+    out: &'a Path,
+    thermo: ThermoWriter,
+    traj: Option<TrajectoryWriter>,
+    /// The step of the last frame written (none yet after a restart).
+    last_traj: Option<u64>,
+    fingerprint: String,
+    species_names: Vec<String>,
+}
+
+impl<'a> Writers<'a> {
+    /// Opens (or, on a restart, continues) the thermo and trajectory files;
+    /// a fresh run writes its step-0 row and frame.
+    fn open(
+        case: &ResolvedCase,
+        out: &'a Path,
+        engine: &dyn Engine,
+        restart: Option<&Checkpoint>,
+        fingerprint: String,
+    ) -> Result<Self> {
+        let c = &case.case;
+        let mut thermo = ThermoWriter::open(&out.join(THERMO), restart.map(|ck| ck.step))?;
+        let mut traj = match (c.output.trajectory_every > 0, restart) {
+            (false, _) => None,
+            (true, Some(ck)) => Some(TrajectoryWriter::open_append(&out.join(TRAJECTORY), engine, ck.step)?),
+            (true, None) => Some(TrajectoryWriter::create(&out.join(TRAJECTORY), engine)?),
+        };
+        if restart.is_none() {
+            thermo.write(&engine.thermo())?;
+            if let Some(t) = traj.as_mut() {
+                t.append(&engine.frame())?;
+            }
+        }
+        Ok(Writers {
+            out,
+            thermo,
+            traj,
+            last_traj: restart.is_none().then_some(0),
+            fingerprint,
+            species_names: c.particles.iter().map(|p| p.species.clone()).collect(),
+        })
+    }
+
+    /// The state, the summary's samples and the observables' state, as the
+    /// run's checkpoint.
+    fn checkpoint(&self, e: &dyn Engine, o: &Observers, samples: &ThermoSamples) -> Result<()> {
+        let mut ck = e.checkpoint();
+        ck.samples = samples.samples.clone();
+        ck.case_text = self.fingerprint.clone();
+        ck.species_names = self.species_names.clone();
+        ck.observers = o.save();
+        ck.write(&self.out.join(CHECKPOINT))
+    }
+
+    /// The outputs due after a good step; the thermo row if one was written.
+    fn after_step(
+        &mut self,
+        case: &ResolvedCase,
+        e: &dyn Engine,
+        o: &Observers,
+        samples: &ThermoSamples,
+    ) -> Result<Option<Thermo>> {
+        let (out, s) = (&case.case.output, e.step());
+        let every = |k: u64| k > 0 && s % k == 0;
+        let th = if every(out.thermo_every) || s == case.case.integrator.steps {
+            let t = e.thermo();
+            self.thermo.write(&t)?;
+            Some(t)
+        } else {
+            None
+        };
+        if let Some(t) = self.traj.as_mut()
+            && every(out.trajectory_every)
+        {
+            t.append(&e.frame())?;
+            self.last_traj = Some(s);
+        }
+        if every(out.checkpoint_every) {
+            self.checkpoint(e, o, samples)?;
+            // As durable as the checkpoint: frames are not synced one by one.
+            if let Some(t) = self.traj.as_ref() {
+                t.sync()?;
+            }
+        }
+        Ok(th)
     }
 }
 
@@ -452,7 +523,7 @@ fn apply_results(summary: &mut Summary, r: Results) {
 /// (KE ∝ kT), beside the analytic 4 ν k² (ν = η/ρ0, k = 2π/L).
 fn decay_rate(case: &ResolvedCase, s: &[(u64, f64, f64)], dt: f64) -> Option<DecayRate> {
     let c = &case.case;
-    c.particles.iter().find(|p| p.initial_flow.as_deref() == Some("taylor-green"))?;
+    c.particles.iter().find(|p| p.initial_flow == Some(crate::case::InitialFlow::TaylorGreen))?;
     let (spec, _) = case.pairs.iter().find_map(|p| p.physics.sph())?;
     let k = 2.0 * std::f64::consts::PI / c.system.box_[0];
     let analytic = 4.0 * spec.eta / spec.rho0 * k * k;

@@ -65,7 +65,13 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
         ),
         ("pair.0.alpha=3", "pair.0.alpha", &["unknown key", "allowed are", "gamma"]),
         ("system.dimension=4", "system.dimension", &["must be 2 or 3"]),
-        ("integrator.kind=rk4", "integrator.kind", &["unknown variant `rk4`", "`vv` or `gw-vv`"]),
+        ("integrator.kind=rk4", "integrator.kind", &["unknown integrator `rk4`: allowed are vv, gw-vv"]),
+        ("particles.0.lattice=\"fcc\"", "particles.0.lattice", &["unknown lattice `fcc`: allowed is sc"]),
+        (
+            "particles.0.initial_flow=\"couette\"",
+            "particles.0.initial_flow",
+            &["unknown initial flow `couette`: allowed is taylor-green"],
+        ),
         ("particles.0.mass=0", "particles.0.mass", &["must be > 0"]),
         ("integrator.lambda=0.65", "integrator.lambda", &["only for kind = \"gw-vv\""]),
         ("system.seed=-3", "system.seed", &["invalid value"]),
@@ -333,16 +339,30 @@ fn bad_sph_input_exits_2_naming_the_key() {
     let dir = temp_dir("cli-sph-bad");
     std::fs::write(dir.join("case.toml"), sdpd_fluid(3, 6, "", 20)).unwrap();
     let cases: &[(&str, &str, &[&str])] = &[
-        ("pair.0.kernel=\"spline\"", "pair.0.kernel", &["unknown kernel `spline`", "lucy", "wendland-c2"]),
-        ("pair.0.eos=\"vdw\"", "pair.0.eos", &["ideal, tait"]),
+        (
+            "pair.0.kernel=\"spline\"",
+            "pair.0.kernel",
+            &[
+                "unknown kernel `spline`: allowed are cubic, lucy, quintic, wendland-c2, wendland-c4, cubic-spline, gaussian",
+            ],
+        ),
+        ("pair.0.eos=\"vdw\"", "pair.0.eos", &["unknown equation of state `vdw`: allowed are ideal, tait"]),
         ("pair.0.tait_gamma=1", "pair.0.tait_gamma", &["must be > 1"]),
-        ("pair.0.viscous_form=\"stokes\"", "pair.0.viscous_form", &["general, morris, central"]),
-        ("pair.0.density=\"sph\"", "pair.0.density", &["summation, continuity"]),
+        (
+            "pair.0.viscous_form=\"stokes\"",
+            "pair.0.viscous_form",
+            &["unknown viscous form `stokes`: allowed are general, morris, central"],
+        ),
+        (
+            "pair.0.density=\"sph\"",
+            "pair.0.density",
+            &["unknown density mode `sph`: allowed are summation, continuity"],
+        ),
         ("pair.0.h=0", "pair.0.h", &["must be > 0"]),
         ("pair.0.c0=-10", "pair.0.c0", &["must be > 0"]),
         ("pair.0.eta=-1", "pair.0.eta", &["must be ≥ 0"]),
         ("pair.0.zeta=3", "pair.0.zeta", &["≤ (D+2)η/D"]),
-        ("pair.0.noise=\"pink\"", "pair.0.noise", &["unknown variant", "gaussian"]),
+        ("pair.0.noise=\"pink\"", "pair.0.noise", &["unknown noise `pink`: allowed are gaussian, uniform"]),
         ("pair.0.gamma=4.5", "pair.0.gamma", &["unknown key", "kernel", "viscous_form"]),
         ("integrator.dt=0.2", "integrator.dt", &["acoustic (CFL)", "viscous", "allow_large_dt"]),
     ];

@@ -20,7 +20,7 @@ struct Reference {
     dt: f64,
     kt: (f64, f64),
     p: (f64, f64),
-    /// The figure ../shared/physics.md §7 quotes (a shorter LAMMPS run).
+    /// The figure of a shorter LAMMPS run (docs/physics.md, "Reference figures").
     kt_physics_md: (f64, f64),
 }
 

@@ -179,7 +179,7 @@ fn table() -> Vec<Hostile> {
         Hostile {
             what: "unknown integrator",
             sets: &["integrator.kind=rk4"],
-            words: &["integrator.kind", "`vv` or `gw-vv`"],
+            words: &["integrator.kind", "unknown integrator `rk4`: allowed are vv, gw-vv"],
             not: RUSTY,
             ..H
         },
@@ -266,7 +266,7 @@ fn table() -> Vec<Hostile> {
         Hostile {
             what: "unknown observable",
             sets: &["observe=[{kind=\"entropy\"}]"],
-            words: &["observe.0", "unknown variant `entropy`"],
+            words: &["observe.0", "unknown observable `entropy`", "viscosity"],
             not: RUSTY,
             ..H
         },

@@ -128,7 +128,7 @@ impl ObserveContext {
 /// Whether every pair force of the case is central (a symmetric pressure
 /// tensor): all but the `general` and `morris` SDPD viscous forms.
 fn central_forces(case: &ResolvedCase) -> bool {
-    case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.form() == crate::sph::ViscousForm::Central))
+    case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.viscous_form == crate::sph::ViscousForm::Central))
 }
 
 /// One `[[observe]]` entry's state, by kind.

@@ -14,8 +14,11 @@
 //! the dissipative and random parts, which can sit on top of any conservative
 //! force (LAMMPS `pair_style dpd/tstat`). Groot–Warren DPD is their [`Sum`](super::Sum).
 
+use super::spec::{Checker, PairSpec, Part};
 use super::{PairEvaluator, PairForce, PairFriction, PairGeom, PairTable, StepContext, Vector};
+use crate::error::Result;
 use crate::noise::{NoiseKind, Stream};
+use serde::{Deserialize, Serialize};
 
 /// The soft conservative force a w(r) e, U = ½ a r_c w².
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -152,5 +155,83 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
                 noise: *self.noise.get(g.kind),
             });
         }
+    }
+}
+
+/// `model = "dpd"`: Groot–Warren DPD, the soft repulsion plus the DPD
+/// thermostat.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DpdSpec {
+    /// Repulsion amplitude a (Groot–Warren water: 25 at ρ = 3).
+    pub a: f64,
+    /// Friction γ of the thermostat part; σ = √(2γkT) follows.
+    pub gamma: f64,
+    /// r_c of both parts.
+    pub cutoff: f64,
+    /// Weight exponent: w_D = w^s, w_R = w^{s/2} (2 = standard).
+    #[serde(default = "two")]
+    pub s: f64,
+    /// The shape of θ_ij.
+    #[serde(default)]
+    pub noise: NoiseKind,
+}
+
+/// `model = "dpd-tstat"`: the DPD thermostat alone (dissipative + random),
+/// as LAMMPS `dpd/tstat`, to put on any conservative force.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TstatSpec {
+    /// Friction γ; σ = √(2γkT) follows.
+    pub gamma: f64,
+    /// r_c of the weights (may differ from the conservative force's range).
+    pub cutoff: f64,
+    /// Weight exponent s (as `dpd`).
+    #[serde(default = "two")]
+    pub s: f64,
+    /// Gaussian or uniform θ_ij.
+    #[serde(default)]
+    pub noise: NoiseKind,
+}
+
+fn two() -> f64 {
+    2.0
+}
+
+impl PairSpec for DpdSpec {
+    const KEYS: &'static [&'static str] = &["a", "gamma", "cutoff", "s", "noise"];
+    fn cutoff(&self) -> f64 {
+        self.cutoff
+    }
+    fn parts(&self) -> &'static [Part] {
+        &[Part::Soft, Part::Thermostat]
+    }
+    /// √(|a|/m).
+    fn speed(&self, m: f64) -> f64 {
+        (self.a.abs() / m).sqrt()
+    }
+    fn validate(&self, c: &Checker<'_>) -> Result<()> {
+        c.finite("a", self.a)?;
+        c.non_negative("gamma", self.gamma)?;
+        c.positive("cutoff", self.cutoff)?;
+        c.positive("s", self.s)
+    }
+}
+
+impl PairSpec for TstatSpec {
+    const KEYS: &'static [&'static str] = &["gamma", "cutoff", "s", "noise"];
+    fn cutoff(&self) -> f64 {
+        self.cutoff
+    }
+    fn parts(&self) -> &'static [Part] {
+        &[Part::Thermostat]
+    }
+    fn speed(&self, _m: f64) -> f64 {
+        0.0
+    }
+    fn validate(&self, c: &Checker<'_>) -> Result<()> {
+        c.non_negative("gamma", self.gamma)?;
+        c.positive("cutoff", self.cutoff)?;
+        c.positive("s", self.s)
     }
 }

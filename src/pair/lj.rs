@@ -5,7 +5,10 @@
 //! U(r) = 4ε[(σ/r)¹² − (σ/r)⁶] − U(r_c)·[shift],  F = 24ε[2(σ/r)¹² − (σ/r)⁶] r_ij / r²,
 //! for r < r_c; zero beyond.
 
+use super::spec::{Checker, PairSpec, Part};
 use super::{PairEvaluator, PairForce, PairGeom, PairTable, StepContext, Vector};
+use crate::error::Result;
+use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LjParams {
@@ -64,5 +67,72 @@ impl<const D: usize> PairEvaluator<D> for LennardJones {
         } else {
             (Vector::<D>::zeros(), 0.0)
         }
+    }
+}
+
+/// `model = "lj"`: Lennard-Jones cut at `cutoff`, shifted to zero there when
+/// `shift`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LjSpec {
+    pub epsilon: f64,
+    pub sigma: f64,
+    pub cutoff: f64,
+    #[serde(default)]
+    pub shift: bool,
+}
+
+/// `model = "wca"`: LJ cut at its minimum 2^{1/6} σ and shifted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WcaSpec {
+    pub epsilon: f64,
+    pub sigma: f64,
+}
+
+impl WcaSpec {
+    /// The same force as LJ cut at its minimum r_c = 2^{1/6} σ and shifted.
+    pub fn lj(&self) -> LjSpec {
+        LjSpec { epsilon: self.epsilon, sigma: self.sigma, cutoff: 2f64.powf(1.0 / 6.0) * self.sigma, shift: true }
+    }
+    /// r_c = 2^{1/6} σ.
+    pub fn cutoff(&self) -> f64 {
+        self.lj().cutoff
+    }
+}
+
+impl PairSpec for LjSpec {
+    const KEYS: &'static [&'static str] = &["epsilon", "sigma", "cutoff", "shift"];
+    fn cutoff(&self) -> f64 {
+        self.cutoff
+    }
+    fn parts(&self) -> &'static [Part] {
+        &[Part::Lj]
+    }
+    /// √(ε/m).
+    fn speed(&self, m: f64) -> f64 {
+        (self.epsilon / m).sqrt()
+    }
+    fn validate(&self, c: &Checker<'_>) -> Result<()> {
+        c.non_negative("epsilon", self.epsilon)?;
+        c.positive("sigma", self.sigma)?;
+        c.positive("cutoff", self.cutoff)
+    }
+}
+
+impl PairSpec for WcaSpec {
+    const KEYS: &'static [&'static str] = &["epsilon", "sigma"];
+    fn cutoff(&self) -> f64 {
+        self.lj().cutoff
+    }
+    fn parts(&self) -> &'static [Part] {
+        self.lj().parts()
+    }
+    fn speed(&self, m: f64) -> f64 {
+        self.lj().speed(m)
+    }
+    /// As `lj`, without a cutoff of its own.
+    fn validate(&self, c: &Checker<'_>) -> Result<()> {
+        c.non_negative("epsilon", self.epsilon).and_then(|_| c.positive("sigma", self.sigma))
     }
 }

@@ -9,10 +9,20 @@
 //! the opposite force to j, so Newton's third law holds to the last bit, and it
 //! tallies the virial of each part separately (see [`crate::driver`] for the
 //! pressure convention). Compose physics with [`Sum`]; the equations and their
-//! source go into the doc comment of the evaluator.
+//! source go into the doc comment of the evaluator. A noisy evaluator owns
+//! its [`Stream`] (a new one gets its own id in the registry,
+//! [`crate::noise::Stream`]) and draws with [`StepContext::key`]; its
+//! thermostat, if it has one, is also offered as data ([`PairEvaluator::friction`]).
+//!
+//! Beside the evaluator, in the same file, goes its spec: the serde struct a
+//! case gives ([`spec::PairSpec`]: keys, cutoff, parts, speed, checks). The
+//! files a new pair model touches are listed in [`crate::case::pairs`]
+//! ("Adding a pair model"): its own file here (and its `pub mod` line below),
+//! its line in the registry, its table in `src/setup/forces.rs`.
 
 pub mod dpd;
 pub mod lj;
+pub mod spec;
 
 use crate::noise::{StepKey, Stream};
 
@@ -107,7 +117,7 @@ pub trait PairEvaluator<const D: usize>: Sync + Send {
     const CURVATURE: bool = false;
     /// The conservative force on i, −∇_i u(r_ij), and ∇_i² u(r_ij) =
     /// u″ + (D−1) u′/r, the pair's term of the Laplacian sum of the
-    /// configurational temperature (README, "Observables"; the same term
+    /// configurational temperature (docs/physics.md, "Observables"; the same term
     /// belongs to j). Zero beyond the cutoff; physics without a conservative
     /// part return zeros.
     fn curvature(&self, _g: &PairGeom<D>) -> (Vector<D>, f64) {

@@ -44,7 +44,7 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
                 has_lj = true;
             }
             PairPhysics::Wca(d) => {
-                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, 2f64.powf(1.0 / 6.0) * d.sigma, true));
+                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, d.cutoff(), true));
                 has_lj = true;
             }
             // Built by `sph_engine`.

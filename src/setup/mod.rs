@@ -6,26 +6,16 @@
 pub mod forces;
 pub mod place;
 
-use crate::case::{IntegratorKind, ResolvedCase, SphSpec};
+use crate::case::{ResolvedCase, SphSpec};
 use crate::checkpoint::Checkpoint;
 use crate::error::{Error, Result};
 use crate::field::{ForceField, Pairwise};
 use crate::geom::half_shortest_edge;
-use crate::integrate::Integrator;
-use crate::kernel::{CubicSpline, Gaussian, Kernel, Lucy, Quintic, SeedCubic, WendlandC2, WendlandC4};
+use crate::kernel::Kernel;
 use crate::pair::{PairEvaluator, Sum};
 use crate::sim::{Engine, Params, Simulation};
 use crate::sph::Sdpd;
 use crate::sph::field::SphField;
-
-/// The case's integrator.
-pub fn integrator(case: &ResolvedCase) -> Integrator {
-    let it = &case.case.integrator;
-    match it.kind {
-        IntegratorKind::Vv => Integrator::Vv,
-        IntegratorKind::GwVv => Integrator::GwVv { lambda: it.lambda.unwrap_or(0.5) },
-    }
-}
 
 /// The skin (the case's, or its physics' default), clamped so that
 /// cutoff + skin stays within half the shortest edge.
@@ -61,7 +51,7 @@ pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
     let params = Params {
         box_edges: case.case.system.box_.clone(),
         dt: case.case.integrator.dt,
-        integrator: integrator(case),
+        integrator: case.case.integrator.integrator(),
         seed: case.case.system.seed,
         n_species: case.case.particles.len(),
         skin: 0.0,
@@ -122,19 +112,10 @@ fn sph_engine<const D: usize>(
         case: &ResolvedCase,
         restart: Option<&Checkpoint>,
     ) -> Result<Box<dyn Engine>> {
-        let pair = Sdpd::<K, D>::new(spec.h, spec.form(), spec.eta, spec.zeta, kt).with_noise(spec.noise);
+        let pair = Sdpd::<K, D>::new(spec.h, spec.viscous_form, spec.eta, spec.zeta, kt).with_noise(spec.noise);
         let n = case.particle_count() as usize;
-        engine_of(SphField::new(pair, spec.eos(), spec.density_mode(), n, spec.rho0), case, restart)
+        engine_of(SphField::new(pair, spec.eos(), spec.density, n, spec.rho0), case, restart)
     }
     let kt = if noisy { case.case.system.kt } else { 0.0 };
-    match spec.kernel.as_str() {
-        k if k == SeedCubic::NAME => go::<SeedCubic, D>(spec, kt, case, restart),
-        k if k == Lucy::NAME => go::<Lucy, D>(spec, kt, case, restart),
-        k if k == Quintic::NAME => go::<Quintic, D>(spec, kt, case, restart),
-        k if k == WendlandC2::NAME => go::<WendlandC2, D>(spec, kt, case, restart),
-        k if k == WendlandC4::NAME => go::<WendlandC4, D>(spec, kt, case, restart),
-        k if k == CubicSpline::NAME => go::<CubicSpline, D>(spec, kt, case, restart),
-        k if k == Gaussian::NAME => go::<Gaussian, D>(spec, kt, case, restart),
-        k => Err(Error::Other(format!("unknown kernel `{k}`"))),
-    }
+    crate::with_kernel!(spec.kernel, go::<_, D>(spec, kt, case, restart))
 }

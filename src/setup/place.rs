@@ -85,7 +85,7 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
         }
     }
     for (s, spec) in c.particles.iter().enumerate() {
-        if spec.initial_flow.as_deref() == Some("taylor-green") && D == 2 {
+        if spec.initial_flow == Some(crate::case::InitialFlow::TaylorGreen) && D == 2 {
             // u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L.
             let u = spec.flow_amplitude.unwrap_or(0.0);
             let k = 2.0 * std::f64::consts::PI / l[0];

@@ -1,7 +1,7 @@
 //! Deterministic SPH and SDPD (smoothed dissipative particle dynamics) pair
 //! physics; [`field`] drives them (density pass, force pass, density update).
 //!
-//! # Equations (README, "SPH and SDPD")
+//! # Equations (docs/physics.md, "SPH: density and forces" and "SDPD fluctuations")
 //! With the kernel W of support h, F_ij = −W′(r_ij)/r_ij ≥ 0 (so
 //! ∇_i W_ij = −F_ij r_ij), e = r_ij/r, v_ij = v_i − v_j, and P_i = p_i/ρ_i²,
 //! the force on i from j (Español & Revenga, Phys. Rev. E 67, 026705 (2003),
@@ -53,14 +53,17 @@
 //! kT = 0 is deterministic SPH bit for bit.
 
 pub mod field;
+pub mod spec;
 
 use crate::kernel::{Kernel, Smoothing};
 use crate::noise::{NoiseKind, Stream};
 use crate::pair::{PairForce, PairGeom, StepContext, Vector};
 use rand_distr::{Distribution, StandardNormal};
 
-/// The viscous force of a fluid (see the module table).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The viscous force of a fluid (see the module table; `viscous_form` in a
+/// case).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum ViscousForm {
     General,
     Morris,
@@ -68,15 +71,6 @@ pub enum ViscousForm {
 }
 
 impl ViscousForm {
-    pub const NAMES: [&'static str; 3] = ["general", "morris", "central"];
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "general" => Some(ViscousForm::General),
-            "morris" => Some(ViscousForm::Morris),
-            "central" => Some(ViscousForm::Central),
-            _ => None,
-        }
-    }
     pub fn name(&self) -> &'static str {
         match self {
             ViscousForm::General => "general",
@@ -100,21 +94,26 @@ impl ViscousForm {
     }
 }
 
-/// How the density is obtained.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How the density is obtained (`density` in a case).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum DensityMode {
     Summation,
     Continuity,
 }
 
-impl DensityMode {
-    pub const NAMES: [&'static str; 2] = ["summation", "continuity"];
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "summation" => Some(DensityMode::Summation),
-            "continuity" => Some(DensityMode::Continuity),
-            _ => None,
-        }
+impl std::fmt::Display for ViscousForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::fmt::Display for DensityMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            DensityMode::Summation => "summation",
+            DensityMode::Continuity => "continuity",
+        })
     }
 }
 

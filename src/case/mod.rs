@@ -1,0 +1,173 @@
+//! Case and model files (TOML): the schema ([`schema`]), model files and
+//! pair resolution ([`models`]), the registry of pair kinds ([`pairs`]),
+//! `--set` and typed reading ([`set`]), validation ([`validate`]). Unknown
+//! keys are rejected; every error names the file, the key and what is
+//! allowed.
+//!
+//! A case names its system, particle species, pair interactions (a model from
+//! `models/` plus inline overrides), integrator and outputs. The key names are a
+//! contract (see the README); new keys may be added, none renamed.
+
+pub mod models;
+pub mod pairs;
+pub mod schema;
+pub mod set;
+pub mod validate;
+
+pub use crate::pair::dpd::{DpdSpec, TstatSpec};
+pub use crate::pair::lj::{LjSpec, WcaSpec};
+pub use crate::pair::spec::Part;
+pub use crate::sph::spec::{DT_REFUSE_FACTOR, DtLimit, SphSpec};
+pub use models::model_search_path;
+pub use pairs::{BUILTIN_KINDS, PairPhysics};
+pub use schema::*;
+pub use set::apply_set;
+pub use validate::check_time_step;
+
+use crate::error::{Error, Result};
+use models::resolve_pair;
+use set::{syntax_error, typed};
+use std::path::Path;
+
+/// One resolved `[[pair]]`.
+#[derive(Clone, Debug)]
+pub struct ResolvedPair {
+    pub between: [String; 2],
+    /// The model name as the case gave it.
+    pub model: String,
+    /// The model file it came from, if any.
+    pub model_file: Option<String>,
+    pub physics: PairPhysics,
+}
+
+/// A parsed, resolved and validated case.
+#[derive(Clone, Debug)]
+pub struct ResolvedCase {
+    /// Path of the case file as given.
+    pub file: String,
+    /// Case file stem (default output folder name).
+    pub name: String,
+    pub case: Case,
+    pub pairs: Vec<ResolvedPair>,
+}
+
+impl ResolvedCase {
+    pub fn species_index(&self, name: &str) -> Option<usize> {
+        self.case.particles.iter().position(|p| p.species == name)
+    }
+    pub fn max_cutoff(&self) -> f64 {
+        self.pairs.iter().map(|p| p.physics.cutoff()).fold(0.0, f64::max)
+    }
+    /// The resolved case as a case file (`fluctus check --emit-case`): each
+    /// pair's model expanded into its built-in kind and every parameter, so
+    /// that `check` and `run` accept it again and it runs the same trajectory
+    /// bit for bit (floats are written in their shortest exact form). Comments
+    /// at the top name the model each pair came from.
+    pub fn to_toml(&self) -> String {
+        let mut v = toml::Table::try_from(&self.case).unwrap_or_default();
+        let mut head = format!("# {} resolved by fluctus {}\n", self.file, env!("CARGO_PKG_VERSION"));
+        let pairs: Vec<toml::Value> = self
+            .pairs
+            .iter()
+            .enumerate()
+            .map(|(n, p)| {
+                let mut t = p.physics.to_table();
+                t.insert(
+                    "between".into(),
+                    toml::Value::Array(p.between.iter().map(|s| toml::Value::String(s.clone())).collect()),
+                );
+                t.insert("model".into(), toml::Value::String(p.physics.kind().into()));
+                let from = p.model_file.as_ref().map_or(String::new(), |f| format!(" ({f})"));
+                head += &format!("# pair.{n}: model `{}`{from}\n", p.model);
+                toml::Value::Table(t)
+            })
+            .collect();
+        v.insert("pair".into(), toml::Value::Array(pairs));
+        head + &toml::to_string(&v).unwrap_or_default()
+    }
+    /// Total particle count the case creates.
+    pub fn particle_count(&self) -> u64 {
+        (0..self.case.particles.len()).map(|s| self.species_count(s)).sum()
+    }
+    /// Particles of species `s` (index in case order) the case creates.
+    pub fn species_count(&self, s: usize) -> u64 {
+        let l = &self.case.system.box_;
+        let vol: f64 = l.iter().product();
+        let Some(p) = self.case.particles.get(s) else { return 0 };
+        if let Some(c) = p.count {
+            c
+        } else if let Some(rho) = p.number_density {
+            (rho * vol).round() as u64
+        } else {
+            lattice_cells(l, p.spacing.unwrap_or(1.0)).iter().product::<usize>() as u64
+        }
+    }
+}
+
+/// Sites per axis of a simple-cubic (square in 2-D) lattice of spacing `a`
+/// filling the box (the validation requires `a` to divide every edge).
+pub fn lattice_cells(box_: &[f64], a: f64) -> Vec<usize> {
+    box_.iter().map(|l| ((l / a).round() as usize).max(1)).collect()
+}
+
+/// Reads and resolves a case file, applying `--set` overrides first.
+pub fn load(path: &Path, sets: &[String]) -> Result<ResolvedCase> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
+    let mut table: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&file, &text, &e))?;
+    for s in sets {
+        apply_set(&mut table, s)?;
+    }
+    let case: Case = typed(toml::Value::Table(table), &file, "")?;
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
+    let model_dirs = model_search_path(path);
+    let mut pairs = Vec::new();
+    for (n, raw) in case.pair.iter().enumerate() {
+        pairs.push(resolve_pair(raw, n, &file, &model_dirs)?);
+    }
+    let rc = ResolvedCase { file, name, case, pairs };
+    validate::validate(&rc)?;
+    Ok(rc)
+}
+
+/// The shortest time in which a particle crosses the largest cutoff: at the
+/// thermal speed √(kT/m) of the lightest species, the sound speed c0 of
+/// SPH/SDPD, or the speed √(a/m), √(ε/m) the conservative forces give. `None`
+/// when nothing moves (kT = 0 and no force scale).
+pub fn crossing_time(rc: &ResolvedCase) -> Option<f64> {
+    let c = &rc.case;
+    let m = c.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
+    let mut v = (c.system.kt / m).sqrt();
+    for p in &rc.pairs {
+        v = v.max(p.physics.speed(m));
+    }
+    let t = rc.max_cutoff() / v;
+    (t.is_finite() && t > 0.0).then_some(t)
+}
+
+/// Below this fraction of [`crossing_time`] a time step is refused: nothing
+/// would move within any affordable number of steps.
+pub const DT_FLOOR: f64 = 1e-12;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_overrides_nested_and_indexed_keys() {
+        let mut t: toml::Table =
+            toml::from_str("[system]\nbox = [10.0, 10.0, 10.0]\n[integrator]\ndt = 0.04\n[[pair]]\na = 25.0\n")
+                .unwrap();
+        apply_set(&mut t, "integrator.dt=0.02").unwrap();
+        apply_set(&mut t, "pair.0.a=18.75").unwrap();
+        apply_set(&mut t, "system.box=[8,8,8]").unwrap();
+        apply_set(&mut t, "integrator.kind=gw-vv").unwrap();
+        assert_eq!(t["integrator"]["dt"].as_float(), Some(0.02));
+        assert_eq!(t["pair"][0]["a"].as_float(), Some(18.75));
+        assert_eq!(t["system"]["box"].as_array().unwrap().len(), 3);
+        assert_eq!(t["integrator"]["kind"].as_str(), Some("gw-vv"));
+        assert!(apply_set(&mut t, "pair.3.a=1").is_err());
+        assert!(apply_set(&mut t, "pair.x.a=1").is_err());
+        assert!(apply_set(&mut t, "nonsense").is_err());
+    }
+}

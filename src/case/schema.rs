@@ -1,0 +1,247 @@
+//! The case file's schema: serde structs with an enum for every physics
+//! choice, so a misspelled choice is refused when the file is read, naming
+//! the key and the allowed values. The key names are a contract (README,
+//! "Case files"): new keys may be added, none renamed.
+
+use crate::integrate::Integrator;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    pub system: SystemSpec,
+    pub particles: Vec<ParticleSpec>,
+    #[serde(default)]
+    pub pair: Vec<toml::Table>,
+    pub integrator: IntegratorSpec,
+    #[serde(default)]
+    pub output: OutputSpec,
+    #[serde(default)]
+    pub neighbour: NeighbourSpec,
+    /// The observables to measure (`[[observe]]`); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub observe: Vec<ObserveSpec>,
+}
+
+/// One `[[observe]]` entry. All sampling runs after `integrator.equilibration`.
+/// The correlation observables split the production run into `segments`
+/// equal, independent segments (default 8): each gives its own estimate and
+/// the errors are the segments' standard error. `window` is the longest lag
+/// (time units) and may be at most half a segment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ObserveSpec {
+    /// Green–Kubo shear viscosity from the traceless pressure tensor,
+    /// sampled every step (the random stress is white: its lag-0 term needs
+    /// every step; docs/physics.md, "Observables").
+    Viscosity {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+    },
+    /// Velocity autocorrelation per species and D from its integral.
+    Vacf {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+    },
+    /// Mean-squared displacement per species (all time origins) and D from
+    /// its slope, fitted from `fit_from` (default window/4) to `window`.
+    Msd {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        fit_from: Option<f64>,
+    },
+    /// Radial distribution function of all particles up to `r_max`
+    /// (default: half the shortest box edge), `bins` shells (default 100).
+    Rdf {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        r_max: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bins: Option<u64>,
+    },
+    /// Velocity-component histograms per species and a Kolmogorov–Smirnov
+    /// test against Maxwell–Boltzmann at the case's kT.
+    VelocityDistribution {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bins: Option<u64>,
+    },
+    /// Configurational temperature of the conservative forces (and the
+    /// per-component kinetic temperatures).
+    ConfigurationalTemperature {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+    },
+}
+
+impl ObserveSpec {
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ObserveSpec::Viscosity { .. } => "viscosity",
+            ObserveSpec::Vacf { .. } => "vacf",
+            ObserveSpec::Msd { .. } => "msd",
+            ObserveSpec::Rdf { .. } => "rdf",
+            ObserveSpec::VelocityDistribution { .. } => "velocity-distribution",
+            ObserveSpec::ConfigurationalTemperature { .. } => "configurational-temperature",
+        }
+    }
+    /// Sampling interval in steps (its default per kind).
+    pub fn every(&self) -> u64 {
+        match self {
+            ObserveSpec::Viscosity { .. } => 1,
+            ObserveSpec::Vacf { every, .. } => every.unwrap_or(1),
+            ObserveSpec::Msd { every, .. } => every.unwrap_or(10),
+            ObserveSpec::Rdf { every, .. } => every.unwrap_or(100),
+            ObserveSpec::VelocityDistribution { every, .. } => every.unwrap_or(100),
+            ObserveSpec::ConfigurationalTemperature { every, .. } => every.unwrap_or(10),
+        }
+    }
+    pub fn segments(&self) -> u64 {
+        match self {
+            ObserveSpec::Viscosity { segments, .. }
+            | ObserveSpec::Vacf { segments, .. }
+            | ObserveSpec::Msd { segments, .. } => segments.unwrap_or(8),
+            _ => 1,
+        }
+    }
+    pub fn window(&self) -> Option<f64> {
+        match self {
+            ObserveSpec::Viscosity { window, .. }
+            | ObserveSpec::Vacf { window, .. }
+            | ObserveSpec::Msd { window, .. } => Some(*window),
+            _ => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    pub dimension: usize,
+    #[serde(rename = "box")]
+    pub box_: Vec<f64>,
+    #[serde(rename = "kT")]
+    pub kt: f64,
+    pub seed: u64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleSpec {
+    pub species: String,
+    #[serde(default = "one")]
+    pub mass: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub number_density: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lattice: Option<Lattice>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spacing: Option<f64>,
+    /// A flow added to the thermal velocities ([`InitialFlow`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_flow: Option<InitialFlow>,
+    /// U of `initial_flow`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow_amplitude: Option<f64>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// Lattice sites a species is placed on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Lattice {
+    /// Simple cubic (square in 2-D), sites at the cell centres.
+    Sc,
+}
+
+/// A flow added to the thermal velocities of a species.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitialFlow {
+    /// 2-D, square box: u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L.
+    TaylorGreen,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum IntegratorKind {
+    /// Velocity-Verlet, dissipative force at the half-step velocity (λ = ½).
+    #[serde(rename = "vv")]
+    Vv,
+    /// Groot–Warren modified velocity-Verlet with λ.
+    #[serde(rename = "gw-vv")]
+    GwVv,
+}
+
+impl IntegratorSpec {
+    /// The scheme this spec names.
+    pub fn integrator(&self) -> Integrator {
+        match self.kind {
+            IntegratorKind::Vv => Integrator::Vv,
+            IntegratorKind::GwVv => Integrator::GwVv { lambda: self.lambda.unwrap_or(0.5) },
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct IntegratorSpec {
+    pub kind: IntegratorKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f64>,
+    pub dt: f64,
+    pub steps: u64,
+    #[serde(default)]
+    pub equilibration: u64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    #[serde(default = "hundred")]
+    pub thermo_every: u64,
+    #[serde(default)]
+    pub trajectory_every: u64,
+    #[serde(default)]
+    pub checkpoint_every: u64,
+}
+
+fn hundred() -> u64 {
+    100
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec { thermo_every: 100, trajectory_every: 0, checkpoint_every: 0 }
+    }
+}
+
+/// Neighbour-list settings (an extension of the core contract).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NeighbourSpec {
+    /// Verlet skin beyond the largest cutoff. The default 0 rebuilds the list
+    /// in every force sweep: for DPD fluids (thermal speeds ≈ 1, Δt ≈ 0.01–0.04,
+    /// r_c = 1) some particle crosses half of any affordable skin within a
+    /// step or two, and the sweep costs less than a list 2–3 times longer
+    /// (measured, N = 24 000, 2 threads: skin 0 / 0.1 / 0.2 / 0.3 give 3.73 /
+    /// 3.23 / 2.76 / 2.45 M particle-steps/s at Δt = 0.04 and 3.71 / 3.40 /
+    /// 3.67 / 3.76 M at Δt = 0.01). Slow, dense or long-ranged physics wants
+    /// a skin: SPH/SDPD pairs default to 0.2 h (see [`super::PairPhysics::default_skin`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub skin: Option<f64>,
+}

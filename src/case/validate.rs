@@ -1,0 +1,486 @@
+//! Checks of a resolved case beyond its types: ranges, combinations, the
+//! time step against the case's own time scales, the observables' sampling.
+
+use super::*;
+use crate::error::{Error, Result};
+use crate::noise::COUNTER_FIELD_LIMIT;
+
+/// Checks `integrator.dt` against the SPH/SDPD limits: a warning per limit
+/// exceeded, an input error above [`DT_REFUSE_FACTOR`] times the smallest
+/// (unless the pair sets `allow_large_dt = true`).
+pub fn check_time_step(rc: &ResolvedCase, max_accel: Option<f64>) -> Result<Vec<String>> {
+    let dt = rc.case.integrator.dt;
+    let mut warnings = Vec::new();
+    for (n, p) in rc.pairs.iter().enumerate() {
+        let Some((spec, _)) = p.physics.sph() else { continue };
+        let limits = spec.time_step_limits(max_accel);
+        let list: Vec<String> = limits.iter().map(|l| format!("{} {} = {:.4e}", l.name, l.formula, l.value)).collect();
+        let min = limits.iter().map(|l| l.value).fold(f64::INFINITY, f64::min);
+        if dt > DT_REFUSE_FACTOR * min && !spec.allow_large_dt {
+            return Err(Error::input(
+                &rc.file,
+                "integrator.dt",
+                format!(
+                    "{dt} is more than {DT_REFUSE_FACTOR}× the smallest time-step limit of pair.{n} ({min:.4e}): {}; reduce dt, or set pair.{n}.allow_large_dt = true to run anyway",
+                    list.join("; ")
+                ),
+            ));
+        }
+        for l in limits.iter().filter(|l| dt > l.value) {
+            warnings.push(format!(
+                "integrator.dt = {dt} is above the {} limit of pair.{n}: {} = {:.4e}",
+                l.name, l.formula, l.value
+            ));
+        }
+    }
+    Ok(warnings)
+}
+
+pub(crate) fn validate(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    system(rc)?;
+    particles(rc)?;
+    pairs(rc)?;
+    warn_unpaired(rc)?;
+    integrator(rc)?;
+    flows(rc)?;
+    warn_sph(rc)?;
+    let n = rc.particle_count();
+    if n < 2 {
+        return err("particles", format!("the case creates {n} particle(s); at least 2 are needed"));
+    }
+    validate_observe(rc)?;
+    if n >= u32::MAX as u64 {
+        return err("particles", format!("the case creates {n} particles; at most 2^32 − 1 are supported"));
+    }
+    Ok(())
+}
+
+/// The system: dimension, box, kT, seed.
+fn system(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    if s.dimension != 2 && s.dimension != 3 {
+        return err("system.dimension", format!("must be 2 or 3 (got {})", s.dimension));
+    }
+    if s.box_.len() != s.dimension {
+        return err(
+            "system.box",
+            format!("must have {} edge lengths, one per dimension (got {})", s.dimension, s.box_.len()),
+        );
+    }
+    if let Some(l) = s.box_.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+        return err("system.box", format!("edge lengths must be finite and > 0 (got {l})"));
+    }
+    if !(s.kt.is_finite() && s.kt >= 0.0) {
+        return err("system.kT", format!("must be ≥ 0 (got {})", s.kt));
+    }
+    if s.seed >= COUNTER_FIELD_LIMIT {
+        return err("system.seed", format!("must be an integer 0 ≤ seed < 2^48 (got {})", s.seed));
+    }
+    Ok(())
+}
+
+/// The species: names, masses, and one way of placing each.
+fn particles(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    if c.particles.is_empty() {
+        return err("particles", "at least one [[particles]] species is required".into());
+    }
+    for (n, p) in c.particles.iter().enumerate() {
+        let k = |x: &str| format!("particles.{n}.{x}");
+        if p.species.trim().is_empty() || p.species.chars().any(|c| c.is_control()) {
+            return err(&k("species"), format!("must be a name (got {:?})", p.species));
+        }
+        if c.particles[..n].iter().any(|q| q.species == p.species) {
+            return err(&k("species"), format!("species `{}` is defined twice", p.species));
+        }
+        if !(p.mass.is_finite() && p.mass > 0.0) {
+            return err(&k("mass"), format!("must be > 0 (got {})", p.mass));
+        }
+        let ways = p.number_density.is_some() as u8 + p.count.is_some() as u8 + p.lattice.is_some() as u8;
+        if ways != 1 {
+            return err(
+                &k("number_density"),
+                "give exactly one of number_density, count, or lattice (with spacing)".into(),
+            );
+        }
+        if let Some(rho) = p.number_density
+            && !(rho.is_finite() && rho > 0.0)
+        {
+            return err(&k("number_density"), format!("must be > 0 (got {rho})"));
+        }
+        if p.count == Some(0) {
+            return err(&k("count"), "must be ≥ 1".into());
+        }
+        if p.lattice.is_some() {
+            match p.spacing {
+                Some(a) if a.is_finite() && a > 0.0 => {}
+                Some(a) => return err(&k("spacing"), format!("must be > 0 (got {a})")),
+                None => return err(&k("spacing"), "required with lattice".into()),
+            }
+            let a = p.spacing.unwrap_or(1.0);
+            for (axis, &l) in s.box_.iter().enumerate() {
+                let m = l / a;
+                if m.round() < 1.0 || (m - m.round()).abs() > 1e-9 * m.max(1.0) {
+                    return err(
+                        &k("spacing"),
+                        format!(
+                            "must divide every box edge (edge {axis} is {l}, {l}/{a} = {m:.6}); choose a spacing L/n"
+                        ),
+                    );
+                }
+            }
+            if let Some(q) = c.particles[..n].iter().position(|q| q.lattice.is_some()) {
+                return err(
+                    &k("lattice"),
+                    format!(
+                        "particles.{q} is already on a lattice; two lattices would put particles on the same sites (place the others with number_density or count)"
+                    ),
+                );
+            }
+        } else if p.spacing.is_some() {
+            return err(&k("spacing"), "only allowed with lattice".into());
+        }
+    }
+    Ok(())
+}
+
+/// The pairs: known species, each spec's own checks, one SPH fluid, no force part twice on a species pair.
+fn pairs(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    if rc.pairs.is_empty() {
+        return err("pair", "at least one [[pair]] is required".into());
+    }
+    for (n, p) in rc.pairs.iter().enumerate() {
+        let k = |x: &str| format!("pair.{n}.{x}");
+        for sp in &p.between {
+            if rc.species_index(sp).is_none() {
+                let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
+                return err(&k("between"), format!("unknown species `{sp}`: defined are {}", names.join(", ")));
+            }
+        }
+        p.physics.validate(f, format!("pair.{n}"), s.dimension)?;
+        if p.physics.sph().is_some() && (rc.pairs.len() != 1 || c.particles.len() != 1) {
+            return err(
+                &k("model"),
+                format!(
+                    "a `{}` pair must be the only [[pair]] and act on the only species (one fluid); this version has no SPH mixtures",
+                    p.physics.kind()
+                ),
+            );
+        }
+        // The same species pair may combine physics (e.g. wca + dpd-tstat) but
+        // not hold the same part twice.
+        for (m, q) in rc.pairs[..n].iter().enumerate() {
+            let same = {
+                let mut a = p.between.clone();
+                let mut b = q.between.clone();
+                a.sort();
+                b.sort();
+                a == b
+            };
+            if same && p.physics.parts().iter().any(|x| q.physics.parts().contains(x)) {
+                return err(
+                    &k("model"),
+                    format!(
+                        "species pair ({}, {}) already has this force part from pair.{m}",
+                        p.between[0], p.between[1]
+                    ),
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Warns of species pairs no `[[pair]]` names.
+fn warn_unpaired(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    for (a, pa) in c.particles.iter().enumerate() {
+        for pb in &c.particles[a..] {
+            let named = rc.pairs.iter().any(|p| {
+                (p.between[0] == pa.species && p.between[1] == pb.species)
+                    || (p.between[1] == pa.species && p.between[0] == pb.species)
+            });
+            if !named {
+                log::warn!(
+                    "{f}: no [[pair]] between `{}` and `{}`: they do not interact and are not thermostatted against each other",
+                    pa.species,
+                    pb.species
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The box against the cutoff, the integrator, the skin.
+fn integrator(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    let rcut = rc.max_cutoff();
+    if let Some((k, l)) = s.box_.iter().enumerate().find(|(_, l)| **l < 2.0 * rcut) {
+        return err(
+            "system.box",
+            format!("edge {k} is {l}, shorter than two cutoffs (2 × {rcut}); make the box larger"),
+        );
+    }
+    let it = &c.integrator;
+    if !(it.dt.is_finite() && it.dt > 0.0) {
+        return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
+    }
+    check_dt_scale(rc)?;
+    match (it.kind, it.lambda) {
+        (IntegratorKind::Vv, Some(_)) => {
+            return err("integrator.lambda", "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into());
+        }
+        (IntegratorKind::GwVv, None) => {
+            return err("integrator.lambda", "required for kind = \"gw-vv\" (Groot–Warren use 0.65)".into());
+        }
+        (IntegratorKind::GwVv, Some(l)) if !(0.0..=1.0).contains(&l) => {
+            return err("integrator.lambda", format!("must be in [0, 1] (got {l})"));
+        }
+        _ => {}
+    }
+    if it.equilibration > it.steps {
+        return err("integrator.equilibration", format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration));
+    }
+    if let Some(skin) = c.neighbour.skin
+        && !(skin.is_finite() && skin >= 0.0)
+    {
+        return err("neighbour.skin", format!("must be ≥ 0 (got {skin})"));
+    }
+    Ok(())
+}
+
+/// The initial flows.
+fn flows(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    for (n, p) in c.particles.iter().enumerate() {
+        let k = |x: &str| format!("particles.{n}.{x}");
+        match (&p.initial_flow, p.flow_amplitude) {
+            (None, None) => {}
+            (None, Some(_)) => return err(&k("flow_amplitude"), "only allowed with initial_flow".into()),
+            (Some(InitialFlow::TaylorGreen), u) => {
+                if s.dimension != 2 || (s.box_[0] - s.box_[1]).abs() > 1e-12 * s.box_[0] {
+                    return err(&k("initial_flow"), "\"taylor-green\" needs a square 2-D box".into());
+                }
+                match u {
+                    Some(u) if u.is_finite() => {}
+                    _ => return err(&k("flow_amplitude"), "required with initial_flow: a finite U".into()),
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Warns of SPH continuity-density set-ups that are known to go wrong.
+fn warn_sph(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let s = &c.system;
+    let it = &c.integrator;
+    if let Some((spec, true)) = rc.pairs.iter().find_map(|p| p.physics.sph())
+        && s.kt > 0.0
+        && spec.density == crate::sph::DensityMode::Continuity
+        && (it.kind != IntegratorKind::GwVv || it.lambda != Some(1.0))
+    {
+        log::warn!(
+            "{f}: continuity density with a half-step (λ < 1) velocity went unstable after ≈ 5000 steps at Δt = 0.01 in the measured 3-D SDPD fluid; LAMMPS fix sph (and cases/sdpd-equilibrium.toml) use gw-vv with lambda = 1"
+        );
+    }
+    if let Some((spec, _)) = rc.pairs.iter().find_map(|p| p.physics.sph())
+        && spec.density == crate::sph::DensityMode::Continuity
+    {
+        let vol: f64 = s.box_.iter().product();
+        let mass_density = c.particles[0].mass * rc.particle_count() as f64 / vol;
+        if (mass_density / spec.rho0 - 1.0).abs() > 1e-3 {
+            log::warn!(
+                "{f}: continuity density starts every particle at rho0 = {} but the particles fill the box at a mass density of {mass_density:.6}; set pair.0.rho0 or the particles' mass",
+                spec.rho0
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The shortest time in which a particle crosses the largest cutoff: at the
+/// thermal speed √(kT/m) of the lightest species, the sound speed c0 of
+/// SPH/SDPD, or the speed √(a/m), √(ε/m) the conservative forces give. `None`
+/// when nothing moves (kT = 0 and no force scale).
+pub fn crossing_time(rc: &ResolvedCase) -> Option<f64> {
+    let c = &rc.case;
+    let m = c.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
+    let mut v = (c.system.kt / m).sqrt();
+    for p in &rc.pairs {
+        let speed = match &p.physics {
+            PairPhysics::Dpd(d) => (d.a.abs() / m).sqrt(),
+            PairPhysics::Lj(d) => (d.epsilon / m).sqrt(),
+            PairPhysics::Wca(d) => (d.epsilon / m).sqrt(),
+            PairPhysics::Sdpd(d) | PairPhysics::Sph(d) => d.c0,
+            PairPhysics::DpdTstat(_) => 0.0,
+        };
+        v = v.max(speed);
+    }
+    let t = rc.max_cutoff() / v;
+    (t.is_finite() && t > 0.0).then_some(t)
+}
+
+/// Below this fraction of [`crossing_time`] a time step is refused: nothing
+/// would move within any affordable number of steps.
+pub const DT_FLOOR: f64 = 1e-12;
+
+/// `integrator.dt` against the case's own time scale: refused below
+/// [`DT_FLOOR`] × the crossing time, warned when one step at the fastest
+/// speed crosses half the cutoff (the run would stop as unstable at once) or
+/// when γ Δt / m ≥ 1 for a DPD thermostat (the explicit friction update
+/// overshoots).
+fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
+    let dt = rc.case.integrator.dt;
+    let f = rc.file.as_str();
+    let Some(tau) = crossing_time(rc) else { return Ok(()) };
+    if dt < DT_FLOOR * tau {
+        return Err(Error::input(
+            f,
+            "integrator.dt",
+            format!(
+                "{dt} is below {DT_FLOOR:e} of the time a particle needs to cross the cutoff ({tau:.4e}): nothing would move; \
+                 choose dt of order 1e-3 to 1e-2 of that time"
+            ),
+        ));
+    }
+    // SPH/SDPD have their own, stricter limits (`check_time_step`).
+    let sph = rc.pairs.iter().any(|p| p.physics.sph().is_some());
+    if dt > 0.5 * tau && !sph {
+        log::warn!(
+            "{f}: integrator.dt = {dt} lets the fastest particles cross half the cutoff in one step (crossing time {tau:.4e}); \
+             the run will most likely stop as unstable within its first steps"
+        );
+    }
+    let m = rc.case.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
+    for (n, p) in rc.pairs.iter().enumerate() {
+        if let Some(g) = p.physics.thermostat_gamma()
+            && g * dt / m >= 1.0
+        {
+            log::warn!(
+                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots; keep it well below 1",
+                g * dt / m
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `[[observe]]`: one of each kind, sampling that fits the production run.
+fn validate_observe(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let dt = c.integrator.dt;
+    let production = c.integrator.steps.saturating_sub(c.integrator.equilibration);
+    for (n, o) in c.observe.iter().enumerate() {
+        let k = |x: &str| format!("observe.{n}.{x}");
+        let err = |key: &str, m: String| Err(Error::input(f, k(key), m));
+        if c.observe[..n].iter().any(|q| q.kind() == o.kind()) {
+            return err("kind", format!("`{}` is requested twice; one entry per kind", o.kind()));
+        }
+        let every = o.every();
+        if every == 0 {
+            return err("every", "must be ≥ 1 (steps between samples)".into());
+        }
+        let segments = o.segments();
+        if segments == 0 {
+            return err("segments", "must be ≥ 1".into());
+        }
+        if production < every * segments {
+            return err(
+                "kind",
+                format!(
+                    "the production run (integrator.steps − equilibration = {production} steps) is shorter than {segments} segment(s) of one sample every {every} steps"
+                ),
+            );
+        }
+        if let Some(w) = o.window() {
+            let seg_time = (production / segments) as f64 * dt;
+            if !(w.is_finite() && w > 0.0) {
+                return err("window", format!("must be > 0 (time units; got {w})"));
+            }
+            if w < 2.0 * every as f64 * dt {
+                return err(
+                    "window",
+                    format!("must span at least two samples ({} time units)", 2.0 * every as f64 * dt),
+                );
+            }
+            if w > 0.5 * seg_time {
+                return err(
+                    "window",
+                    format!(
+                        "is {w}, more than half a segment: a segment is (steps − equilibration) / segments × dt = {production} / {segments} × {dt} = {seg_time}, so at most {}; lengthen the run, use fewer segments or a shorter window",
+                        0.5 * seg_time
+                    ),
+                );
+            }
+        }
+        match o {
+            ObserveSpec::Msd { window, fit_from: Some(a), .. } if !(a.is_finite() && *a >= 0.0 && a < window) => {
+                return err("fit_from", format!("must be ≥ 0 and below the window {window} (got {a})"));
+            }
+            ObserveSpec::Rdf { r_max, bins, .. } => {
+                let half = 0.5 * c.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
+                if let Some(r) = r_max
+                    && !(r.is_finite() && *r > 0.0 && *r <= half)
+                {
+                    return err(
+                        "r_max",
+                        format!("must be > 0 and at most half the shortest box edge, {half} (got {r})"),
+                    );
+                }
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+            }
+            ObserveSpec::VelocityDistribution { bins, .. } => {
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+                if c.system.kt <= 0.0 {
+                    return err(
+                        "kind",
+                        "velocity-distribution tests against Maxwell–Boltzmann at system.kT, which is 0".into(),
+                    );
+                }
+            }
+            ObserveSpec::ConfigurationalTemperature { .. } => {
+                for (p, pair) in rc.pairs.iter().enumerate() {
+                    if let Some((spec, _)) = pair.physics.sph()
+                        && spec.density != crate::sph::DensityMode::Summation
+                    {
+                        return Err(Error::input(
+                            f,
+                            format!("pair.{p}.density"),
+                            "configurational-temperature needs density = \"summation\" (with continuity the density, and so U, is not a function of the positions)".to_string(),
+                        ));
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
