@@ -43,10 +43,9 @@ fn main() {
     let mut buf = ForceScratch::default();
     let inp = ForceInput { sim_box: &b, x: &x, v: &v, tag: &tag, species: &species, n_species: 1 };
     let t = Instant::now();
-    let mut pairs = 0;
     for s in 0..reps {
         let ctx = StepContext::new(1, s as u64, 0.04);
-        pairs = compute_forces(&e, &ctx, &inp, &mut nl, false, &mut buf, &mut f).interacting_pairs;
+        compute_forces(&e, &ctx, &inp, &mut nl, false, &mut buf, &mut f);
     }
     let t_force = t.elapsed().as_secs_f64() / reps as f64;
     let t = Instant::now();
@@ -56,6 +55,9 @@ fn main() {
     }
     let t_fused = t.elapsed().as_secs_f64() / reps as f64;
     println!("fused build + force {:.2} ms", t_fused * 1e3);
+    // Pairs inside the cutoff, counted once outside the timed loops.
+    let pairs =
+        (0..n).map(|i| (i + 1..n).filter(|&j| b.min_image(x[i] - x[j]).norm_squared() < 1.0).count()).sum::<usize>();
     println!(
         "N {n} skin {skin}: list pairs {} interacting {pairs}; sort {:.2} ms, build {:.2} ms, force {:.2} ms ({:.1} ns/list pair, {:.1} ns/interacting)",
         nl.pairs(),

@@ -310,9 +310,9 @@ mod tests {
         let r = c.result();
         let ms: f64 = xs.iter().map(|x| x * x).sum::<f64>() / 4.0;
         assert_eq!(r[0].0, 0);
-        approx::assert_relative_eq!(r[0].1, 5.0 * ms, max_relative = 1e-14);
+        ::approx::assert_relative_eq!(r[0].1, 5.0 * ms, max_relative = 1e-14);
         // Lag 1: (1·−2 + −2·0.5 + 0.5·3)/3, times (1 + 9)/2.
-        approx::assert_relative_eq!(r[1].1, 5.0 * (-2.0 - 1.0 + 1.5) / 3.0, max_relative = 1e-14);
+        ::approx::assert_relative_eq!(r[1].1, 5.0 * (-2.0 - 1.0 + 1.5) / 3.0, max_relative = 1e-14);
     }
 
     /// Cross-correlation: b = x shifted by 3 samples gives ⟨x(0) b(t)⟩
@@ -331,7 +331,7 @@ mod tests {
         for (lag, v) in r.iter().take(8) {
             let n = *lag as usize;
             let direct: f64 = (0..2000 - n).map(|k| x[k] * y[k + n]).sum::<f64>() / (2000 - n) as f64;
-            approx::assert_relative_eq!(*v, direct, max_relative = 1e-12, epsilon = 1e-14);
+            ::approx::assert_relative_eq!(*v, direct, max_relative = 1e-12, epsilon = 1e-14);
         }
         assert!(r[3].1 > 0.9 && r[1].1.abs() < 0.1, "{:?}", &r[..5]);
     }
@@ -347,12 +347,12 @@ mod tests {
         let m = msd_fft(&x);
         for n in [0usize, 1, 7, 150, 299] {
             let direct: f64 = (0..300 - n).map(|k| (x[k + n] - x[k]).powi(2)).sum::<f64>() / (300 - n) as f64;
-            approx::assert_relative_eq!(m[n], direct, max_relative = 1e-9, epsilon = 1e-12);
+            ::approx::assert_relative_eq!(m[n], direct, max_relative = 1e-9, epsilon = 1e-12);
         }
         let v = 0.37;
         let ball: Vec<f64> = (0..1000).map(|k| 5.0 + v * k as f64).collect();
         for (n, &m) in msd_fft(&ball).iter().enumerate().step_by(37) {
-            approx::assert_relative_eq!(m, (v * n as f64).powi(2), max_relative = 1e-8, epsilon = 1e-8);
+            ::approx::assert_relative_eq!(m, (v * n as f64).powi(2), max_relative = 1e-8, epsilon = 1e-8);
         }
         let d: f64 = 0.53;
         let step = (2.0f64 * d).sqrt();

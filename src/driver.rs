@@ -41,7 +41,8 @@ use crate::pair::{PairEvaluator, PairForce, PairGeom, StepContext, Vector};
 use crate::system::{Particles, SimBox};
 use rayon::prelude::*;
 
-pub use crate::geom::{Tensor, add_outer};
+use crate::geom::{Tensor, add_outer};
+use crate::reduce::ordered_sum;
 
 /// Sums over all pairs of one force evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -50,8 +51,6 @@ pub struct ForceTally {
     pub virial: [f64; 3],
     /// Potential energy of the conservative part.
     pub energy: f64,
-    /// Pairs inside their cutoff.
-    pub interacting_pairs: u64,
     /// The pair tensors W_C, W_D, W_R (see the module doc), when asked for.
     pub stress: Option<[Tensor; 3]>,
 }
@@ -66,7 +65,6 @@ impl ForceTally {
             self.virial[k] += o.virial[k];
         }
         self.energy += o.energy;
-        self.interacting_pairs += o.interacting_pairs;
         if let (Some(s), Some(t)) = (self.stress.as_mut(), o.stress.as_ref()) {
             for (a, b) in s.iter_mut().flatten().zip(t.iter().flatten()) {
                 *a += b;
@@ -81,7 +79,6 @@ impl ForceTally {
         self.virial[1] += rij.dot(&pf.dissipative);
         self.virial[2] += rij.dot(&pf.random);
         self.energy += pf.energy;
-        self.interacting_pairs += 1;
         if let Some(s) = self.stress.as_mut() {
             add_outer(&mut s[0], rij, &pf.conservative);
             add_outer(&mut s[1], rij, &pf.dissipative);
@@ -393,8 +390,6 @@ impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for CurvatureVisitor<'_
         Some((CurvatureAcc { f, lap }, CurvatureAcc { f: -f, lap }))
     }
 }
-
-pub use crate::reduce::ordered_sum;
 
 /// The two sums of the configurational temperature of a pair potential
 /// U = Σ_{i<j} u(r_ij) at `inp.x`, on the stored list:

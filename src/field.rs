@@ -25,13 +25,17 @@ pub trait ForceField<const D: usize>: Send + Sync {
         rebuild: bool,
         f: &mut [Vector<D>],
     ) -> ForceTally;
-    /// Start of a step: the working state becomes the committed one.
+    /// Start of a step (after any re-sort): the working state is set to
+    /// the committed one.
     fn start_state(&mut self) {}
     /// Moves the working state by `h` times its current rate (the last
     /// [`ForceField::forces`] set it): an integrator places these drifts
     /// where its scheme needs them (velocity-Verlet: ½Δt before the forces,
-    /// ½Δt after). Fields without a rate do nothing.
-    fn drift_state(&mut self, _h: f64) {}
+    /// ½Δt after). Fields without a rate do nothing. Returns whether the
+    /// state moved (and needs checking again).
+    fn drift_state(&mut self, _h: f64) -> bool {
+        false
+    }
     /// End of a good step: the working state becomes the committed one.
     fn accept_state(&mut self) {}
     /// The particles were re-ordered: new index k holds old index perm[k]

@@ -1,31 +1,34 @@
 //! fluctus: stochastic particle hydrodynamics at the mesoscale.
 //!
-//! Module map: [`noise`] (counter-based pair noise and the stream registry),
-//! [`pair`] (pure pair evaluators), [`neighbour`] (cell + Verlet lists),
-//! [`driver`] (the generic, thread-count-deterministic force loop), [`sim`]
-//! (state and integrators), [`case`] (input files), [`run`] (the run loop and
-//! its outputs), [`observe`] (the `[[observe]]` observables), [`correlator`],
-//! [`rdf`], [`stats`] (block averaging), [`checkpoint`], [`combine`]
-//! (estimates over independent runs), [`memory`] (the estimate `check`
-//! prints and `run` enforces), [`io`].
+//! Module map, from the ground floor up (nothing imports upward): [`geom`]
+//! (vectors, tensors), [`noise`] (counter-based pair noise and the stream
+//! registry), [`pair`] (pure pair evaluators, each beside its spec),
+//! [`system`] (box, particles, degrees of freedom), [`reduce`] (ordered
+//! sums), [`neighbour`] (cell + Verlet lists), [`driver`] (the generic,
+//! thread-count-deterministic pair sweep), [`sph`] (kernels, equations of
+//! state, particle approximations, the SDPD pair force and field),
+//! [`field`] (force fields), [`integrate`] (the integrators), [`sim`] (the
+//! state of a run behind [`sim::Engine`]), [`case`] (input files), [`setup`]
+//! (case → engine), [`observe`] (the `[[observe]]` observables),
+//! [`correlator`], [`rdf`], [`stats`] (block averaging), [`checkpoint`],
+//! [`memory`] (the estimate `check` prints and `run` enforces), [`io`],
+//! [`run`] (the run loop and its outputs), [`combine`] (estimates over
+//! independent runs). The physics: `docs/physics.md`.
 
 // Index loops over particle arrays read closer to the equations than iterator
 // chains; clippy's preference for the latter is not taken.
 #![allow(clippy::needless_range_loop)]
 
-pub mod approx;
 pub mod case;
 pub mod checkpoint;
 pub mod combine;
 pub mod correlator;
 pub mod driver;
-pub mod eos;
 pub mod error;
 pub mod field;
 pub mod geom;
 pub mod integrate;
 pub mod io;
-pub mod kernel;
 pub mod memory;
 pub mod neighbour;
 pub mod noise;
@@ -41,3 +44,5 @@ pub mod stats;
 pub mod system;
 
 pub use error::{Error, Result};
+/// The SPH family's toolkit, also at the crate root.
+pub use sph::{approx, eos, kernel};

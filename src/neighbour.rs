@@ -34,10 +34,7 @@ use crate::geom::Vector;
 use crate::system::SimBox;
 use rayon::prelude::*;
 
-/// Particles per parallel work item of per-particle loops. Fixed (never
-/// derived from the thread count) so that partial sums cover the same
-/// particles on any machine.
-pub const CHUNK: usize = 256;
+pub use crate::reduce::CHUNK;
 /// Indices per bin of the slab buffers (a power of two).
 pub const BIN: usize = 256;
 const BIN_SHIFT: u32 = 8;

@@ -51,6 +51,14 @@ pub enum Stream {
     SdpdPair = 4,
 }
 
+impl Stream {
+    /// Every stream, in id order (a new stream is added here too).
+    pub const ALL: [Stream; 4] =
+        [Stream::DpdPair, Stream::InitialPositions, Stream::InitialVelocities, Stream::SdpdPair];
+    /// One more than the largest id.
+    pub const SLOTS: usize = 5;
+}
+
 /// Shape of the pair random variate θ_ij (zero mean, unit variance).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -334,5 +342,12 @@ mod tests {
         assert_ne!(StepKey::new(11, Stream::DpdPair, 100, 1).block(3, 4, 0), b0);
         assert_ne!(base.block(3, 5, 0), b0);
         assert_ne!(base.block(3, 4, 1), b0);
+    }
+
+    #[test]
+    fn the_registry_lists_every_stream_once_below_its_slot_count() {
+        let ids: Vec<usize> = Stream::ALL.iter().map(|s| *s as usize).collect();
+        assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids in order, each once: {ids:?}");
+        assert_eq!(ids.last().map(|i| i + 1), Some(Stream::SLOTS));
     }
 }

@@ -117,6 +117,6 @@ mod tests {
             let (lo, hi) = (k as f64 * dr, (k + 1) as f64 * dr);
             shell += rho * v * 4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3));
         }
-        approx::assert_relative_eq!(shell, 6.0, max_relative = 1e-12);
+        ::approx::assert_relative_eq!(shell, 6.0, max_relative = 1e-12);
     }
 }

@@ -5,8 +5,12 @@
 //! same chunks across ranks in the same order.)
 
 use crate::geom::Tensor;
-use crate::neighbour::CHUNK;
 use rayon::prelude::*;
+
+/// Particles per parallel work item of per-particle loops. Fixed (never
+/// derived from the thread count) so that partial sums cover the same
+/// particles on any machine.
+pub const CHUNK: usize = 256;
 
 /// Σ_i f(i) over 0..n in fixed chunks, added in chunk order.
 pub fn ordered_sum_by(n: usize, f: impl Fn(usize) -> f64 + Sync) -> f64 {

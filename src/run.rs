@@ -501,6 +501,7 @@ fn make_summary(
             temperature_configurational: None,
             temperature_components: None,
             velocity_distribution: None,
+            extra: Default::default(),
         },
         files: Vec::new(),
         warnings: Vec::new(),
@@ -515,6 +516,7 @@ fn apply_results(summary: &mut Summary, r: Results) {
     o.temperature_configurational = r.temperature_configurational;
     o.temperature_components = r.temperature_components;
     o.velocity_distribution = r.velocity_distribution;
+    o.extra = r.extra;
     summary.warnings.extend(r.warnings);
 }
 
@@ -523,7 +525,7 @@ fn apply_results(summary: &mut Summary, r: Results) {
 /// (KE ∝ kT), beside the analytic 4 ν k² (ν = η/ρ0, k = 2π/L).
 fn decay_rate(case: &ResolvedCase, s: &[(u64, f64, f64)], dt: f64) -> Option<DecayRate> {
     let c = &case.case;
-    c.particles.iter().find(|p| p.initial_flow == Some(crate::case::InitialFlow::TaylorGreen))?;
+    c.particles.iter().find(|p| matches!(p.initial_flow, Some(crate::case::InitialFlow::TaylorGreen)))?;
     let (spec, _) = case.pairs.iter().find_map(|p| p.physics.sph())?;
     let k = 2.0 * std::f64::consts::PI / c.system.box_[0];
     let analytic = 4.0 * spec.eta / spec.rho0 * k * k;

@@ -109,7 +109,9 @@ pub struct Simulation<const D: usize, F: ForceField<D>> {
 
 impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
     fn ctx(&self, step: u64) -> StepContext {
-        StepContext { stress: self.stress, ..StepContext::new(self.seed, step, self.dt) }
+        let mut ctx = StepContext::new(self.seed, step, self.dt);
+        ctx.stress = self.stress;
+        ctx
     }
 
     fn new_from(field: F, params: &Params, p: Particles<D>, skin: f64) -> Self {

@@ -363,6 +363,8 @@ fn bad_sph_input_exits_2_naming_the_key() {
         ("pair.0.eta=-1", "pair.0.eta", &["must be ≥ 0"]),
         ("pair.0.zeta=3", "pair.0.zeta", &["≤ (D+2)η/D"]),
         ("pair.0.noise=\"pink\"", "pair.0.noise", &["unknown noise `pink`: allowed are gaussian, uniform"]),
+        ("pair.0.kernel=3", "pair.0.kernel", &["must be a string naming the kernel: one of cubic, lucy"]),
+        ("pair.0.density=[1]", "pair.0.density", &["must be a string naming the density mode", "continuity"]),
         ("pair.0.gamma=4.5", "pair.0.gamma", &["unknown key", "kernel", "viscous_form"]),
         ("integrator.dt=0.2", "integrator.dt", &["acoustic (CFL)", "viscous", "allow_large_dt"]),
     ];

@@ -68,16 +68,6 @@ thermo_every = 0
     )
 }
 
-fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> (String, u64) {
-    with_threads(threads, || {
-        let mut e = build_engine(case, None).expect("engine");
-        for _ in 0..case.case.integrator.steps {
-            e.advance().expect("stable");
-        }
-        (e.state_digest(), e.neighbour_builds())
-    })
-}
-
 /// Every case runs with the default skin 0 (the list rebuilt in every force
 /// sweep) and with a skin of 0.3 (a Verlet list reused between rebuilds).
 const SKINS: [&str; 2] = ["neighbour.skin=0", "neighbour.skin=0.3"];
@@ -105,6 +95,29 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
     let a = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 5), &[]), 2);
     let b = digest_after(&case_from(&dir, &standard_fluid(8.0, 0.04, 50, 0, 6), &[]), 2);
     assert_ne!(a.0, b.0);
+}
+
+/// Every integrator (`Integrator::ALL`) gives the same trajectory on 1, 2
+/// and 3 threads, and continues bit for bit from a checkpoint taken
+/// mid-run on another thread count.
+#[test]
+fn every_integrator_is_deterministic_and_restarts_bit_for_bit() {
+    let dir = temp_dir("integrators");
+    for (k, integrator) in fluctus::integrate::Integrator::ALL.into_iter().enumerate() {
+        let keys = integrator.case_keys();
+        let mut sets: Vec<&str> = keys.iter().map(String::as_str).collect();
+        let case = case_from(&dir, &mixture(200), &sets);
+        let (d1, _) = digest_after(&case, 1);
+        assert_eq!(d1, digest_after(&case, 2).0, "{integrator:?}");
+        assert_eq!(d1, digest_after(&case, 3).0, "{integrator:?}");
+        let full = run_on(&case, &dir.join(format!("full-{k}")), 2, None).expect("full run");
+        assert_eq!(full.state_digest, d1, "{integrator:?}: the run loop and the engine differ");
+        let part = dir.join(format!("part-{k}"));
+        sets.push("integrator.steps=90");
+        run_on(&case_from(&dir, &mixture(200), &sets), &part, 1, None).expect("first leg");
+        let second = run_on(&case, &part, 3, Some(part.join("checkpoint.bin"))).expect("second leg");
+        assert_eq!(second.state_digest, d1, "{integrator:?}: restart");
+    }
 }
 
 #[test]

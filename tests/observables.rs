@@ -72,7 +72,9 @@ fn check_curvature<F: ForceField<3>>(
 }
 
 fn ctx0() -> StepContext {
-    StepContext { inv_sqrt_dt: 0.0, ..StepContext::new(1, 0, 1.0) }
+    let mut c = StepContext::new(1, 0, 1.0);
+    c.inv_sqrt_dt = 0.0;
+    c
 }
 
 /// DPD soft repulsion: U = Σ ½ a r_c w² (standard density, 80 particles),

@@ -5,16 +5,6 @@ mod common;
 use common::*;
 use fluctus::setup::build_engine;
 
-fn digest_after(case: &fluctus::case::ResolvedCase, threads: usize) -> String {
-    with_threads(threads, || {
-        let mut e = build_engine(case, None).expect("engine");
-        for _ in 0..case.case.integrator.steps {
-            e.advance().expect("stable");
-        }
-        e.state_digest()
-    })
-}
-
 /// Several slabs each (N = 1728 in 3-D, 1024 in 2-D), both density modes,
 /// the general and the central form, with and without a skin.
 #[test]
@@ -28,9 +18,9 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
     for text in &cases {
         for skin in ["neighbour.skin=0", "neighbour.skin=0.5"] {
             let case = case_from(&dir, text, &[skin]);
-            let d1 = digest_after(&case, 1);
-            assert_eq!(d1, digest_after(&case, 2), "{skin}");
-            assert_eq!(d1, digest_after(&case, 3), "{skin}");
+            let d1 = digest_after(&case, 1).0;
+            assert_eq!(d1, digest_after(&case, 2).0, "{skin}");
+            assert_eq!(d1, digest_after(&case, 3).0, "{skin}");
         }
     }
 }
@@ -67,14 +57,14 @@ fn sdpd_at_zero_temperature_is_sph() {
     let sph = case_from(&dir, &text, &["integrator.steps=40"]);
     let sdpd = case_from(&dir, &text.replace("model = \"sph\"", "model = \"sdpd\""), &["integrator.steps=40"]);
     assert_eq!(sdpd.pairs[0].physics.kind(), "sdpd");
-    assert_eq!(digest_after(&sph, 2), digest_after(&sdpd, 2));
+    assert_eq!(digest_after(&sph, 2).0, digest_after(&sdpd, 2).0);
     // …and with kT > 0 the noise does change the trajectory.
     let hot = case_from(
         &dir,
         &text.replace("model = \"sph\"", "model = \"sdpd\""),
         &["integrator.steps=40", "system.kT=1e-6"],
     );
-    assert_ne!(digest_after(&sph, 2), digest_after(&hot, 2));
+    assert_ne!(digest_after(&sph, 2).0, digest_after(&hot, 2).0);
 }
 
 /// Total momentum stays zero to round-off (every part is antisymmetric by

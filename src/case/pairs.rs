@@ -12,8 +12,11 @@
 //!    (its keys, cutoff, parts, speed and checks).
 //! 2. Its line in `pair_kinds!` below.
 //! 3. Its parameter table and its place in the evaluator type, in
-//!    `src/setup/forces.rs` (the compiler points there: its `match` has no
-//!    catch-all arm).
+//!    `src/setup/forces.rs` (the compiler points there: `build_parts`
+//!    matches every kind, and `pair_engine` names every part).
+//!
+//! Its force parts are named in its own file (a [`Part`] constant), for
+//! the check that no species pair holds one part twice.
 
 use super::set::typed;
 use crate::error::Result;

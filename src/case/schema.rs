@@ -111,7 +111,9 @@ impl ObserveSpec {
             ObserveSpec::Viscosity { segments, .. }
             | ObserveSpec::Vacf { segments, .. }
             | ObserveSpec::Msd { segments, .. } => segments.unwrap_or(8),
-            _ => 1,
+            ObserveSpec::Rdf { .. }
+            | ObserveSpec::VelocityDistribution { .. }
+            | ObserveSpec::ConfigurationalTemperature { .. } => 1,
         }
     }
     pub fn window(&self) -> Option<f64> {
@@ -119,8 +121,69 @@ impl ObserveSpec {
             ObserveSpec::Viscosity { window, .. }
             | ObserveSpec::Vacf { window, .. }
             | ObserveSpec::Msd { window, .. } => Some(*window),
-            _ => None,
+            ObserveSpec::Rdf { .. }
+            | ObserveSpec::VelocityDistribution { .. }
+            | ObserveSpec::ConfigurationalTemperature { .. } => None,
         }
+    }
+}
+
+impl ObserveSpec {
+    /// The checks of its own keys against the case (the sampling that fits
+    /// the run is checked for every kind alike, in `validate`).
+    pub(crate) fn check_kind(&self, rc: &super::ResolvedCase, n: usize) -> crate::error::Result<()> {
+        use crate::error::Error;
+        let (f, c) = (rc.file.as_str(), &rc.case);
+        let err = |key: &str, m: String| Err(Error::input(f, format!("observe.{n}.{key}"), m));
+        match self {
+            ObserveSpec::Msd { window, fit_from, .. } => {
+                if let Some(a) = fit_from
+                    && !(a.is_finite() && *a >= 0.0 && a < window)
+                {
+                    return err("fit_from", format!("must be ≥ 0 and below the window {window} (got {a})"));
+                }
+            }
+            ObserveSpec::Rdf { r_max, bins, .. } => {
+                let half = crate::geom::half_shortest_edge(&c.system.box_);
+                if let Some(r) = r_max
+                    && !(r.is_finite() && *r > 0.0 && *r <= half)
+                {
+                    return err(
+                        "r_max",
+                        format!("must be > 0 and at most half the shortest box edge, {half} (got {r})"),
+                    );
+                }
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+            }
+            ObserveSpec::VelocityDistribution { bins, .. } => {
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+                if c.system.kt <= 0.0 {
+                    return err(
+                        "kind",
+                        "velocity-distribution tests against Maxwell–Boltzmann at system.kT, which is 0".into(),
+                    );
+                }
+            }
+            ObserveSpec::ConfigurationalTemperature { .. } => {
+                for (p, pair) in rc.pairs.iter().enumerate() {
+                    if let Some((spec, _)) = pair.physics.sph()
+                        && spec.density != crate::sph::DensityMode::Summation
+                    {
+                        return Err(Error::input(
+                        f,
+                        format!("pair.{p}.density"),
+                        "configurational-temperature needs density = \"summation\" (with continuity the density, and so U, is not a function of the positions)".to_string(),
+                    ));
+                    }
+                }
+            }
+            ObserveSpec::Viscosity { .. } | ObserveSpec::Vacf { .. } => {}
+        }
+        Ok(())
     }
 }
 
@@ -188,6 +251,21 @@ pub enum IntegratorKind {
 }
 
 impl IntegratorSpec {
+    /// The checks of the scheme's own parameters (`file` names the case).
+    pub(crate) fn check(&self, file: &str) -> crate::error::Result<()> {
+        let err = |k: &str, m: &str| Err(crate::error::Error::input(file, k, m));
+        match (self.kind, self.lambda) {
+            (IntegratorKind::Vv, None) => Ok(()),
+            (IntegratorKind::Vv, Some(_)) => {
+                err("integrator.lambda", "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)")
+            }
+            (IntegratorKind::GwVv, None) => {
+                err("integrator.lambda", "required for kind = \"gw-vv\" (Groot–Warren use 0.65)")
+            }
+            (IntegratorKind::GwVv, Some(l)) if (0.0..=1.0).contains(&l) => Ok(()),
+            (IntegratorKind::GwVv, Some(l)) => err("integrator.lambda", &format!("must be in [0, 1] (got {l})")),
+        }
+    }
     /// The scheme this spec names.
     pub fn integrator(&self) -> Integrator {
         match self.kind {

@@ -64,27 +64,60 @@ pub(crate) fn typed<T: DeserializeOwned>(value: toml::Value, file: &str, prefix:
     })
 }
 
-/// serde's "unknown variant `x`, expected one of `a`, `b`" (or "expected `a`
-/// or `b`") for a physics choice, in the words of the case file: "unknown
-/// kernel `x`: allowed are a, b".
+/// A physics choice's key (by its last component), in the words of the
+/// case file, with its allowed values (read from the enum itself).
+fn choice_of(key: &str) -> Option<(&'static str, Vec<String>)> {
+    use crate::case::{InitialFlow, IntegratorKind, Lattice};
+    Some(match key.rsplit('.').next().unwrap_or(key) {
+        "kernel" => ("kernel", variants::<crate::kernel::KernelKind>()),
+        "eos" => ("equation of state", variants::<crate::eos::EosKind>()),
+        "viscous_form" => ("viscous form", variants::<crate::sph::ViscousForm>()),
+        "density" => ("density mode", variants::<crate::sph::DensityMode>()),
+        "lattice" => ("lattice", variants::<Lattice>()),
+        "initial_flow" => ("initial flow", variants::<InitialFlow>()),
+        "noise" => ("noise", variants::<crate::noise::NoiseKind>()),
+        "kind" if key.starts_with("integrator") => ("integrator", variants::<IntegratorKind>()),
+        _ => return None,
+    })
+}
+
+/// The names of an enum's variants, as serde lists them when refusing a
+/// name that is none of them.
+fn variants<T: DeserializeOwned>() -> Vec<String> {
+    match T::deserialize(toml::Value::String("\u{1}".into())) {
+        Ok(_) => Vec::new(),
+        Err(e) => quoted(e.message().split_once("expected").map_or("", |x| x.1)),
+    }
+}
+
+/// The `back-quoted` words of `s`.
+fn quoted(s: &str) -> Vec<String> {
+    s.split('`').skip(1).step_by(2).map(String::from).collect()
+}
+
+/// A refused physics choice in the words of the case file: serde's
+/// "unknown variant `x`, expected one of `a`, `b`" as "unknown kernel `x`:
+/// allowed are a, b"; a value that is not a string as "must be a string
+/// naming the kernel: one of a, b".
 fn choice_message(key: &str, message: &str) -> Option<String> {
-    let rest = message.strip_prefix("unknown variant `")?;
-    let (value, rest) = rest.split_once('`')?;
-    let allowed: Vec<&str> = rest.split('`').skip(1).step_by(2).collect();
-    let noun = match key.rsplit('.').next().unwrap_or(key) {
-        "kernel" => "kernel",
-        "eos" => "equation of state",
-        "viscous_form" => "viscous form",
-        "density" => "density mode",
-        "lattice" => "lattice",
-        "initial_flow" => "initial flow",
-        "noise" => "noise",
-        "kind" if key.starts_with("integrator") => "integrator",
-        _ if key.starts_with("observe") => "observable",
-        _ => "value",
-    };
-    let verb = if allowed.len() == 1 { "allowed is" } else { "allowed are" };
-    Some(format!("unknown {noun} `{value}`: {verb} {}", allowed.join(", ")))
+    if key.starts_with("observe")
+        && let Some(rest) = message.strip_prefix("unknown variant `")
+    {
+        let (value, rest) = rest.split_once('`')?;
+        return Some(format!("unknown observable `{value}`: allowed are {}", quoted(rest).join(", ")));
+    }
+    let (noun, allowed) = choice_of(key)?;
+    let hint = if noun == "lattice" { " (simple cubic; square in 2-D)" } else { "" };
+    let list = allowed.join(", ");
+    if let Some(rest) = message.strip_prefix("unknown variant `") {
+        let (value, _) = rest.split_once('`')?;
+        let verb = if allowed.len() == 1 { "allowed is" } else { "allowed are" };
+        Some(format!("unknown {noun} `{value}`: {verb} {list}{hint}"))
+    } else if message.starts_with("invalid type") {
+        Some(format!("must be a string naming the {noun}: one of {list}{hint}"))
+    } else {
+        None
+    }
 }
 
 /// A TOML syntax error as `line L, column C: what` (duplicate keys are

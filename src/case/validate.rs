@@ -243,18 +243,7 @@ fn integrator(rc: &ResolvedCase) -> Result<()> {
         return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
     }
     check_dt_scale(rc)?;
-    match (it.kind, it.lambda) {
-        (IntegratorKind::Vv, Some(_)) => {
-            return err("integrator.lambda", "only for kind = \"gw-vv\" (\"vv\" is λ = ½ by construction)".into());
-        }
-        (IntegratorKind::GwVv, None) => {
-            return err("integrator.lambda", "required for kind = \"gw-vv\" (Groot–Warren use 0.65)".into());
-        }
-        (IntegratorKind::GwVv, Some(l)) if !(0.0..=1.0).contains(&l) => {
-            return err("integrator.lambda", format!("must be in [0, 1] (got {l})"));
-        }
-        _ => {}
-    }
+    it.check(f)?;
     if it.equilibration > it.steps {
         return err("integrator.equilibration", format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration));
     }
@@ -320,32 +309,6 @@ fn warn_sph(rc: &ResolvedCase) -> Result<()> {
     }
     Ok(())
 }
-
-/// The shortest time in which a particle crosses the largest cutoff: at the
-/// thermal speed √(kT/m) of the lightest species, the sound speed c0 of
-/// SPH/SDPD, or the speed √(a/m), √(ε/m) the conservative forces give. `None`
-/// when nothing moves (kT = 0 and no force scale).
-pub fn crossing_time(rc: &ResolvedCase) -> Option<f64> {
-    let c = &rc.case;
-    let m = c.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
-    let mut v = (c.system.kt / m).sqrt();
-    for p in &rc.pairs {
-        let speed = match &p.physics {
-            PairPhysics::Dpd(d) => (d.a.abs() / m).sqrt(),
-            PairPhysics::Lj(d) => (d.epsilon / m).sqrt(),
-            PairPhysics::Wca(d) => (d.epsilon / m).sqrt(),
-            PairPhysics::Sdpd(d) | PairPhysics::Sph(d) => d.c0,
-            PairPhysics::DpdTstat(_) => 0.0,
-        };
-        v = v.max(speed);
-    }
-    let t = rc.max_cutoff() / v;
-    (t.is_finite() && t > 0.0).then_some(t)
-}
-
-/// Below this fraction of [`crossing_time`] a time step is refused: nothing
-/// would move within any affordable number of steps.
-pub const DT_FLOOR: f64 = 1e-12;
 
 /// `integrator.dt` against the case's own time scale: refused below
 /// [`DT_FLOOR`] × the crossing time, warned when one step at the fastest
@@ -437,50 +400,7 @@ fn validate_observe(rc: &ResolvedCase) -> Result<()> {
                 );
             }
         }
-        match o {
-            ObserveSpec::Msd { window, fit_from: Some(a), .. } if !(a.is_finite() && *a >= 0.0 && a < window) => {
-                return err("fit_from", format!("must be ≥ 0 and below the window {window} (got {a})"));
-            }
-            ObserveSpec::Rdf { r_max, bins, .. } => {
-                let half = 0.5 * c.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
-                if let Some(r) = r_max
-                    && !(r.is_finite() && *r > 0.0 && *r <= half)
-                {
-                    return err(
-                        "r_max",
-                        format!("must be > 0 and at most half the shortest box edge, {half} (got {r})"),
-                    );
-                }
-                if *bins == Some(0) {
-                    return err("bins", "must be ≥ 1".into());
-                }
-            }
-            ObserveSpec::VelocityDistribution { bins, .. } => {
-                if *bins == Some(0) {
-                    return err("bins", "must be ≥ 1".into());
-                }
-                if c.system.kt <= 0.0 {
-                    return err(
-                        "kind",
-                        "velocity-distribution tests against Maxwell–Boltzmann at system.kT, which is 0".into(),
-                    );
-                }
-            }
-            ObserveSpec::ConfigurationalTemperature { .. } => {
-                for (p, pair) in rc.pairs.iter().enumerate() {
-                    if let Some((spec, _)) = pair.physics.sph()
-                        && spec.density != crate::sph::DensityMode::Summation
-                    {
-                        return Err(Error::input(
-                            f,
-                            format!("pair.{p}.density"),
-                            "configurational-temperature needs density = \"summation\" (with continuity the density, and so U, is not a function of the positions)".to_string(),
-                        ));
-                    }
-                }
-            }
-            _ => {}
-        }
+        o.check_kind(rc, n)?;
     }
     Ok(())
 }

@@ -18,17 +18,18 @@
 //! apply friction and noise pairwise.
 //!
 //! # Adding an integrator
+//! Three files:
 //! 1. Its scheme in a file of its own here (`integrate/NAME.rs`): a function
 //!    over `&mut Core<D, F>` returning the step's [`ForceTally`], built from
 //!    [`Core::drift`] (checked positions), [`Core::evaluate`] (re-sort, forces,
 //!    field check) and [`Core::finish`] (checked velocities, swap), with its
 //!    equations and source in the doc comment.
-//! 2. A variant of [`Integrator`] and its arm in [`Integrator::step`], and
-//!    its name in [`IntegratorKind`](crate::case::IntegratorKind) (the case
-//!    key `integrator.kind`; its parameters are validated there).
-//!
-//! Those are the three files; `Integrator::ALL` lists the schemes for the
-//! tests that every scheme must pass (determinism, restart, momentum).
+//! 2. Here: `pub mod NAME;`, a variant of [`Integrator`], its arm in
+//!    [`Integrator::step`] and in [`Integrator::case_keys`], and an entry in
+//!    [`Integrator::ALL`] (the list the determinism and restart tests run).
+//! 3. `src/case/schema.rs`: its name in `IntegratorKind` (the case key
+//!    `integrator.kind`), its arm in `IntegratorSpec::integrator` and the
+//!    checks of its parameters in `IntegratorSpec::check`.
 
 pub mod vv;
 
@@ -54,6 +55,17 @@ impl Integrator {
     /// One of each scheme (with a typical parameter), for tests that every
     /// scheme must pass.
     pub const ALL: [Integrator; 2] = [Integrator::Vv, Integrator::GwVv { lambda: 0.65 }];
+
+    /// The case keys that select it (`integrator.kind`, and its parameters),
+    /// as `--set` assignments.
+    pub fn case_keys(&self) -> Vec<String> {
+        match self {
+            Integrator::Vv => vec!["integrator.kind=\"vv\"".into()],
+            Integrator::GwVv { lambda } => {
+                vec!["integrator.kind=\"gw-vv\"".into(), format!("integrator.lambda={lambda}")]
+            }
+        }
+    }
 
     /// Advances `core` by one step of length `ctx`'s Δt; `ctx` keys the
     /// noise of the new step.

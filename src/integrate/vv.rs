@@ -48,8 +48,9 @@ fn vv_step<const D: usize, F: ForceField<D>>(
 ) -> Step {
     core.drift(predict)?;
     let tally = core.evaluate(ctx, 0.5 * ctx.dt)?;
-    core.field.drift_state(0.5 * ctx.dt);
-    core.check_field()?;
+    if core.field.drift_state(0.5 * ctx.dt) {
+        core.check_field()?;
+    }
     core.finish(kick)?;
     Ok(tally)
 }

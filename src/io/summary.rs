@@ -37,6 +37,10 @@ pub struct Observables {
     /// `velocity-distribution`: Kolmogorov–Smirnov test against Maxwell–Boltzmann.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub velocity_distribution: Option<VelocityDistributionResult>,
+    /// The results of observables added since, each under its own key
+    /// (written by the observable itself: [`crate::observe::Results::extra`]).
+    #[serde(flatten, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub extra: std::collections::BTreeMap<String, serde_json::Value>,
 }
 
 #[derive(Clone, Copy, Debug, Serialize)]

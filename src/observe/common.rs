@@ -65,6 +65,10 @@ pub struct Results {
     pub temperature_configurational: Option<ConfigurationalResult>,
     pub temperature_components: Option<Vec<MeanEstimate>>,
     pub velocity_distribution: Option<VelocityDistributionResult>,
+    /// The summary entries of observables that have no field of their own
+    /// above: key → value, written into `summary.json`'s `observables` as
+    /// they are (a new observable adds its result here, from its own file).
+    pub extra: std::collections::BTreeMap<String, serde_json::Value>,
     pub series: Vec<Series>,
     pub warnings: Vec<String>,
 }

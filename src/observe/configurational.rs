@@ -2,6 +2,7 @@
 //! (`kind = "configurational-temperature"`), kT_conf = ⟨Σ|∇U|²⟩ / ⟨Σ∇²U⟩,
 //! from one extra sweep of the engine per sample.
 
+use super::plan::PlanInput;
 use crate::sim::Engine;
 use crate::stats::block_average;
 use serde::{Deserialize, Serialize};
@@ -72,4 +73,9 @@ impl Configurational {
             ],
         });
     }
+}
+
+/// Its `fluctus check` line and the numbers it holds (two per sample).
+pub(super) fn plan(p: &PlanInput) -> (String, f64) {
+    (format!("; {} samples, each one extra force sweep for Σ|∇U|² and Σ∇²U", p.production / p.every), 0.0)
 }

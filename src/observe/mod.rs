@@ -27,27 +27,27 @@
 //! The whole running integral is written out for inspection.
 //!
 //! # Adding an observable
-//! * `src/case.rs`: its `ObserveSpec` variant (its keys; what
-//!   `ObserveSpec::{kind, every, segments, window}` say of it) and its checks
-//!   in the case's validation of `[[observe]]`.
+//! Three files:
+//! * `src/case/schema.rs`: its `ObserveSpec` variant (its keys), its arms in
+//!   `ObserveSpec::{kind, every, segments, window}` and the checks of its
+//!   keys in `ObserveSpec::check_kind` (the sampling that fits the run is
+//!   checked for every kind alike).
 //! * `src/observe/<name>.rs`, its own file: its state (`Serialize` and
 //!   `Deserialize`: it goes into checkpoints), built by `new` from its spec
-//!   and the `ObserveContext` (never from the case), `due(step)`,
-//!   `sample` and `finish`, which adds its series to [`Results::series`]
-//!   (written as `<series>.csv` and into the H5MD file) and its warnings. A
-//!   summary field also needs its result struct (in its file), a field of
-//!   [`Results`] (`common.rs`), one of `io::summary::Observables` and a line
-//!   in `run::apply_results`.
+//!   and the `ObserveContext` (never from the case), `due(step)`, `sample`,
+//!   `finish` — which adds its series to [`Results::series`] (written as
+//!   `<series>.csv` and into the H5MD file), its warnings, and its summary
+//!   entry to [`Results::extra`] (a key of `summary.json`'s `observables`)
+//!   — and `plan`, its line for `fluctus check` and the numbers its largest
+//!   buffers hold (the memory estimate).
 //! * `src/observe/mod.rs`: `mod <name>;`, a variant of `Observer` and its
 //!   arm in each of `Observer`'s `match`es (`new` is the registration; `rank`
-//!   fixes where it samples and reports), and its field in `Saved` and
-//!   `SavedRef`, appended after `layout` (a checkpoint written before has
-//!   no such field and then restarts its observables empty, with a warning).
-//!   What it needs from the case or the engine that the context lacks
-//!   becomes a field of `ObserveContext`; a tally in the force sweep, an
-//!   argument of [`Engine::observe`].
-//! * `src/observe/plan.rs`: its line for `fluctus check`, and its largest
-//!   buffers in `buffer_numbers` (the memory estimate).
+//!   fixes where it samples and reports), its arm in `plan_of`, and its
+//!   field in `Saved` and `SavedRef`, appended after `layout` (a checkpoint
+//!   written before has no such field and then restarts its observables
+//!   empty, with a warning). What it needs from the case or the engine that
+//!   the context lacks becomes a field of `ObserveContext`; a tally in the
+//!   force sweep, an argument of [`Engine::observe`].
 
 mod common;
 mod configurational;
@@ -129,6 +129,19 @@ impl ObserveContext {
 /// tensor): all but the `general` and `morris` SDPD viscous forms.
 fn central_forces(case: &ResolvedCase) -> bool {
     case.pairs.iter().all(|p| p.physics.sph().is_none_or(|(s, _)| s.viscous_form == crate::sph::ViscousForm::Central))
+}
+
+/// The rest of an observable's `fluctus check` line and the numbers (8
+/// bytes each) its largest buffers hold ([`plan`]).
+fn plan_of(spec: &ObserveSpec, p: &plan::PlanInput) -> (String, f64) {
+    match spec {
+        ObserveSpec::Viscosity { .. } => viscosity::plan(p),
+        ObserveSpec::Vacf { .. } => vacf::plan(p),
+        ObserveSpec::Msd { window, fit_from, .. } => msd::plan(*window, fit_from.unwrap_or(0.25 * window), p),
+        ObserveSpec::Rdf { r_max, bins, .. } => rdf::plan(*r_max, *bins, p),
+        ObserveSpec::VelocityDistribution { bins, .. } => velocity_distribution::plan(*bins, p),
+        ObserveSpec::ConfigurationalTemperature { .. } => configurational::plan(p),
+    }
 }
 
 /// One `[[observe]]` entry's state, by kind.

@@ -1,6 +1,7 @@
 //! The mean-squared displacement and the diffusion coefficient from its
 //! slope (`kind = "msd"`), per species and production segment.
 
+use super::plan::{PlanInput, mb};
 use crate::case::ObserveSpec;
 use crate::correlator::msd_fft;
 use crate::sim::Frame;
@@ -136,4 +137,18 @@ impl Msd {
         }
         res.series.push(Series { name: "msd".into(), columns: cols });
     }
+}
+
+/// Its `fluctus check` line (after the window) and the numbers it holds: a
+/// segment's unwrapped positions.
+pub(super) fn plan(window: f64, fit_from: f64, p: &PlanInput) -> (String, f64) {
+    let numbers = p.per_particle(p.samples);
+    let text = format!(
+        "; slope fitted on {fit_from} … {window}; keeps a segment's unwrapped positions, {} × {} × {} numbers ≈ {:.1} MB",
+        p.n,
+        p.d,
+        p.samples,
+        mb(numbers)
+    );
+    (text, numbers)
 }

@@ -1,6 +1,7 @@
 //! The radial distribution function g(r) of all particles (`kind = "rdf"`),
 //! accumulated over the sampled production frames ([`crate::rdf`]).
 
+use super::plan::PlanInput;
 use crate::rdf::Rdf;
 use crate::sim::Frame;
 use crate::system::SimBox;
@@ -25,7 +26,7 @@ impl RadialDistribution {
     /// `r_max`: the largest separation (default half the shortest box
     /// edge); `bins` shells (default 100).
     pub(super) fn new(every: u64, r_max: Option<f64>, bins: Option<u64>, ctx: &ObserveContext) -> Self {
-        let half = 0.5 * ctx.edges.iter().copied().fold(f64::INFINITY, f64::min);
+        let half = crate::geom::half_shortest_edge(&ctx.edges);
         RadialDistribution {
             seg: ctx.segments(1),
             every,
@@ -60,8 +61,20 @@ impl RadialDistribution {
 }
 
 fn rdf_frame<const D: usize>(rdf: &mut Rdf, f: &Frame, edges: &[f64]) {
-    let x: Vec<crate::pair::Vector<D>> =
-        f.positions.chunks_exact(D).map(crate::pair::Vector::<D>::from_column_slice).collect();
-    let b = SimBox::new(crate::pair::Vector::<D>::from_column_slice(edges));
+    let x: Vec<crate::geom::Vector<D>> =
+        f.positions.chunks_exact(D).map(crate::geom::Vector::<D>::from_column_slice).collect();
+    let b = SimBox::new(crate::geom::Vector::<D>::from_column_slice(edges));
     rdf.add_frame(&x, &b);
+}
+
+/// Its `fluctus check` line and the numbers it holds (its histogram only).
+pub(super) fn plan(r_max: Option<f64>, bins: Option<u64>, p: &PlanInput) -> (String, f64) {
+    let text = format!(
+        "; {} frames, all pairs up to r_max = {} in {} bins (one O(N²) pass per frame over {} particles)",
+        p.production / p.every,
+        r_max.unwrap_or(p.half_edge),
+        bins.unwrap_or(100),
+        p.n
+    );
+    (text, 0.0)
 }

@@ -1,6 +1,7 @@
 //! The velocity autocorrelation function and the diffusion coefficient
 //! from its integral (`kind = "vacf"`), per species and production segment.
 
+use super::plan::{PlanInput, mb};
 use crate::case::ObserveSpec;
 use crate::correlator::{MultiTau, running_integral};
 use crate::sim::Frame;
@@ -126,4 +127,18 @@ impl Vacf {
         }
         res.series.push(Series { name: "vacf".into(), columns: cols });
     }
+}
+
+/// Its `fluctus check` line (after the window) and the numbers it holds:
+/// the multiple-tau channels.
+pub(super) fn plan(p: &PlanInput) -> (String, f64) {
+    let numbers = p.per_particle(1) * p.levels as f64 * (TAU_P + 3) as f64;
+    let text = format!(
+        " (multiple-tau, {} levels of {TAU_P}, lags to {}); {} velocity channels, ≈ {:.1} MB",
+        p.levels,
+        p.reach,
+        p.per_particle(1),
+        mb(numbers)
+    );
+    (text, numbers)
 }

@@ -2,6 +2,7 @@
 //! histograms of the standardised velocity components per species and a
 //! Kolmogorov–Smirnov test against Maxwell–Boltzmann at the case's kT.
 
+use super::plan::{PlanInput, mb};
 use crate::sim::Frame;
 use serde::{Deserialize, Serialize};
 
@@ -195,6 +196,19 @@ impl VelocityDistribution {
         });
         res.series.push(Series { name: "velocity_distribution".into(), columns: cols });
     }
+}
+
+/// Its `fluctus check` line and the numbers it holds: every velocity
+/// component of every frame, for the KS test.
+pub(super) fn plan(bins: Option<u64>, p: &PlanInput) -> (String, f64) {
+    let numbers = p.per_particle(p.production / p.every);
+    let text = format!(
+        "; {} frames, {} bins; keeps every velocity component for the KS test, {numbers} numbers ≈ {:.1} MB",
+        p.production / p.every,
+        bins.unwrap_or(100),
+        mb(numbers)
+    );
+    (text, numbers)
 }
 
 #[cfg(test)]

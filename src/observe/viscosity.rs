@@ -2,9 +2,10 @@
 //! (`kind = "viscosity"`), per production segment, with the contribution
 //! of each part of the tensor.
 
+use super::plan::PlanInput;
 use crate::case::ObserveSpec;
 use crate::correlator::{MultiTau, running_integral};
-use crate::driver::Tensor;
+use crate::geom::Tensor;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -237,4 +238,20 @@ impl Viscosity {
         });
         res.series.push(Series { name: "stress_acf".into(), columns: cols });
     }
+}
+
+/// Its `fluctus check` line (after the window) and the numbers it holds.
+pub(super) fn plan(p: &PlanInput) -> (String, f64) {
+    let mut comps = Vec::new();
+    shear_components(&[0.0; 9], p.d, p.central, &mut comps);
+    let comps = if p.central {
+        format!("the {} symmetric traceless components (central forces)", comps.len())
+    } else {
+        format!("the {} off-diagonal components, unsymmetrised (non-central SDPD viscous form)", comps.len())
+    };
+    let text = format!(
+        " (multiple-tau, {} levels of {TAU_P}, lags to {}); the force sweep tallies the pressure tensor by part (kinetic, conservative, dissipative, random) every step; correlates {comps}",
+        p.levels, p.reach
+    );
+    (text, 0.0)
 }

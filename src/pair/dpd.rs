@@ -96,7 +96,8 @@ pub struct DpdThermostat {
     pub standard_weights: bool,
     /// The stream θ_ij is drawn from: [`Stream::DpdPair`] for the case's DPD
     /// thermostat; another thermostat on the same pairs (a wall's, a body's)
-    /// takes a stream of its own ([`DpdThermostat::with_stream`]).
+    /// takes a stream of its own ([`DpdThermostat::with_stream`]), a new id
+    /// added to the registry for it.
     pub stream: Stream,
 }
 
@@ -204,7 +205,7 @@ impl PairSpec for DpdSpec {
         self.cutoff
     }
     fn parts(&self) -> &'static [Part] {
-        &[Part::Soft, Part::Thermostat]
+        &[Part::SOFT, Part::THERMOSTAT]
     }
     /// √(|a|/m).
     fn speed(&self, m: f64) -> f64 {
@@ -224,7 +225,7 @@ impl PairSpec for TstatSpec {
         self.cutoff
     }
     fn parts(&self) -> &'static [Part] {
-        &[Part::Thermostat]
+        &[Part::THERMOSTAT]
     }
     fn speed(&self, _m: f64) -> f64 {
         0.0

@@ -107,7 +107,7 @@ impl PairSpec for LjSpec {
         self.cutoff
     }
     fn parts(&self) -> &'static [Part] {
-        &[Part::Lj]
+        &[Part::LJ]
     }
     /// √(ε/m).
     fn speed(&self, m: f64) -> f64 {

@@ -84,23 +84,46 @@ pub struct StepContext {
     pub seed: u64,
     /// The step the noise belongs to (the evaluation that ends step s is keyed by s).
     pub step: u64,
-    /// The stage within a step (splitting schemes); 0 otherwise.
+    /// The stage within a step (splitting schemes); 0 otherwise. Change it
+    /// with [`StepContext::with_substep`], which re-keys the streams.
     pub substep: u8,
     /// The time step, and 1/√Δt.
     pub dt: f64,
     pub inv_sqrt_dt: f64,
     /// Tally the pressure tensor by part this step (an observable needs it).
     pub stress: bool,
+    /// The key of every stream at (seed, step, sub-step), by stream id:
+    /// built once per step, read per pair.
+    keys: [StepKey; Stream::SLOTS],
 }
 
 impl StepContext {
     pub fn new(seed: u64, step: u64, dt: f64) -> Self {
-        StepContext { seed, step, substep: 0, dt, inv_sqrt_dt: 1.0 / dt.sqrt(), stress: false }
+        StepContext {
+            seed,
+            step,
+            substep: 0,
+            dt,
+            inv_sqrt_dt: 1.0 / dt.sqrt(),
+            stress: false,
+            keys: Self::keys_of(seed, step, 0),
+        }
+    }
+    /// The same step at stage `substep` of a splitting scheme.
+    pub fn with_substep(self, substep: u8) -> Self {
+        StepContext { substep, keys: Self::keys_of(self.seed, self.step, substep), ..self }
+    }
+    fn keys_of(seed: u64, step: u64, substep: u8) -> [StepKey; Stream::SLOTS] {
+        let mut keys = [StepKey::new(seed, Stream::DpdPair, step, substep); Stream::SLOTS];
+        for s in Stream::ALL {
+            keys[s as usize] = StepKey::new(seed, s, step, substep);
+        }
+        keys
     }
     /// The noise key of `stream` at this step and sub-step.
     #[inline(always)]
     pub fn key(&self, stream: Stream) -> StepKey {
-        StepKey::new(self.seed, stream, self.step, self.substep)
+        self.keys[stream as usize]
     }
 }
 

@@ -8,14 +8,17 @@ use crate::error::{Error, Result};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 
-/// The force parts a physics contributes (two `[[pair]]` entries on one
-/// species pair may combine physics but not hold the same part twice).
+/// A force part a physics contributes, by name (two `[[pair]]` entries on
+/// one species pair may combine physics but not hold the same part twice).
+/// A new model names its parts in its own file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Part {
-    Soft,
-    Thermostat,
-    Lj,
-    Sph,
+pub struct Part(pub &'static str);
+
+impl Part {
+    pub const SOFT: Part = Part("soft repulsion");
+    pub const THERMOSTAT: Part = Part("DPD thermostat");
+    pub const LJ: Part = Part("Lennard-Jones");
+    pub const SPH: Part = Part("SPH");
 }
 
 /// The spec (parameters as a case gives them) of one pair model.

@@ -1,11 +1,18 @@
 //! Case → force tables: the per-species-pair parameter tables of the
-//! pair evaluators the case names.
+//! pair evaluators the case names, and the evaluator type they make
+//! ([`pair_engine`]). A new pair model adds its table and its place in the
+//! sum here (see [`crate::case::pairs`], "Adding a pair model").
 
 use crate::case::{PairPhysics, ResolvedCase};
+use crate::checkpoint::Checkpoint;
+use crate::error::{Error, Result};
+use crate::field::Pairwise;
 use crate::noise::NoiseKind;
 use crate::pair::PairTable;
 use crate::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
 use crate::pair::lj::{LennardJones, LjParams};
+use crate::pair::{PairEvaluator, Sum};
+use crate::sim::Engine;
 
 /// The force-field parts a case names; physics it does not name is absent
 /// from the evaluator type altogether.
@@ -55,5 +62,30 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
         soft: has_soft.then_some(SoftRepulsion { table: soft }),
         tstat: has_tstat.then(|| DpdThermostat::new(tstat, tstat_noise)),
         lj: has_lj.then_some(LennardJones { table: lj }),
+    }
+}
+
+/// The engine of a case of pair evaluators: the evaluator type is the sum
+/// of the parts the case names (physics it does not name is absent from the
+/// inner loop), fresh or from a checkpoint.
+pub fn pair_engine<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
+    fn make<const D: usize, E: PairEvaluator<D> + 'static>(
+        e: E,
+        case: &ResolvedCase,
+        restart: Option<&Checkpoint>,
+    ) -> Result<Box<dyn Engine>> {
+        super::engine_of(Pairwise::new(e), case, restart)
+    }
+    // Every part by name: a part added to `Parts` must be placed here.
+    let Parts { soft, tstat, lj } = build_parts(case);
+    match (soft, tstat, lj) {
+        (Some(s), Some(t), None) => make::<D, _>(Sum(s, t), case, restart),
+        (Some(s), Some(t), Some(l)) => make::<D, _>(Sum(Sum(s, t), l), case, restart),
+        (None, Some(t), Some(l)) => make::<D, _>(Sum(l, t), case, restart),
+        (None, Some(t), None) => make::<D, _>(t, case, restart),
+        (None, None, Some(l)) => make::<D, _>(l, case, restart),
+        (Some(s), None, None) => make::<D, _>(s, case, restart),
+        (Some(s), None, Some(l)) => make::<D, _>(Sum(s, l), case, restart),
+        (None, None, None) => Err(Error::Other("the case names no pair physics".into())),
     }
 }

@@ -8,11 +8,10 @@ pub mod place;
 
 use crate::case::{ResolvedCase, SphSpec};
 use crate::checkpoint::Checkpoint;
-use crate::error::{Error, Result};
-use crate::field::{ForceField, Pairwise};
+use crate::error::Result;
+use crate::field::ForceField;
 use crate::geom::half_shortest_edge;
 use crate::kernel::Kernel;
-use crate::pair::{PairEvaluator, Sum};
 use crate::sim::{Engine, Params, Simulation};
 use crate::sph::Sdpd;
 use crate::sph::field::SphField;
@@ -75,26 +74,9 @@ pub fn build_engine(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result
 }
 
 fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
-    fn make<const D: usize, E: PairEvaluator<D> + 'static>(
-        e: E,
-        case: &ResolvedCase,
-        restart: Option<&Checkpoint>,
-    ) -> Result<Box<dyn Engine>> {
-        engine_of(Pairwise::new(e), case, restart)
-    }
-    if let Some((spec, noisy)) = case.pairs.iter().find_map(|p| p.physics.sph()) {
-        return sph_engine::<D>(spec, noisy, case, restart);
-    }
-    let parts = forces::build_parts(case);
-    match (parts.soft, parts.tstat, parts.lj) {
-        (Some(s), Some(t), None) => make::<D, _>(Sum(s, t), case, restart),
-        (Some(s), Some(t), Some(l)) => make::<D, _>(Sum(Sum(s, t), l), case, restart),
-        (None, Some(t), Some(l)) => make::<D, _>(Sum(l, t), case, restart),
-        (None, Some(t), None) => make::<D, _>(t, case, restart),
-        (None, None, Some(l)) => make::<D, _>(l, case, restart),
-        (Some(s), None, None) => make::<D, _>(s, case, restart),
-        (Some(s), None, Some(l)) => make::<D, _>(Sum(s, l), case, restart),
-        (None, None, None) => Err(Error::Other("the case names no pair physics".into())),
+    match case.pairs.iter().find_map(|p| p.physics.sph()) {
+        Some((spec, noisy)) => sph_engine::<D>(spec, noisy, case, restart),
+        None => forces::pair_engine::<D>(case, restart),
     }
 }
 

@@ -2,7 +2,7 @@
 //! positions, an initial flow), with Maxwell–Boltzmann velocities. Every
 //! source of particles (later: regions, LAMMPS data files) ends here.
 
-use crate::case::ResolvedCase;
+use crate::case::{InitialFlow, Lattice, ResolvedCase};
 use crate::geom::Vector;
 use crate::noise::{Stream, stream_seed};
 use crate::system::{Particles, SimBox, equipartition_mv2};
@@ -36,28 +36,31 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
             p.species.push(s as u16);
             p.mass.push(spec.mass);
         };
-        if spec.lattice.is_some() {
-            let a = spec.spacing.unwrap_or(1.0);
-            let cells = crate::case::lattice_cells(&c.system.box_, a);
-            let n: [usize; D] = std::array::from_fn(|k| cells[k]);
-            let total: usize = n.iter().product();
-            for idx in 0..total {
-                let mut rem = idx;
-                let mut x = Vector::<D>::zeros();
-                for k in 0..D {
-                    let ik = rem % n[k];
-                    rem /= n[k];
-                    x[k] = (ik as f64 + 0.5) * l[k] / n[k] as f64;
+        match spec.lattice {
+            Some(Lattice::Sc) => {
+                let a = spec.spacing.unwrap_or(1.0);
+                let cells = crate::case::lattice_cells(&c.system.box_, a);
+                let n: [usize; D] = std::array::from_fn(|k| cells[k]);
+                let total: usize = n.iter().product();
+                for idx in 0..total {
+                    let mut rem = idx;
+                    let mut x = Vector::<D>::zeros();
+                    for k in 0..D {
+                        let ik = rem % n[k];
+                        rem /= n[k];
+                        x[k] = (ik as f64 + 0.5) * l[k] / n[k] as f64;
+                    }
+                    push(x);
                 }
-                push(x);
             }
-        } else {
-            let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
-            for _ in 0..count {
-                let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
-                let mut img = [0; D];
-                SimBox::new(l).wrap(&mut x, &mut img);
-                push(x);
+            None => {
+                let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
+                for _ in 0..count {
+                    let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
+                    let mut img = [0; D];
+                    SimBox::new(l).wrap(&mut x, &mut img);
+                    push(x);
+                }
             }
         }
     }
@@ -85,15 +88,19 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
         }
     }
     for (s, spec) in c.particles.iter().enumerate() {
-        if spec.initial_flow == Some(crate::case::InitialFlow::TaylorGreen) && D == 2 {
-            // u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L.
-            let u = spec.flow_amplitude.unwrap_or(0.0);
-            let k = 2.0 * std::f64::consts::PI / l[0];
-            for i in (0..n).filter(|&i| p.species[i] as usize == s) {
-                let (x, y) = (p.x[i][0], p.x[i][1]);
-                p.v[i][0] += u * (k * x).sin() * (k * y).cos();
-                p.v[i][1] -= u * (k * x).cos() * (k * y).sin();
+        let Some(flow) = spec.initial_flow else { continue };
+        match flow {
+            // 2-D only (validated): u = U sin(kx) cos(ky), v = −U cos(kx) sin(ky), k = 2π/L.
+            InitialFlow::TaylorGreen if D == 2 => {
+                let u = spec.flow_amplitude.unwrap_or(0.0);
+                let k = 2.0 * std::f64::consts::PI / l[0];
+                for i in (0..n).filter(|&i| p.species[i] as usize == s) {
+                    let (x, y) = (p.x[i][0], p.x[i][1]);
+                    p.v[i][0] += u * (k * x).sin() * (k * y).cos();
+                    p.v[i][1] -= u * (k * x).cos() * (k * y).sin();
+                }
             }
+            InitialFlow::TaylorGreen => {}
         }
     }
     p.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();

@@ -13,12 +13,13 @@
 //!   `set ... sph/rho`).
 
 use super::{DensityMode, Sdpd, SphPoint};
-use crate::driver::{Accum, ForceInput, ForceTally, PairVisitor, SweepScratch, ordered_sum, sweep};
+use crate::driver::{Accum, ForceInput, ForceTally, PairVisitor, SweepScratch, sweep};
 use crate::eos::Eos;
 use crate::field::ForceField;
 use crate::kernel::Kernel;
 use crate::neighbour::{CHUNK, NeighbourList};
 use crate::pair::{StepContext, Vector};
+use crate::reduce::ordered_sum;
 use rayon::prelude::*;
 
 /// Force and density rate of one particle.
@@ -242,10 +243,11 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
 
     /// Continuity only: ρ ← ρ + h ρ̇ (the summation density is a function
     /// of the positions and set by the density sweep).
-    fn drift_state(&mut self, h: f64) {
+    fn drift_state(&mut self, h: f64) -> bool {
         if self.mode == DensityMode::Continuity {
             self.rho_t.par_iter_mut().zip(self.drho_t.par_iter()).with_min_len(CHUNK).for_each(|(r, d)| *r += h * d);
         }
+        self.mode == DensityMode::Continuity
     }
 
     fn accept_state(&mut self) {
@@ -281,9 +283,16 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
     }
 
     fn bad_state(&self) -> Option<(usize, String)> {
-        let ok = |r: f64| r.is_finite() && r > 0.0;
-        let bad =
-            self.rho_t.par_iter().enumerate().with_min_len(CHUNK).filter(|(_, r)| !ok(**r)).map(|(i, _)| i).min()?;
+        let ok = |(r, d): (&f64, &f64)| r.is_finite() && *r > 0.0 && d.is_finite();
+        let bad = self
+            .rho_t
+            .par_iter()
+            .zip(self.drho_t.par_iter())
+            .enumerate()
+            .with_min_len(CHUNK)
+            .filter(|(_, rd)| !ok(*rd))
+            .map(|(i, _)| i)
+            .min()?;
         let (r, d) = (self.rho_t[bad], self.drho_t[bad]);
         Some((bad, format!("density {r} (rate {d}) is not positive and finite")))
     }

@@ -52,7 +52,10 @@
 //! At kT = 0 the random part is not evaluated at all (no draws), so SDPD at
 //! kT = 0 is deterministic SPH bit for bit.
 
+pub mod approx;
+pub mod eos;
 pub mod field;
+pub mod kernel;
 pub mod spec;
 
 use crate::kernel::{Kernel, Smoothing};
@@ -332,14 +335,14 @@ mod tests {
     fn coefficients_match_the_seed_in_3d() {
         let (eta, zeta) = (1.3, 0.4);
         let (a, b) = ViscousForm::General.coefficients(3, eta, zeta);
-        approx::assert_relative_eq!(a, 5.0 * eta / 3.0 - zeta, max_relative = 1e-15);
-        approx::assert_relative_eq!(b, 5.0 * (zeta + eta / 3.0), max_relative = 1e-15);
+        ::approx::assert_relative_eq!(a, 5.0 * eta / 3.0 - zeta, max_relative = 1e-15);
+        ::approx::assert_relative_eq!(b, 5.0 * (zeta + eta / 3.0), max_relative = 1e-15);
         assert_eq!(ViscousForm::Morris.coefficients(3, eta, 0.0), (2.0 * eta, 0.0));
         assert_eq!(ViscousForm::Central.coefficients(3, eta, 0.0), (0.0, 10.0 * eta));
         // 2-D: a = 2η − ζ, b = 4ζ.
         let (a2, b2) = ViscousForm::General.coefficients(2, eta, zeta);
-        approx::assert_relative_eq!(a2, 2.0 * eta - zeta, max_relative = 1e-15);
-        approx::assert_relative_eq!(b2, 4.0 * zeta, max_relative = 1e-15);
+        ::approx::assert_relative_eq!(a2, 2.0 * eta - zeta, max_relative = 1e-15);
+        ::approx::assert_relative_eq!(b2, 4.0 * zeta, max_relative = 1e-15);
     }
 
     /// At kT = 0 the random part is exactly zero and nothing is drawn.

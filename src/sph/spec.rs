@@ -141,7 +141,7 @@ impl PairSpec for SphSpec {
         self.h
     }
     fn parts(&self) -> &'static [Part] {
-        &[Part::Sph]
+        &[Part::SPH]
     }
     /// The sound speed c0.
     fn speed(&self, _m: f64) -> f64 {

@@ -54,6 +54,18 @@ thermo_every = 0
     )
 }
 
+/// The `state_digest` and neighbour-list builds after the case's steps,
+/// advanced by the engine alone on `threads` threads.
+pub fn digest_after(case: &ResolvedCase, threads: usize) -> (String, u64) {
+    with_threads(threads, || {
+        let mut e = fluctus::setup::build_engine(case, None).expect("engine");
+        for _ in 0..case.case.integrator.steps {
+            e.advance().expect("stable");
+        }
+        (e.state_digest(), e.neighbour_builds())
+    })
+}
+
 /// Runs `f` inside a rayon pool of `n` threads.
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool").install(f)

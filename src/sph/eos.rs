@@ -74,11 +74,11 @@ mod tests {
     fn tait_follows_the_lammps_convention() {
         let e = Eos::tait(10.0, 1.0, 7.0, 0.0);
         assert_eq!(e.pressure(1.0), 0.0);
-        approx::assert_relative_eq!(e.sound_speed(1.0), 10.0, max_relative = 1e-14);
+        ::approx::assert_relative_eq!(e.sound_speed(1.0), 10.0, max_relative = 1e-14);
         // B[(ρ/ρ0)^7 − 1] with B = c0² ρ0 / 7.
-        approx::assert_relative_eq!(e.pressure(1.01), 100.0 / 7.0 * (1.01f64.powi(7) - 1.0), max_relative = 1e-14);
+        ::approx::assert_relative_eq!(e.pressure(1.01), 100.0 / 7.0 * (1.01f64.powi(7) - 1.0), max_relative = 1e-14);
         let b = Eos::tait(10.0, 1.0, 7.0, 2.5);
-        approx::assert_relative_eq!(b.pressure(1.0), 2.5);
+        ::approx::assert_relative_eq!(b.pressure(1.0), 2.5);
     }
 
     /// du/dρ = p/ρ², against a central difference, for both forms.
@@ -88,7 +88,7 @@ mod tests {
             for rho in [0.7, 1.0, 1.3, 2.0] {
                 let h = 1e-6 * rho;
                 let fd = (e.internal_energy(rho + h) - e.internal_energy(rho - h)) / (2.0 * h);
-                approx::assert_relative_eq!(e.pressure(rho) / (rho * rho), fd, max_relative = 1e-6, epsilon = 1e-9);
+                ::approx::assert_relative_eq!(e.pressure(rho) / (rho * rho), fd, max_relative = 1e-6, epsilon = 1e-9);
             }
         }
     }
@@ -100,7 +100,7 @@ mod tests {
             for rho in [0.7, 1.0, 1.3, 2.0] {
                 let h = 1e-6 * rho;
                 let fd = (e.pressure(rho + h) - e.pressure(rho - h)) / (2.0 * h);
-                approx::assert_relative_eq!(e.sound_speed(rho).powi(2), fd, max_relative = 1e-7);
+                ::approx::assert_relative_eq!(e.sound_speed(rho).powi(2), fd, max_relative = 1e-7);
             }
         }
     }

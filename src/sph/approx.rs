@@ -221,7 +221,7 @@ mod tests {
                 assert!((s[o] - 2.0).abs() < 0.2, "{} {}: order {:.3}", K::NAME, OPS[o], s[o]);
             }
             assert!(a[6] < 1e-14 && b[6] < 1e-14, "first moment {:e} {:e}", a[6], b[6]);
-            approx::assert_relative_eq!(a[5], b[5], max_relative = 1e-6);
+            ::approx::assert_relative_eq!(a[5], b[5], max_relative = 1e-6);
             let (g, _, _) = slopes::<K>(32, 6.0, 128, 12.0, 0.0);
             assert!((g[4] - 2.0).abs() < 0.2, "{} grad-div: order {:.3}", K::NAME, g[4]);
         }
