@@ -48,7 +48,8 @@ pub struct DiffusionResult {
     pub stderr: f64,
     /// vacf: the plateau time; msd: the end of the fit.
     pub time: f64,
-    /// vacf: the rise of the running integral from t* to 2t*.
+    /// vacf: b(t*) = R − Ī(t*), the rise still to come (R the 1/σ²-weighted
+    /// mean of the running integral over the second half of the window).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tail: Option<f64>,
     /// msd: the start of the fit.

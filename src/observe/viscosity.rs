@@ -20,8 +20,9 @@ pub struct ViscosityResult {
     pub value: f64,
     pub stderr: f64,
     pub plateau_time: f64,
-    /// The rise of the running integral from t* to 2t* (see the module doc
-    /// of [`crate::observe`]).
+    /// b(t*) = R − Ī(t*): the rise still to come, R the 1/σ²-weighted mean
+    /// of the running integral over the second half of the window (see the
+    /// module doc of [`crate::observe`]).
     pub tail: f64,
     /// The contribution of each part (kinetic, conservative, dissipative,
     /// random): V/kT ∫₀^{t*} ½[⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩] dt; they sum to
