@@ -389,17 +389,7 @@ fn observables_continue_across_a_restart() {
     assert_eq!(j(&full), j(&second), "observables differ after the restart");
     assert!(second.observables.viscosity.is_some());
     assert_eq!(full.warnings, second.warnings);
-    for f in [
-        "stress_acf.csv",
-        "vacf.csv",
-        "msd.csv",
-        "rdf.csv",
-        "velocity_distribution.csv",
-        "configurational_temperature.csv",
-    ] {
-        let read = |d: &str| std::fs::read(dir.join(d).join(f)).unwrap();
-        assert!(read("full") == read("second"), "{f} differs after the restart");
-    }
+    assert_same_series(&dir, "full", "second", "after the restart");
     // Other steps, other segments: the saved state is refused, the
     // observables restart empty and still finish (on the samples after it).
     let longer =
@@ -480,6 +470,12 @@ fn observables_resume_from_a_checkpoint_of_the_earlier_layout() {
     };
     assert_eq!(j(&full), j(&resumed), "the resumed run's summary differs from the uninterrupted run's");
     assert!(resumed.observables.viscosity.is_some() && resumed.observables.diffusion.len() == 2);
+    assert_same_series(&dir, "full", "old", "after the restart from the earlier checkpoint");
+}
+
+/// The six observables' series files of runs `a` and `b` (folders in `dir`)
+/// are equal byte for byte.
+fn assert_same_series(dir: &Path, a: &str, b: &str, when: &str) {
     for f in [
         "stress_acf.csv",
         "vacf.csv",
@@ -489,6 +485,6 @@ fn observables_resume_from_a_checkpoint_of_the_earlier_layout() {
         "configurational_temperature.csv",
     ] {
         let read = |d: &str| std::fs::read(dir.join(d).join(f)).unwrap();
-        assert!(read("full") == read("old"), "{f} differs after the restart from the earlier checkpoint");
+        assert!(read(a) == read(b), "{f} differs {when}");
     }
 }
