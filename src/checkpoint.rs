@@ -63,6 +63,10 @@ pub struct Checkpoint {
     /// The observables' state (segments, correlators, histograms) at this
     /// step, so that a restart continues them; empty if none.
     pub observers: Vec<u8>,
+    /// The summary's kinetic temperatures read right after the thermostat
+    /// sweep (`baoab`), one per sample; empty otherwise (and absent from
+    /// the file then, as in checkpoints written before it existed).
+    pub samples_after_thermostat: Vec<f64>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -159,6 +163,9 @@ impl Checkpoint {
         put_f64(&mut w, &self.field_state)?;
         put_len(&mut w, self.observers.len())?;
         w.write_all(&self.observers)?;
+        if !self.samples_after_thermostat.is_empty() {
+            put_f64(&mut w, &self.samples_after_thermostat)?;
+        }
         let sum = w.sum.finalize();
         w.inner.write_all(&sum)?;
         w.inner.flush()
@@ -207,6 +214,7 @@ impl Checkpoint {
         } else {
             Vec::new()
         };
+        let samples_after_thermostat = if r.pos < r.b.len() { r.f64s().ok_or_else(t)? } else { Vec::new() };
         let ck = Checkpoint {
             dimension: meta.dimension,
             step: meta.step,
@@ -231,6 +239,7 @@ impl Checkpoint {
             species_names: meta.species_names,
             field_state,
             observers,
+            samples_after_thermostat,
         };
         ck.check_layout(meta.particles, &bad)?;
         Ok(ck)
@@ -250,6 +259,7 @@ impl Checkpoint {
             || ck.species.len() != n
             || ck.mass.len() != n
             || !ck.field_state.len().is_multiple_of(n.max(1))
+            || !(ck.samples_after_thermostat.is_empty() || ck.samples_after_thermostat.len() == ck.samples.len())
         {
             return Err(bad("array lengths disagree with the header"));
         }
@@ -378,6 +388,7 @@ mod tests {
             species_names: vec!["a".into(), "b".into(), "c".into(), "d".into()],
             field_state: vec![1.0, 0.98, -0.5, 0.25],
             observers: vec![7, 0, 255, 3],
+            samples_after_thermostat: vec![0.99],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
         assert_eq!(back, ck);

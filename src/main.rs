@@ -283,15 +283,25 @@ fn derived(rc: &ResolvedCase) -> String {
     s += &format!("# time-step advice (dt = {dt})\n");
     for p in &rc.pairs {
         let kind = p.physics.kind();
-        if let PairPhysics::Dpd(x) = &p.physics {
+        let split = c.integrator.integrator().sweeps_pairs();
+        if let PairPhysics::Dpd(x) = &p.physics
+            && !split
+        {
             s += &format!(
                 "dpd (a = {}, gamma = {}): Groot & Warren (1997) use dt = 0.04–0.06 for a = 25, rho = 3; the kinetic temperature \
                  then runs high by O(dt^2) (LAMMPS and fluctus, lambda = 1/2: +0.43 % at dt = 0.01, +2.8 % at dt = 0.04).\n",
                 x.a, x.gamma
             );
         }
-        if let Some(g) = p.physics.thermostat_gamma() {
-            s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt);
+        match p.physics.thermostat_gamma() {
+            Some(g) if split => {
+                s += &format!(
+                    "{kind}: the thermostat is applied in pair sweeps, stable for any gamma * dt (here {:.3}); the conservative force still limits dt\n",
+                    g * dt
+                )
+            }
+            Some(g) => s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt),
+            None => {}
         }
         if let Some((spec, noisy)) = p.physics.sph() {
             let accel = fluctus::setup::build_engine(rc, None).ok().map(|e| e.max_acceleration());

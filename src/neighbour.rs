@@ -482,6 +482,16 @@ impl<const D: usize> NeighbourList<D> {
         self.finish();
     }
 
+    /// The cell layout of the last build, for schedules that group pairs by
+    /// cell: the cells per axis (x fastest in the flattened index) and each
+    /// cell's storage range (cell c holds indices `start[c]..start[c + 1]`).
+    /// `None` in the min-image mode (fewer than three cells along some axis),
+    /// where a stored pair need not join adjacent cells.
+    pub fn cells(&self) -> Option<([usize; D], &[u32])> {
+        let g = &self.grid;
+        (g.mode == Mode::Shifted && !g.cell_start.is_empty()).then_some((g.ncell, &g.cell_start[..]))
+    }
+
     /// Number of stored pairs (within cutoff + skin at the last build; none
     /// are stored without a skin unless [`Self::keep_list`]).
     pub fn pairs(&self) -> usize {

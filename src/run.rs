@@ -267,8 +267,11 @@ fn run_in(
     if let Some(ck) = restart.as_ref() {
         resume_observers(case, ck, &mut observers);
     }
-    let mut samples =
-        ThermoSamples::new(c.integrator.equilibration, restart.as_ref().map_or(Vec::new(), |ck| ck.samples.clone()));
+    let mut samples = ThermoSamples::new(
+        c.integrator.equilibration,
+        restart.as_ref().map_or(Vec::new(), |ck| ck.samples.clone()),
+        restart.as_ref().map_or(Vec::new(), |ck| ck.samples_after_thermostat.clone()),
+    );
     let mut w = Writers::open(case, out, engine.as_ref(), restart.as_ref(), fingerprint)?;
     let steps = c.integrator.steps;
     let t0 = Instant::now();
@@ -309,8 +312,7 @@ fn run_in(
         t.append(&engine.frame())?;
     }
     let done = engine.step() - start_step;
-    let mut summary =
-        make_summary(case, engine.as_ref(), &samples.samples, opts.threads, wall, done, unstable.as_ref());
+    let mut summary = make_summary(case, engine.as_ref(), &samples, opts.threads, wall, done, unstable.as_ref());
     summary.restarted_from_step = restart.as_ref().map(|ck| ck.step);
     if let Some(sig) = interrupted {
         summary.status = "interrupted".into();
@@ -422,6 +424,7 @@ impl<'a> Writers<'a> {
     fn checkpoint(&self, e: &dyn Engine, o: &Observers, samples: &ThermoSamples) -> Result<()> {
         let mut ck = e.checkpoint();
         ck.samples = samples.samples.clone();
+        ck.samples_after_thermostat = samples.after_thermostat.clone();
         ck.case_text = self.fingerprint.clone();
         ck.species_names = self.species_names.clone();
         ck.observers = o.save();
@@ -465,12 +468,13 @@ impl<'a> Writers<'a> {
 fn make_summary(
     case: &ResolvedCase,
     e: &dyn Engine,
-    s: &[(u64, f64, f64)],
+    samples: &ThermoSamples,
     threads: usize,
     wall: f64,
     steps_done: u64,
     unstable: Option<&(u64, String)>,
 ) -> Summary {
+    let s = &samples.samples;
     let temps: Vec<f64> = s.iter().map(|x| x.1).collect();
     let press: Vec<f64> = s.iter().map(|x| x.2).collect();
     let c = &case.case;
@@ -492,6 +496,8 @@ fn make_summary(
         neighbour_builds: e.neighbour_builds(),
         observables: Observables {
             temperature: block_average(&temps),
+            temperature_after_thermostat: (!samples.after_thermostat.is_empty())
+                .then(|| block_average(&samples.after_thermostat)),
             pressure: block_average(&press),
             momentum: e.momentum(),
             kinetic_energy_decay_rate: decay_rate(case, s, c.integrator.dt),

@@ -25,6 +25,9 @@ pub struct Thermo {
     pub time: f64,
     /// Kinetic temperature Σ m v² / (D N − D).
     pub temperature: f64,
+    /// The same, read right after the thermostat sweep of the step (schemes
+    /// where that differs from the end of the step: `baoab`).
+    pub temperature_after_thermostat: Option<f64>,
     /// P = (Σ m v² + W_C + W_D + W_R) / (D V).
     pub pressure: f64,
     pub kinetic_energy: f64,
@@ -118,7 +121,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let sim_box = SimBox::new(Vector::<D>::from_iterator(params.box_edges.iter().copied()));
         let cutoff = field.max_cutoff();
         let mut nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
-        if field.sweeps_per_step() > 1 {
+        if field.sweeps_per_step() > 1 || params.integrator.sweeps_pairs() {
             nl.keep_list();
         }
         let n = p.len();
@@ -130,7 +133,9 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
                 nl,
                 trial: Trial::new(n),
                 n_species: params.n_species,
-                max_move: 0.5 * cutoff,
+                max_move: cutoff,
+                schedule: Default::default(),
+                kinetic_after_thermostat: None,
             },
             integrator: params.integrator,
             step: 0,
@@ -237,6 +242,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             step: self.step,
             time: self.step as f64 * self.dt,
             temperature: mv2 / dof,
+            temperature_after_thermostat: self.core.kinetic_after_thermostat.map(|k| k / dof),
             pressure: (mv2 + w) / (D as f64 * self.core.sim_box.volume()),
             kinetic_energy: 0.5 * mv2,
             potential_energy: self.tally.energy + self.core.field.field_energy(&self.core.p.mass),
@@ -322,6 +328,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             cutoff: self.core.field.max_cutoff(),
             field_state: self.core.field.state(),
             observers: Vec::new(),
+            samples_after_thermostat: Vec::new(),
             builds: self.core.nl.builds,
             case_text: String::new(),
             species_names: Vec::new(),

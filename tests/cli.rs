@@ -65,7 +65,11 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
         ),
         ("pair.0.alpha=3", "pair.0.alpha", &["unknown key", "allowed are", "gamma"]),
         ("system.dimension=4", "system.dimension", &["must be 2 or 3"]),
-        ("integrator.kind=rk4", "integrator.kind", &["unknown integrator `rk4`: allowed are vv, gw-vv"]),
+        (
+            "integrator.kind=rk4",
+            "integrator.kind",
+            &["unknown integrator `rk4`: allowed are vv, gw-vv, shardlow, pair-ou, strang, baoab"],
+        ),
         ("particles.0.lattice=\"fcc\"", "particles.0.lattice", &["unknown lattice `fcc`: allowed is sc"]),
         (
             "particles.0.initial_flow=\"couette\"",
@@ -246,7 +250,7 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "unstable");
     let msg = summary["message"].as_str().unwrap();
-    assert!(msg.contains("step") && (msg.contains("half the cutoff") || msg.contains("non-finite")), "{msg}");
+    assert!(msg.contains("step") && (msg.contains("more than the cutoff") || msg.contains("non-finite")), "{msg}");
     let last_good = summary["steps"].as_u64().unwrap();
     assert!(last_good < 200);
     assert!(err.contains(&format!("unstable at step {}", last_good + 1)), "{err}");
@@ -359,6 +363,11 @@ fn bad_sph_input_exits_2_naming_the_key() {
             &["unknown density mode `sph`: allowed are summation, continuity"],
         ),
         ("pair.0.h=0", "pair.0.h", &["must be > 0"]),
+        (
+            "integrator.kind=\"shardlow\"",
+            "integrator.kind",
+            &["\"shardlow\" applies a pairwise DPD thermostat", "pair.0 is SPH/SDPD", "use \"vv\" or \"gw-vv\""],
+        ),
         ("pair.0.c0=-10", "pair.0.c0", &["must be > 0"]),
         ("pair.0.eta=-1", "pair.0.eta", &["must be ≥ 0"]),
         ("pair.0.zeta=3", "pair.0.zeta", &["≤ (D+2)η/D"]),

@@ -4,6 +4,7 @@
 
 mod common;
 use common::*;
+use fluctus::integrate::Integrator;
 use fluctus::run::{RunOptions, run};
 use fluctus::setup::build_engine;
 
@@ -103,21 +104,33 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
 #[test]
 fn every_integrator_is_deterministic_and_restarts_bit_for_bit() {
     let dir = temp_dir("integrators");
+    let mut digests = std::collections::BTreeSet::new();
     for (k, integrator) in fluctus::integrate::Integrator::ALL.into_iter().enumerate() {
-        let keys = integrator.case_keys();
-        let mut sets: Vec<&str> = keys.iter().map(String::as_str).collect();
-        let case = case_from(&dir, &mixture(200), &sets);
-        let (d1, _) = digest_after(&case, 1);
-        assert_eq!(d1, digest_after(&case, 2).0, "{integrator:?}");
-        assert_eq!(d1, digest_after(&case, 3).0, "{integrator:?}");
-        let full = run_on(&case, &dir.join(format!("full-{k}")), 2, None).expect("full run");
-        assert_eq!(full.state_digest, d1, "{integrator:?}: the run loop and the engine differ");
-        let part = dir.join(format!("part-{k}"));
-        sets.push("integrator.steps=90");
-        run_on(&case_from(&dir, &mixture(200), &sets), &part, 1, None).expect("first leg");
-        let second = run_on(&case, &part, 3, Some(part.join("checkpoint.bin"))).expect("second leg");
-        assert_eq!(second.state_digest, d1, "{integrator:?}: restart");
+        // 3-D with both skins, and 2-D.
+        let variants: [&[&str]; 3] = [&[SKINS[0]], &[SKINS[1]], &["system.dimension=2", "system.box=[9.0,7.5]"]];
+        for (s, extra) in variants.into_iter().enumerate() {
+            let skin = extra.join(" ");
+            let keys = integrator.case_keys();
+            let mut sets: Vec<&str> = keys.iter().map(String::as_str).collect();
+            sets.extend_from_slice(extra);
+            let case = case_from(&dir, &mixture(200), &sets);
+            let (d1, _) = digest_after(&case, 1);
+            assert_eq!(d1, digest_after(&case, 2).0, "{integrator:?} {skin}");
+            assert_eq!(d1, digest_after(&case, 3).0, "{integrator:?} {skin}");
+            let full = run_on(&case, &dir.join(format!("full-{k}-{s}")), 2, None).expect("full run");
+            assert_eq!(full.state_digest, d1, "{integrator:?} {skin}: the run loop and the engine differ");
+            let part = dir.join(format!("part-{k}-{s}"));
+            sets.push("integrator.steps=90");
+            run_on(&case_from(&dir, &mixture(200), &sets), &part, 1, None).expect("first leg");
+            let second = run_on(&case, &part, 3, Some(part.join("checkpoint.bin"))).expect("second leg");
+            assert_eq!(second.state_digest, d1, "{integrator:?} {skin}: restart");
+            digests.insert(d1);
+        }
     }
+    // The schemes differ (a scheme silently running another would pass the
+    // checks above); the skin only changes storage order, never the physics
+    // of vv, but it does change the pair order of the sweeps.
+    assert!(digests.len() >= Integrator::ALL.len(), "{} distinct digests", digests.len());
 }
 
 #[test]

@@ -179,7 +179,10 @@ fn table() -> Vec<Hostile> {
         Hostile {
             what: "unknown integrator",
             sets: &["integrator.kind=rk4"],
-            words: &["integrator.kind", "unknown integrator `rk4`: allowed are vv, gw-vv"],
+            words: &[
+                "integrator.kind",
+                "unknown integrator `rk4`: allowed are vv, gw-vv, shardlow, pair-ou, strang, baoab",
+            ],
             not: RUSTY,
             ..H
         },

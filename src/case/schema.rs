@@ -248,6 +248,18 @@ pub enum IntegratorKind {
     /// Groot–Warren modified velocity-Verlet with λ.
     #[serde(rename = "gw-vv")]
     GwVv,
+    /// Shardlow S1 splitting (the thermostat pair by pair, then conservative VV).
+    #[serde(rename = "shardlow")]
+    Shardlow,
+    /// O·VV with the exact pair Ornstein–Uhlenbeck sweep.
+    #[serde(rename = "pair-ou")]
+    PairOu,
+    /// O(Δt/2)·VV·O(Δt/2).
+    #[serde(rename = "strang")]
+    Strang,
+    /// B·A·O·A·B.
+    #[serde(rename = "baoab")]
+    Baoab,
 }
 
 impl IntegratorSpec {
@@ -264,6 +276,14 @@ impl IntegratorSpec {
             }
             (IntegratorKind::GwVv, Some(l)) if (0.0..=1.0).contains(&l) => Ok(()),
             (IntegratorKind::GwVv, Some(l)) => err("integrator.lambda", &format!("must be in [0, 1] (got {l})")),
+            (
+                IntegratorKind::Shardlow | IntegratorKind::PairOu | IntegratorKind::Strang | IntegratorKind::Baoab,
+                None,
+            ) => Ok(()),
+            (
+                IntegratorKind::Shardlow | IntegratorKind::PairOu | IntegratorKind::Strang | IntegratorKind::Baoab,
+                Some(_),
+            ) => err("integrator.lambda", "only for kind = \"gw-vv\" (the splitting schemes have no λ)"),
         }
     }
     /// The scheme this spec names.
@@ -271,6 +291,10 @@ impl IntegratorSpec {
         match self.kind {
             IntegratorKind::Vv => Integrator::Vv,
             IntegratorKind::GwVv => Integrator::GwVv { lambda: self.lambda.unwrap_or(0.5) },
+            IntegratorKind::Shardlow => Integrator::Shardlow,
+            IntegratorKind::PairOu => Integrator::PairOu,
+            IntegratorKind::Strang => Integrator::Strang,
+            IntegratorKind::Baoab => Integrator::Baoab,
         }
     }
 }

@@ -243,6 +243,18 @@ fn integrator(rc: &ResolvedCase) -> Result<()> {
         return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
     }
     check_dt_scale(rc)?;
+    if it.integrator().sweeps_pairs()
+        && let Some(n) = rc.pairs.iter().position(|p| p.physics.sph().is_some())
+    {
+        let kind = serde_json::to_value(it.kind).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        return err(
+            "integrator.kind",
+            format!(
+                "\"{kind}\" applies a pairwise DPD thermostat (models dpd and dpd-tstat) in sweeps of its own, but pair.{n} is SPH/SDPD, \
+                 whose friction and noise act on the whole relative velocity as part of its force: use \"vv\" or \"gw-vv\""
+            ),
+        );
+    }
     it.check(f)?;
     if it.equilibration > it.steps {
         return err("integrator.equilibration", format!("must be ≤ steps ({}) (got {})", it.steps, it.equilibration));
@@ -312,9 +324,9 @@ fn warn_sph(rc: &ResolvedCase) -> Result<()> {
 
 /// `integrator.dt` against the case's own time scale: refused below
 /// [`DT_FLOOR`] × the crossing time, warned when one step at the fastest
-/// speed crosses half the cutoff (the run would stop as unstable at once) or
-/// when γ Δt / m ≥ 1 for a DPD thermostat (the explicit friction update
-/// overshoots).
+/// speed crosses the cutoff (the run would stop as unstable at once) or
+/// when γ Δt / m ≥ 1 for a DPD thermostat under an explicit-friction
+/// scheme (the explicit friction update overshoots).
 fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
     let dt = rc.case.integrator.dt;
     let f = rc.file.as_str();
@@ -331,19 +343,22 @@ fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
     }
     // SPH/SDPD have their own, stricter limits (`check_time_step`).
     let sph = rc.pairs.iter().any(|p| p.physics.sph().is_some());
-    if dt > 0.5 * tau && !sph {
+    if dt > tau && !sph {
         log::warn!(
-            "{f}: integrator.dt = {dt} lets the fastest particles cross half the cutoff in one step (crossing time {tau:.4e}); \
+            "{f}: integrator.dt = {dt} lets the fastest particles cross the cutoff in one step (crossing time {tau:.4e}); \
              the run will most likely stop as unstable within its first steps"
         );
     }
     let m = rc.case.particles.iter().map(|p| p.mass).fold(f64::INFINITY, f64::min);
     for (n, p) in rc.pairs.iter().enumerate() {
+        // The splitting schemes' pair maps are stable for any γΔt.
         if let Some(g) = p.physics.thermostat_gamma()
             && g * dt / m >= 1.0
+            && !rc.case.integrator.integrator().sweeps_pairs()
         {
             log::warn!(
-                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots; keep it well below 1",
+                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots; keep it well below 1, \
+                 or use a splitting scheme (integrator.kind = \"shardlow\", \"pair-ou\", \"strang\" or \"baoab\")",
                 g * dt / m
             );
         }

@@ -31,6 +31,8 @@
 //!    `integrator.kind`), its arm in `IntegratorSpec::integrator` and the
 //!    checks of its parameters in `IntegratorSpec::check`.
 
+pub mod pairs;
+pub mod split;
 pub mod vv;
 
 use crate::driver::{ForceInput, ForceTally};
@@ -39,6 +41,7 @@ use crate::geom::Vector;
 use crate::neighbour::{CHUNK, NeighbourList};
 use crate::pair::StepContext;
 use crate::system::{Particles, SimBox, permuted};
+pub use pairs::{Order, PairMap};
 use rayon::prelude::*;
 
 /// The time-integration scheme of a run.
@@ -49,12 +52,41 @@ pub enum Integrator {
     Vv,
     /// Groot–Warren modified velocity-Verlet with its λ.
     GwVv { lambda: f64 },
+    /// Shardlow's S1 splitting: the pair sweep of the thermostat, then
+    /// velocity-Verlet with the conservative force ([`split`]).
+    Shardlow,
+    /// O·VV: the exact pair Ornstein–Uhlenbeck sweep over Δt, then
+    /// conservative velocity-Verlet.
+    PairOu,
+    /// O(Δt/2)·VV·O(Δt/2), the second sweep in reverse order.
+    Strang,
+    /// B·A·O·A·B: half kick, half drift, the pair OU sweep over Δt at the
+    /// mid-step positions, half drift, half kick.
+    Baoab,
 }
 
 impl Integrator {
     /// One of each scheme (with a typical parameter), for tests that every
     /// scheme must pass.
-    pub const ALL: [Integrator; 2] = [Integrator::Vv, Integrator::GwVv { lambda: 0.65 }];
+    pub const ALL: [Integrator; 6] = [
+        Integrator::Vv,
+        Integrator::GwVv { lambda: 0.65 },
+        Integrator::Shardlow,
+        Integrator::PairOu,
+        Integrator::Strang,
+        Integrator::Baoab,
+    ];
+
+    /// Whether the scheme applies the thermostat pair by pair in sweeps of
+    /// its own ([`pairs`]) rather than as a force: the force evaluation
+    /// then leaves the thermostat out ([`crate::pair::FrictionOnly`]) and
+    /// the neighbour list is kept for the sweeps.
+    pub fn sweeps_pairs(&self) -> bool {
+        match self {
+            Integrator::Vv | Integrator::GwVv { .. } => false,
+            Integrator::Shardlow | Integrator::PairOu | Integrator::Strang | Integrator::Baoab => true,
+        }
+    }
 
     /// The case keys that select it (`integrator.kind`, and its parameters),
     /// as `--set` assignments.
@@ -64,6 +96,10 @@ impl Integrator {
             Integrator::GwVv { lambda } => {
                 vec!["integrator.kind=\"gw-vv\"".into(), format!("integrator.lambda={lambda}")]
             }
+            Integrator::Shardlow => vec!["integrator.kind=\"shardlow\"".into()],
+            Integrator::PairOu => vec!["integrator.kind=\"pair-ou\"".into()],
+            Integrator::Strang => vec!["integrator.kind=\"strang\"".into()],
+            Integrator::Baoab => vec!["integrator.kind=\"baoab\"".into()],
         }
     }
 
@@ -77,6 +113,10 @@ impl Integrator {
         match *self {
             Integrator::Vv => vv::velocity_verlet(core, ctx),
             Integrator::GwVv { lambda } => vv::groot_warren(core, ctx, lambda),
+            Integrator::Shardlow => split::shardlow(core, ctx),
+            Integrator::PairOu => split::pair_ou(core, ctx),
+            Integrator::Strang => split::strang(core, ctx),
+            Integrator::Baoab => split::baoab(core, ctx),
         }
     }
 }
@@ -84,7 +124,7 @@ impl Integrator {
 /// Why a step was refused. The state stays at the last good step.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Instability {
-    /// A particle would move farther than half the cutoff in one step.
+    /// A particle would move farther than the cutoff in one step.
     Displacement { tag: u32, distance: f64, limit: f64 },
     /// A predicted position or velocity is not finite.
     NonFinitePosition { tag: u32 },
@@ -105,7 +145,7 @@ impl std::fmt::Display for Instability {
                 };
                 write!(
                     f,
-                    "particle tag {tag} would move {d} in one step, more than half the cutoff ({limit:.4}); reduce integrator.dt"
+                    "particle tag {tag} would move {d} in one step, more than the cutoff ({limit:.4}); reduce integrator.dt"
                 )
             }
             Instability::NonFinitePosition { tag } => {
@@ -160,8 +200,33 @@ pub struct Core<const D: usize, F> {
     pub nl: NeighbourList<D>,
     pub trial: Trial<D>,
     pub n_species: usize,
-    /// Half the largest cutoff: the largest displacement allowed in one step.
+    /// The largest cutoff: the largest displacement allowed in one step (a
+    /// particle moving farther would pass through its neighbours' range
+    /// within one step; half the cutoff also stopped sound runs at Δt = 0.08
+    /// on a thermal tail particle, |v| ≈ 6 √(kT/m), which LAMMPS runs).
     pub max_move: f64,
+    /// The order of the pair sweeps of the splitting schemes (built from the
+    /// list when first used after each rebuild; empty otherwise).
+    pub schedule: pairs::PairSchedule,
+    /// Σ m v² right after the thermostat sweep of the last step, for schemes
+    /// where that differs from the end of the step (`baoab`); `None` otherwise.
+    pub kinetic_after_thermostat: Option<f64>,
+}
+
+/// Where a drift takes its velocities from: the state's (`Start`) or the
+/// trial velocities a pair sweep has already changed (`Trial`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Velocities {
+    Start,
+    Trial,
+}
+
+/// Where a pair sweep reads positions: the state's (start of the step) or
+/// the trial positions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Positions {
+    Start,
+    Trial,
 }
 
 impl<const D: usize, F: ForceField<D>> Core<D, F> {
@@ -174,47 +239,33 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         &mut self,
         predict: impl Fn(&Vector<D>, Vector<D>) -> (Vector<D>, Vector<D>) + Sync,
     ) -> Result<(), Instability> {
-        let lim2 = self.max_move * self.max_move;
-        let b = self.sim_box;
-        let (x, img, v, f, im) = (&self.p.x, &self.p.img, &self.p.v, &self.p.f, &self.p.inv_mass);
-        let predict = |i: usize| predict(&v[i], f[i] * im[i]);
-        let t = &mut self.trial;
-        let bad: Option<usize> =
-            t.x.par_chunks_mut(CHUNK)
-                .zip(t.v_force.par_chunks_mut(CHUNK))
-                .zip(t.img.par_chunks_mut(CHUNK))
-                .enumerate()
-                .map(|(c, ((xn, vt), imgn))| {
-                    let mut bad = None;
-                    for l in 0..xn.len() {
-                        let i = c * CHUNK + l;
-                        let (v_force, disp) = predict(i);
-                        vt[l] = v_force;
-                        let d2 = disp.norm_squared();
-                        if d2.is_nan() || d2 > lim2 {
-                            bad = bad.or(Some(i));
-                            continue;
-                        }
-                        xn[l] = x[i] + disp;
-                        imgn[l] = img[i];
-                        b.wrap(&mut xn[l], &mut imgn[l]);
-                    }
-                    bad
-                })
-                .flatten()
-                .min();
-        match bad {
-            None => Ok(()),
-            Some(i) => {
-                let d = predict(i).1;
-                let tag = self.p.tag[i];
-                Err(if d.iter().all(|c| c.is_finite()) {
-                    Instability::Displacement { tag, distance: d.norm(), limit: self.max_move }
-                } else {
-                    Instability::NonFinitePosition { tag }
-                })
+        self.drift_from(Velocities::Start, predict)
+    }
+
+    /// [`Core::drift`] from the velocities `from` names.
+    pub fn drift_from(
+        &mut self,
+        from: Velocities,
+        predict: impl Fn(&Vector<D>, Vector<D>) -> (Vector<D>, Vector<D>) + Sync,
+    ) -> Result<(), Instability> {
+        let (f, im) = (&self.p.f, &self.p.inv_mass);
+        let moved = move_trial(&mut self.trial, &self.p, self.sim_box, self.max_move, false, from, |v, i| {
+            predict(v, f[i] * im[i])
+        });
+        self.refuse(moved, 1.0)
+    }
+
+    /// An [`Instability`] from a refused move (the lowest storage index and
+    /// its displacement, scaled by `scale` to a whole step's).
+    fn refuse(&self, moved: Result<(), (usize, Vector<D>)>, scale: f64) -> Result<(), Instability> {
+        moved.map_err(|(i, d)| {
+            let tag = self.p.tag[i];
+            if d.iter().all(|c| c.is_finite()) {
+                Instability::Displacement { tag, distance: scale * d.norm(), limit: self.max_move }
+            } else {
+                Instability::NonFinitePosition { tag }
             }
-        }
+        })
     }
 
     /// Forces at the trial positions and velocities into `trial.f`: re-sorts
@@ -250,10 +301,17 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
     }
 
-    /// New velocities `v_new(&Kick)`, refused when a velocity or new force
-    /// is not finite; then the trial state becomes the state (positions,
-    /// velocities, forces, images, field state).
+    /// New velocities `v_new(&Kick)` ([`Core::kick`]), then the trial state
+    /// becomes the state ([`Core::commit`]).
     pub fn finish(&mut self, v_new: impl Fn(&Kick<'_, D>) -> Vector<D> + Sync) -> Result<(), Instability> {
+        self.kick(v_new)?;
+        self.commit();
+        Ok(())
+    }
+
+    /// New velocities `v_new(&Kick)` into `trial.v`, refused when a velocity
+    /// or new force is not finite.
+    pub fn kick(&mut self, v_new: impl Fn(&Kick<'_, D>) -> Vector<D> + Sync) -> Result<(), Instability> {
         let t = &mut self.trial;
         let (f_new, v_force) = (&t.f, &t.v_force);
         let (v, f, im) = (&self.p.v, &self.p.f, &self.p.inv_mass);
@@ -276,15 +334,116 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
             })
             .flatten()
             .min();
-        if let Some(i) = bad {
-            return Err(Instability::NonFiniteForce { tag: self.p.tag[i] });
+        match bad {
+            Some(i) => Err(Instability::NonFiniteForce { tag: self.p.tag[i] }),
+            None => Ok(()),
         }
+    }
+
+    /// The trial state becomes the state (positions, velocities, forces,
+    /// images, field state).
+    pub fn commit(&mut self) {
         let t = &mut self.trial;
         std::mem::swap(&mut self.p.x, &mut t.x);
         std::mem::swap(&mut self.p.v, &mut t.v);
         std::mem::swap(&mut self.p.f, &mut t.f);
         std::mem::swap(&mut self.p.img, &mut t.img);
         self.field.accept_state();
-        Ok(())
     }
+
+    /// Makes the neighbour list valid at the trial positions (a scheme that
+    /// sweeps pairs there before the force evaluation): re-sorts and
+    /// rebuilds (without forces) when some particle moved more than half the
+    /// skin. The trial positions, force velocities and images move with the
+    /// particles.
+    pub fn relist(&mut self) {
+        if !self.nl.needs_rebuild(&self.trial.x) {
+            return;
+        }
+        let perm = self.nl.sort_permutation(&self.trial.x);
+        self.p.permute(&perm);
+        for v in [&mut self.trial.x, &mut self.trial.v_force] {
+            *v = permuted(v, &perm);
+        }
+        self.trial.img = permuted(&self.trial.img, &perm);
+        self.field.permute(&perm);
+        self.nl.build(&self.trial.x);
+    }
+
+    /// Moves the trial positions on by `h` times the trial velocities, and
+    /// makes those the force velocities; refused as [`Core::drift`] is, with
+    /// half the step's displacement limit (a scheme drifting twice by ½Δt).
+    pub fn drift_trial(&mut self, h: f64) -> Result<(), Instability> {
+        let moved =
+            move_trial(&mut self.trial, &self.p, self.sim_box, 0.5 * self.max_move, true, Velocities::Trial, |v, _| {
+                (*v, v * h)
+            });
+        self.refuse(moved, 2.0)
+    }
+
+    /// One pair sweep ([`pairs`]) of `map` over a time `h` on the trial
+    /// velocities, at the positions `at`; the list must be valid there.
+    pub fn sweep_pairs(&mut self, at: Positions, ctx: &StepContext, h: f64, map: PairMap, order: Order) {
+        self.schedule.update(&self.nl);
+        let x = if at == Positions::Start { &self.p.x } else { &self.trial.x };
+        self.schedule.sweep(
+            &self.field,
+            &self.sim_box,
+            &self.p,
+            x,
+            &mut self.trial.v,
+            self.n_species,
+            ctx,
+            h,
+            map,
+            order,
+        );
+    }
+}
+
+/// Trial positions moved by `step(v_i, i) = (v_force, d)`, v_i from the
+/// velocities `from`: from the state's positions (or, `in_place`, from the
+/// trial positions themselves), wrapped; the force velocities set. Refused
+/// where |d| is not finite or exceeds `lim`: the lowest such index and its d.
+fn move_trial<const D: usize>(
+    t: &mut Trial<D>,
+    p: &Particles<D>,
+    b: SimBox<D>,
+    lim: f64,
+    in_place: bool,
+    from: Velocities,
+    step: impl Fn(&Vector<D>, usize) -> (Vector<D>, Vector<D>) + Sync,
+) -> Result<(), (usize, Vector<D>)> {
+    let lim2 = lim * lim;
+    let Trial { x: tx, v_force, v: tv, img: timg, .. } = t;
+    let v: &[Vector<D>] = if from == Velocities::Start { &p.v } else { tv };
+    let bad: Option<(usize, Vector<D>)> = tx
+        .par_chunks_mut(CHUNK)
+        .zip(v_force.par_chunks_mut(CHUNK))
+        .zip(timg.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, ((xn, vt), imgn))| {
+            let mut bad = None;
+            for l in 0..xn.len() {
+                let i = c * CHUNK + l;
+                let (v_force, disp) = step(&v[i], i);
+                vt[l] = v_force;
+                let d2 = disp.norm_squared();
+                if d2.is_nan() || d2 > lim2 {
+                    bad = bad.or(Some((i, disp)));
+                    continue;
+                }
+                if in_place {
+                    xn[l] += disp;
+                } else {
+                    xn[l] = p.x[i] + disp;
+                    imgn[l] = p.img[i];
+                }
+                b.wrap(&mut xn[l], &mut imgn[l]);
+            }
+            bad
+        })
+        .flatten()
+        .min_by_key(|&(i, _)| i);
+    bad.map_or(Ok(()), Err)
 }

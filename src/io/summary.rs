@@ -9,8 +9,14 @@ use std::path::Path;
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Observables {
-    /// Kinetic temperature, D N − D degrees of freedom, post-equilibration steps.
+    /// Kinetic temperature, D N − D degrees of freedom, post-equilibration
+    /// steps, read at the end of each step (every integrator).
     pub temperature: MeanEstimate,
+    /// `baoab` only: the kinetic temperature read right after the thermostat
+    /// sweep of each step (mid-step velocities); at Δt = 0.04 it differs from
+    /// `temperature` by ≈ 2 %.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub temperature_after_thermostat: Option<MeanEstimate>,
     /// Kinetic plus the virial of all pair-force parts (as LAMMPS pair dpd).
     pub pressure: MeanEstimate,
     /// Total momentum Σ m v at the last step.

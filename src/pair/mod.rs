@@ -200,6 +200,29 @@ impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> 
     }
 }
 
+/// A thermostat that the integrator applies pair by pair (a splitting
+/// scheme, [`crate::integrate::split`]): it adds no force to the sweep, and
+/// offers its [`PairFriction`] data. Wraps thermostat parts only (it has no
+/// conservative part, so its curvature is zero).
+#[derive(Clone, Debug)]
+pub struct FrictionOnly<E>(pub E);
+
+impl<const D: usize, E: PairEvaluator<D>> PairEvaluator<D> for FrictionOnly<E> {
+    #[inline]
+    fn max_cutoff(&self) -> f64 {
+        self.0.max_cutoff()
+    }
+    #[inline(always)]
+    fn eval(&self, _g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
+        PairForce::zero()
+    }
+    const CURVATURE: bool = true;
+    #[inline(always)]
+    fn friction(&self, g: &PairGeom<D>, visit: &mut impl FnMut(PairFriction)) {
+        self.0.friction(g, visit);
+    }
+}
+
 /// Species-pair table: symmetric, `n × n`, indexed by `kind = a * n + b`.
 #[derive(Clone, Debug)]
 pub struct PairTable<P> {

@@ -11,7 +11,7 @@ use crate::noise::NoiseKind;
 use crate::pair::PairTable;
 use crate::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
 use crate::pair::lj::{LennardJones, LjParams};
-use crate::pair::{PairEvaluator, Sum};
+use crate::pair::{FrictionOnly, PairEvaluator, Sum};
 use crate::sim::Engine;
 
 /// The force-field parts a case names; physics it does not name is absent
@@ -69,6 +69,24 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
 /// of the parts the case names (physics it does not name is absent from the
 /// inner loop), fresh or from a checkpoint.
 pub fn pair_engine<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
+    let Parts { soft, tstat, lj } = build_parts(case);
+    // A splitting integrator applies the thermostat in pair sweeps of its
+    // own: the force sweep leaves it out.
+    if case.case.integrator.integrator().sweeps_pairs() {
+        assemble::<D, _>(soft, tstat.map(FrictionOnly), lj, case, restart)
+    } else {
+        assemble::<D, _>(soft, tstat, lj, case, restart)
+    }
+}
+
+/// The engine of the sum of the parts present.
+fn assemble<const D: usize, T: PairEvaluator<D> + 'static>(
+    soft: Option<SoftRepulsion>,
+    tstat: Option<T>,
+    lj: Option<LennardJones>,
+    case: &ResolvedCase,
+    restart: Option<&Checkpoint>,
+) -> Result<Box<dyn Engine>> {
     fn make<const D: usize, E: PairEvaluator<D> + 'static>(
         e: E,
         case: &ResolvedCase,
@@ -77,7 +95,6 @@ pub fn pair_engine<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpo
         super::engine_of(Pairwise::new(e), case, restart)
     }
     // Every part by name: a part added to `Parts` must be placed here.
-    let Parts { soft, tstat, lj } = build_parts(case);
     match (soft, tstat, lj) {
         (Some(s), Some(t), None) => make::<D, _>(Sum(s, t), case, restart),
         (Some(s), Some(t), Some(l)) => make::<D, _>(Sum(Sum(s, t), l), case, restart),
