@@ -40,7 +40,9 @@
 //!   the same ξ in both. Keeps Var(u) = kT/μ of an isolated pair for any h.
 //! * [`PairMap::ExactOu`]: the exact Ornstein–Uhlenbeck flow of an isolated
 //!   pair over h, with k = γw_D/μ: u′ = u e^{−kh} + [(kT/μ)(1 − e^{−2kh})]^½ ξ,
-//!   Δp = μ(u′ − u), where kT/μ = (σw_R)²/(2γw_D μ).
+//!   Δp = μ(u′ − u), where kT/μ = (σw_R)²/(2γw_D μ). The map is exact in
+//!   distribution only with normal ξ; with the case's `noise = "uniform"` it
+//!   keeps the stationary variance, not the Gaussian shape of u′.
 
 use crate::field::ForceField;
 use crate::geom::Vector;
