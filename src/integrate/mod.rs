@@ -275,13 +275,7 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
     pub fn evaluate(&mut self, ctx: &StepContext, h_before: f64) -> Result<ForceTally, Instability> {
         let rebuild = self.nl.needs_rebuild(&self.trial.x);
         if rebuild {
-            let perm = self.nl.sort_permutation(&self.trial.x);
-            self.p.permute(&perm);
-            for v in [&mut self.trial.x, &mut self.trial.v_force] {
-                *v = permuted(v, &perm);
-            }
-            self.trial.img = permuted(&self.trial.img, &perm);
-            self.field.permute(&perm);
+            self.resort();
         }
         self.field.start_state();
         if h_before != 0.0 {
@@ -360,6 +354,14 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         if !self.nl.needs_rebuild(&self.trial.x) {
             return;
         }
+        self.resort();
+        self.nl.build(&self.trial.x);
+    }
+
+    /// Re-sorts the particles into the cell order of the trial positions
+    /// (before a list rebuild there); the trial positions, force velocities
+    /// and images and the field state move with them.
+    fn resort(&mut self) {
         let perm = self.nl.sort_permutation(&self.trial.x);
         self.p.permute(&perm);
         for v in [&mut self.trial.x, &mut self.trial.v_force] {
@@ -367,7 +369,6 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
         self.trial.img = permuted(&self.trial.img, &perm);
         self.field.permute(&perm);
-        self.nl.build(&self.trial.x);
     }
 
     /// Moves the trial positions on by `h` times the trial velocities, and

@@ -131,11 +131,11 @@ impl PairSchedule {
             return;
         };
         let ncells: usize = ncell.iter().product();
-        // The cell coordinates of every particle (cells are storage ranges).
-        let mut coords = vec![[0u32; D]; nl.x_ref().len()];
+        // The coordinates of every cell, in flattened order (x fastest).
+        let mut cell_coords = Vec::with_capacity(ncells);
         let mut c = [0usize; D];
-        for cell in 0..ncells {
-            coords[start[cell] as usize..start[cell + 1] as usize].fill(c.map(|x| x as u32));
+        for _ in 0..ncells {
+            cell_coords.push(c);
             for k in 0..D {
                 c[k] += 1;
                 if c[k] < ncell[k] {
@@ -143,23 +143,18 @@ impl PairSchedule {
                 }
                 c[k] = 0;
             }
+        }
+        // The cell coordinates of every particle (cells are storage ranges).
+        let mut coords = vec![[0u32; D]; nl.x_ref().len()];
+        for (cell, c) in cell_coords.iter().enumerate() {
+            coords[start[cell] as usize..start[cell + 1] as usize].fill(c.map(|x| x as u32));
         }
         let flat = |a: [usize; D]| (0..D).rev().fold(0, |acc, k| acc * ncell[k] + a[k]);
         // Blocks ranked by (colour, anchor): the rank of each anchor cell.
         let ncol: [usize; D] = ncell.map(colours);
         let total_colours: usize = ncol.iter().product();
-        let mut anchor_colour = vec![0usize; ncells];
-        let mut c = [0usize; D];
-        for a in 0..ncells {
-            anchor_colour[a] = (0..D).rev().fold(0, |acc, k| acc * ncol[k] + colour(c[k], ncell[k]));
-            for k in 0..D {
-                c[k] += 1;
-                if c[k] < ncell[k] {
-                    break;
-                }
-                c[k] = 0;
-            }
-        }
+        let anchor_colour: Vec<usize> =
+            cell_coords.iter().map(|c| (0..D).rev().fold(0, |acc, k| acc * ncol[k] + colour(c[k], ncell[k]))).collect();
         let mut per_colour = vec![0u32; total_colours + 1];
         for &k in &anchor_colour {
             per_colour[k + 1] += 1;
