@@ -41,6 +41,7 @@ pub mod setup;
 pub mod sim;
 pub mod sph;
 pub mod stats;
+pub mod sweep;
 pub mod system;
 
 pub use error::{Error, Result};

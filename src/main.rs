@@ -1,4 +1,4 @@
-//! The `fluctus` command line: `run`, `check`, `combine`.
+//! The `fluctus` command line: `run`, `check`, `combine`, `sweep`.
 
 use clap::{Parser, Subcommand};
 use fluctus::case::{self, PairPhysics, ResolvedCase};
@@ -47,6 +47,54 @@ enum Cmd {
         /// Where to write combined.json and the combined series (default: print only).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Map speed against accuracy: run the case for every integrator and
+    /// time step (same simulated time each), then write sweep.csv, sweep.md
+    /// and sweep.png (temperature errors, pressure, D, g(r), stability and
+    /// cost). With --stability: the largest stable time step per integrator
+    /// over a grid of γ and a (stability.csv/.md/.png).
+    Sweep {
+        case: PathBuf,
+        /// Integrators (integrator.kind names; gw-vv:λ for Groot–Warren's λ).
+        #[arg(long, value_delimiter = ',', default_value = "vv,gw-vv,shardlow,pair-ou,strang,baoab")]
+        integrators: Vec<String>,
+        /// Time steps (with --stability: the one to start doubling from; default 0.01).
+        #[arg(long, value_delimiter = ',')]
+        dt: Vec<f64>,
+        /// Override a key of the case for every point: PATH=VALUE.
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Output folder (default out/sweep-<case> or out/stability-<case>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Threads of the runs (default: all cores). Results do not depend on it.
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Thread counts the cost is timed on.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        cost_threads: Vec<usize>,
+        /// Steps per cost timing.
+        #[arg(long, default_value_t = 200)]
+        cost_steps: u64,
+        /// Timings per point and thread count (the median is kept).
+        #[arg(long, default_value_t = 3)]
+        cost_repeats: usize,
+        /// Reuse the points an earlier sweep into the same folder finished
+        /// with the same case; continue interrupted ones from their checkpoint.
+        #[arg(long)]
+        resume: bool,
+        /// The stability map instead of the accuracy sweep.
+        #[arg(long)]
+        stability: bool,
+        /// --stability: the friction coefficients γ of the map.
+        #[arg(long, value_delimiter = ',', default_value = "0.1,4.5,45,450", allow_negative_numbers = true)]
+        gamma: Vec<f64>,
+        /// --stability: the repulsion parameters a of the map.
+        #[arg(long = "a", value_delimiter = ',', default_value = "0,25,100", allow_negative_numbers = true)]
+        a: Vec<f64>,
+        /// --stability: simulated time of each try.
+        #[arg(long, default_value_t = 20.0)]
+        stability_time: f64,
     },
     /// Validate a case; print it resolved, with derived quantities.
     Check {
@@ -124,18 +172,106 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Cmd::Sweep {
+            case,
+            integrators,
+            dt,
+            set,
+            out,
+            threads,
+            cost_threads,
+            cost_steps,
+            cost_repeats,
+            resume,
+            stability,
+            gamma,
+            a,
+            stability_time,
+        } => {
+            let integrators = fluctus::sweep::parse_integrators(&integrators)?;
+            let threads = thread_count(threads)?;
+            let stem = case.file_stem().map_or("case".into(), |s| s.to_string_lossy().into_owned());
+            let kind = if stability { "stability" } else { "sweep" };
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{kind}-{stem}")));
+            if let Some(t) = cost_threads.iter().find(|t| **t == 0) {
+                return Err(Error::input("--cost-threads", t.to_string(), "thread counts must be ≥ 1"));
+            }
+            let tty = std::io::stderr().is_terminal();
+            let bar = tty.then(|| {
+                let b = indicatif::ProgressBar::new(1);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}%  ETA {eta}  {msg}")
+                        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b
+            });
+            let mut last_label = String::new();
+            let mut progress = |p: &fluctus::sweep::SweepProgress| {
+                if let Some(b) = &bar {
+                    b.set_length(p.total.max(1));
+                    b.set_position(p.done);
+                    b.set_message(p.label.clone());
+                } else if p.label != last_label {
+                    eprintln!("{}", p.label);
+                }
+                last_label.clone_from(&p.label);
+            };
+            let mut opts = fluctus::sweep::SweepOptions {
+                case: case.clone(),
+                sets: set,
+                integrators,
+                out: out.clone(),
+                threads,
+                resume,
+                progress: &mut progress,
+                stop: Some(stop_on_signals()?),
+            };
+            let res = if stability {
+                let dt_start = match dt.as_slice() {
+                    [] => 0.01,
+                    [d] => *d,
+                    _ => {
+                        return Err(Error::input(
+                            "--dt",
+                            format!("{dt:?}"),
+                            "the stability map starts from one time step and doubles it; give one value",
+                        ));
+                    }
+                };
+                let grid = fluctus::sweep::stability::StabilityGrid {
+                    gammas: gamma,
+                    a_values: a,
+                    dt_start,
+                    time: stability_time,
+                    max_doublings: 12,
+                };
+                fluctus::sweep::stability::sweep(&mut opts, &grid).map(|_| ())
+            } else {
+                let dts = if dt.is_empty() { vec![0.01, 0.02, 0.04, 0.08] } else { dt };
+                let grid = fluctus::sweep::accuracy::AccuracyGrid { dts, cost_threads, cost_steps, cost_repeats };
+                fluctus::sweep::accuracy::sweep(&mut opts, &grid).map(|_| ())
+            };
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            match res {
+                Ok(()) => {
+                    println!("{}: tables and plot in {}", case.display(), out.display());
+                    Ok(())
+                }
+                Err(e @ Error::Interrupted { .. }) => {
+                    eprintln!(
+                        "sweep stopped: the points done so far are in {}; continue with the same command and --resume",
+                        out.display()
+                    );
+                    Err(e)
+                }
+                Err(e) => Err(e),
+            }
+        }
         Cmd::Run { case, set, threads, out, restart } => {
             let rc = case::load(&case, &set)?;
-            let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-            let threads = match threads {
-                Some(0) => return Err(Error::input("--threads", "--threads", "must be ≥ 1")),
-                Some(t) if t > cores => {
-                    log::warn!("--threads {t}: this machine has {cores} cores; running with {cores}");
-                    cores
-                }
-                Some(t) => t,
-                None => cores,
-            };
+            let threads = thread_count(threads)?;
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
@@ -144,6 +280,20 @@ fn dispatch(cli: Cli) -> Result<()> {
             pool.install(|| run_with_progress(&rc, out_dir, threads, restart))
         }
     }
+}
+
+/// `--threads`: at least 1, at most the cores (default all of them).
+fn thread_count(threads: Option<usize>) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    Ok(match threads {
+        Some(0) => return Err(Error::input("--threads", "--threads", "must be ≥ 1")),
+        Some(t) if t > cores => {
+            log::warn!("--threads {t}: this machine has {cores} cores; running with {cores}");
+            cores
+        }
+        Some(t) => t,
+        None => cores,
+    })
 }
 
 fn run_with_progress(rc: &ResolvedCase, out_dir: PathBuf, threads: usize, restart: Option<PathBuf>) -> Result<()> {

@@ -112,12 +112,24 @@ pub fn lattice_cells(box_: &[f64], a: f64) -> Vec<usize> {
 
 /// Reads and resolves a case file, applying `--set` overrides first.
 pub fn load(path: &Path, sets: &[String]) -> Result<ResolvedCase> {
+    load_edited(path, sets, |_| Ok(()))
+}
+
+/// [`load`], with `edit` applied to the case's table after the `--set`
+/// overrides and before it is checked (`fluctus sweep` sets the integrator
+/// and adds observables this way); the result is validated as any case.
+pub fn load_edited(
+    path: &Path,
+    sets: &[String],
+    edit: impl FnOnce(&mut toml::Table) -> Result<()>,
+) -> Result<ResolvedCase> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| Error::input(&file, "(file)", format!("cannot read: {e}")))?;
     let mut table: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&file, &text, &e))?;
     for s in sets {
         apply_set(&mut table, s)?;
     }
+    edit(&mut table)?;
     let case: Case = typed(toml::Value::Table(table), &file, "")?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
     let model_dirs = model_search_path(path);

@@ -88,6 +88,38 @@ impl Integrator {
         }
     }
 
+    /// Its `integrator.kind` name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Vv => "vv",
+            Integrator::GwVv { .. } => "gw-vv",
+            Integrator::Shardlow => "shardlow",
+            Integrator::PairOu => "pair-ou",
+            Integrator::Strang => "strang",
+            Integrator::Baoab => "baoab",
+        }
+    }
+
+    /// The scheme of an `integrator.kind` name; `gw-vv` takes its λ as
+    /// `gw-vv:0.65` (default 0.65, Groot & Warren 1997). `None` for an
+    /// unknown name or a bad λ.
+    pub fn parse(s: &str) -> Option<Integrator> {
+        let (name, arg) = match s.split_once(':') {
+            Some((n, a)) => (n, Some(a)),
+            None => (s, None),
+        };
+        let lambda = match arg {
+            Some(a) => Some(a.parse::<f64>().ok().filter(|l| (0.0..=1.0).contains(l))?),
+            None => None,
+        };
+        let i = Integrator::ALL.iter().find(|i| i.name() == name.trim())?;
+        match (i, lambda) {
+            (Integrator::GwVv { lambda: l0 }, l) => Some(Integrator::GwVv { lambda: l.unwrap_or(*l0) }),
+            (_, None) => Some(*i),
+            (_, Some(_)) => None,
+        }
+    }
+
     /// The case keys that select it (`integrator.kind`, and its parameters),
     /// as `--set` assignments.
     pub fn case_keys(&self) -> Vec<String> {

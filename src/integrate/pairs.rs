@@ -309,9 +309,12 @@ fn apply<const D: usize>(
         }
         PairMap::ExactOu => {
             let kh = pf.gamma_wd * inv_mu * h;
-            let var = pf.sigma_wr * pf.sigma_wr * inv_mu / (2.0 * pf.gamma_wd) * -(-2.0 * kh).exp_m1();
+            // e^{−κ} and 1 − e^{−2κ} = −(e^{−κ} − 1)(1 + e^{−κ}) from one
+            // expm1 (exact at small κ, where 1 − e^{−2κ} would cancel).
+            let em = (-kh).exp_m1();
+            let var = pf.sigma_wr * pf.sigma_wr * inv_mu / (2.0 * pf.gamma_wd) * (-em * (2.0 + em));
             let u = e.dot(&(*vi - *vj));
-            let u_new = u * (-kh).exp() + var.sqrt() * xi;
+            let u_new = u * (1.0 + em) + var.sqrt() * xi;
             kick((u_new - u) / inv_mu, vi, vj);
         }
     }

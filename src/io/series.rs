@@ -144,12 +144,17 @@ fn plot(path: &Path, s: &Series) -> std::result::Result<bool, String> {
     Ok(true)
 }
 
-fn draw(path: &Path, title: &str, xl: &str, yl: &str, curves: &[Curve]) -> std::result::Result<(), String> {
+/// Registers the bundled font as plotters' "sans-serif" (once per process).
+pub(crate) fn register_font() {
     REGISTER.call_once(|| {
         if plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).is_err() {
             log::warn!("the bundled plot font could not be read");
         }
     });
+}
+
+fn draw(path: &Path, title: &str, xl: &str, yl: &str, curves: &[Curve]) -> std::result::Result<(), String> {
+    register_font();
     let finite = |v: &f64| v.is_finite();
     let xs = curves.iter().flat_map(|c| c.1.iter().copied().filter(finite));
     let ys = curves.iter().flat_map(|c| c.2.iter().copied().filter(finite));
