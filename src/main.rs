@@ -443,6 +443,17 @@ fn derived(rc: &ResolvedCase) -> String {
                 x.a, x.gamma
             );
         }
+        if let PairPhysics::Dpd(x) = &p.physics {
+            let m = c.particles.iter().map(|q| q.mass).fold(f64::INFINITY, f64::min);
+            let v = x.a.abs() * dt * dt / m;
+            let held = fluctus::case::validate::A_DT2_HELD;
+            s += &format!(
+                "dpd (a = {}): a * dt^2 / m = {v:.4}; every integrator held up to {held} in the measured stability map \
+                 (README, \"Stability map\") and blew up by 0.64{}\n",
+                x.a,
+                if v > held * (1.0 + 1e-9) { "  <- exceeded" } else { "" }
+            );
+        }
         match p.physics.thermostat_gamma() {
             Some(g) if split => {
                 s += &format!(
@@ -450,7 +461,13 @@ fn derived(rc: &ResolvedCase) -> String {
                     g * dt
                 )
             }
-            Some(g) => s += &format!("{kind}: keep gamma * dt well below 1 (here {:.3})\n", g * dt),
+            Some(g) => {
+                s += &format!(
+                    "{kind}: keep gamma * dt well below 1 (here {:.3}); measured: vv blows up from gamma * dt ≈ 2.25, gw-vv (lambda = 0.65) from ≈ 1.8{}\n",
+                    g * dt,
+                    if g * dt >= 1.0 { "  <- exceeded" } else { "" }
+                )
+            }
             None => {}
         }
         if let Some((spec, noisy)) = p.physics.sph() {

@@ -175,6 +175,24 @@ fn sweep_tables_match_the_runs_and_a_blow_up_is_a_status() {
     assert!(sw.join("previous-1/sweep.csv").is_file(), "{err}");
 }
 
+/// Δt = 5: 4 steps of the 20 time units. The observables the sweep adds
+/// that cannot sample so few steps are left out of that point (a warning),
+/// and the point blows up in its first steps: recorded, not fatal.
+#[test]
+fn a_huge_time_step_is_a_recorded_blow_up() {
+    let dir = temp_dir("sweep-huge");
+    std::fs::write(dir.join("case.toml"), CASE).unwrap();
+    let args = ["sweep", "case.toml", "--integrators", "shardlow", "--dt", "5", "--out", "big", "--cost-steps", "5"];
+    let (code, out, err) = fluctus(&args, &dir);
+    assert_eq!(code, 0, "{out}\n{err}");
+    assert!(err.contains("sweep point shardlow-dt5: no vacf"), "{err}");
+    let (head, rows) = read_csv(&dir.join("big/sweep.csv"));
+    assert_eq!(rows.len(), 1);
+    assert_eq!(field(&head, &rows[0], "status"), "unstable");
+    let md = std::fs::read_to_string(dir.join("big/sweep.md")).unwrap();
+    assert!(md.contains("no stable point"), "{md}");
+}
+
 #[test]
 fn refused_grids_fail_before_any_run() {
     let dir = temp_dir("sweep-refused");

@@ -36,6 +36,12 @@ pub fn check_time_step(rc: &ResolvedCase, max_accel: Option<f64>) -> Result<Vec<
     Ok(warnings)
 }
 
+/// The largest a Δt²/m at which every integrator ran stable in the
+/// stability map of the standard fluid (`fluctus sweep --stability`, README
+/// "Stability map": γ ∈ {0.1, 4.5, 45, 450}, a ∈ {25, 100}); all blew up
+/// by 0.64.
+pub const A_DT2_HELD: f64 = 0.16;
+
 pub(crate) fn validate(rc: &ResolvedCase) -> Result<()> {
     let f = rc.file.as_str();
     let err = |k: &str, m: String| Err(Error::input(f, k, m));
@@ -357,9 +363,22 @@ fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
             && !rc.case.integrator.integrator().sweeps_pairs()
         {
             log::warn!(
-                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots; keep it well below 1, \
-                 or use a splitting scheme (integrator.kind = \"shardlow\", \"pair-ou\", \"strang\" or \"baoab\")",
+                "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots (measured by `fluctus sweep \
+                 --stability` on the standard fluid: vv blows up from gamma dt ≈ 2.25, gw-vv with lambda = 0.65 from \
+                 ≈ 1.8); keep it well below 1, or use a splitting scheme (integrator.kind = \"shardlow\", \"pair-ou\", \
+                 \"strang\" or \"baoab\"), stable at any gamma dt",
                 g * dt / m
+            );
+        }
+        // The conservative force's limit, the same for every scheme.
+        if let crate::case::PairPhysics::Dpd(x) = &p.physics
+            && x.a.abs() * dt * dt / m > A_DT2_HELD * (1.0 + 1e-9)
+        {
+            log::warn!(
+                "{f}: pair.{n}: a dt² / m = {:.3} is beyond {A_DT2_HELD}, the largest step every integrator held in the \
+                 measured stability map (a = 25 at dt = 0.08, a = 100 at dt = 0.04; kT there 4–12 % high at gamma = 4.5); \
+                 every integrator blew up by a dt² / m = 0.64",
+                x.a.abs() * dt * dt / m
             );
         }
     }

@@ -140,31 +140,52 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
         for &dt in &grid.dts {
             let name = point_name(i, dt);
             let (steps, eq) = (steps_for(t_total, dt), (t_eq / dt).round() as u64);
-            let file = base.file.clone();
-            let rc = load_point(opts, &name, |t| {
-                set_integrator(t, &file, i, dt, steps, eq, steps_for(thermo_time, dt))?;
-                let mut add = Vec::new();
-                let every = |time: f64| Some(steps_for(time, dt));
-                if !have("configurational-temperature") && !continuity {
-                    add.push(ObserveSpec::ConfigurationalTemperature { every: every((production / 10.0).min(0.2)) });
-                }
-                if !have("vacf") && vacf_window >= 1.0 {
-                    add.push(ObserveSpec::Vacf { window: vacf_window, every: every(0.02), segments: None });
-                }
-                if !have("rdf") {
-                    add.push(ObserveSpec::Rdf { every: every((production / 10.0).min(1.0)), r_max: None, bins: None });
-                }
-                if !add.is_empty() {
-                    let arr = t.entry("observe").or_insert_with(|| toml::Value::Array(Vec::new()));
-                    let toml::Value::Array(arr) = arr else {
-                        return Err(Error::input(&file, "observe", "must be an array of tables ([[observe]])"));
-                    };
-                    for o in add {
-                        arr.push(toml::Value::try_from(o).map_err(|e| Error::Other(e.to_string()))?);
+            let every = |time: f64| Some(steps_for(time, dt));
+            let mut add = Vec::new();
+            if !have("configurational-temperature") && !continuity {
+                add.push(ObserveSpec::ConfigurationalTemperature { every: every((production / 10.0).min(0.2)) });
+            }
+            if !have("vacf") && vacf_window >= 1.0 {
+                add.push(ObserveSpec::Vacf { window: vacf_window, every: every(0.02), segments: None });
+            }
+            if !have("rdf") {
+                add.push(ObserveSpec::Rdf { every: every((production / 10.0).min(1.0)), r_max: None, bins: None });
+            }
+            let user_observers = base.case.observe.len();
+            // An added observable this point cannot sample (too few steps at
+            // a large Δt) is left out of this point, with a warning; an error
+            // in the case's own keys stops the sweep.
+            let rc = loop {
+                let file = base.file.clone();
+                let added = add.clone();
+                let res = load_point(opts, &name, |t| {
+                    set_integrator(t, &file, i, dt, steps, eq, steps_for(thermo_time, dt))?;
+                    if !added.is_empty() {
+                        let arr = t.entry("observe").or_insert_with(|| toml::Value::Array(Vec::new()));
+                        let toml::Value::Array(arr) = arr else {
+                            return Err(Error::input(&file, "observe", "must be an array of tables ([[observe]])"));
+                        };
+                        for o in added {
+                            arr.push(toml::Value::try_from(o).map_err(|e| Error::Other(e.to_string()))?);
+                        }
                     }
+                    Ok(())
+                });
+                let bad_added = match &res {
+                    Err(Error::Input { key, .. }) => key
+                        .strip_prefix("observe.")
+                        .and_then(|k| k.split('.').next()?.parse::<usize>().ok())
+                        .filter(|k| *k >= user_observers && *k - user_observers < add.len()),
+                    _ => None,
+                };
+                match (res, bad_added) {
+                    (Err(e), Some(k)) => {
+                        let o = add.remove(k - user_observers);
+                        log::warn!("sweep point {name}: no {} ({e})", o.kind());
+                    }
+                    (res, _) => break res?,
                 }
-                Ok(())
-            })?;
+            };
             cases.push((*i, dt, name, rc));
         }
     }

@@ -115,8 +115,8 @@ pub fn error_against_cost(path: &Path, acc: &Accuracy, grid: &super::accuracy::A
 }
 
 /// One panel per integrator: a ∈ rows, γ ∈ columns, each cell coloured by
-/// log₂(largest stable Δt / starting Δt) (red small, green large, grey
-/// none) and labelled with the Δt and the kT error there.
+/// log₂(largest stable Δt / starting Δt) over the map's range (red the
+/// smallest, green the largest, grey none stable) and labelled with the Δt and the kT error there.
 pub fn stability_map(path: &Path, st: &Stability, grid: &StabilityGrid) -> Res {
     crate::io::series::register_font();
     let mut names: Vec<&'static str> = Vec::new();
@@ -133,7 +133,10 @@ pub fn stability_map(path: &Path, st: &Stability, grid: &StabilityGrid) -> Res {
     let root = BitMapBackend::new(path, (520 * cols as u32, 330 * rows as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|x| e(&x))?;
     let panels = root.split_evenly((rows, cols));
-    let (lo, hi) = (-(6.0f64), grid.max_doublings as f64);
+    // The colour scale spans the map's own range of log₂(Δt / start).
+    let logs = st.cells.iter().filter_map(|c| c.dt_stable).map(|dt| (dt / st.grid_dt_start).log2());
+    let (lo, hi) = logs.fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| (a.0.min(v), a.1.max(v)));
+    let (lo, hi) = if lo.is_finite() { (lo, hi.max(lo + 1.0)) } else { (0.0, 1.0) };
     let font = ("sans-serif", 13).into_font();
     let centre = |f: &FontDesc<'static>| TextStyle::from(f.clone()).pos(Pos::new(HPos::Center, VPos::Center));
     for (panel, n) in panels.iter().zip(&names) {
@@ -155,7 +158,7 @@ pub fn stability_map(path: &Path, st: &Stability, grid: &StabilityGrid) -> Res {
                 };
                 let colour = match c.dt_stable {
                     Some(dt) => {
-                        let v = ((dt / st.grid_dt_start).log2() - lo) / (hi - lo).max(1.0);
+                        let v = ((dt / st.grid_dt_start).log2() - lo) / (hi - lo);
                         HSLColor(0.33 * v.clamp(0.0, 1.0), 0.65, 0.6)
                     }
                     None => HSLColor(0.0, 0.0, 0.55),
