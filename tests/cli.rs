@@ -154,6 +154,26 @@ fn check_prints_resolved_case_and_derived_quantities() {
     }
 }
 
+/// `check` and `run` warn from the measured stability map: a·Δt²/m beyond
+/// the largest every scheme held (0.16), γΔt ≥ 1 with explicit friction; a
+/// splitting scheme at the same γΔt gets no friction warning.
+#[test]
+fn check_warns_from_the_measured_stability_limits() {
+    let dir = temp_dir("cli-limits");
+    std::fs::write(dir.join("case.toml"), GOOD).unwrap();
+    let (code, out, err) = fluctus(&["check", "case.toml", "--set", "integrator.dt=0.1"], &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("a * dt^2 / m = 0.2500") && out.contains("blew up by 0.64  <- exceeded"), "{out}");
+    assert!(err.contains("a dt² / m = 0.250 is beyond 0.16"), "{err}");
+    let (_, out, _) = fluctus(&["check", "case.toml"], &dir);
+    assert!(out.contains("a * dt^2 / m = 0.0400") && !out.contains("<- exceeded"), "{out}");
+    let (_, _, err) = fluctus(&["check", "case.toml", "--set", "pair.0.gamma=30"], &dir);
+    assert!(err.contains("gamma dt / m = 1.200 ≥ 1") && err.contains("vv blows up from gamma dt ≈ 2.25"), "{err}");
+    let (_, _, err) =
+        fluctus(&["check", "case.toml", "--set", "pair.0.gamma=30", "--set", "integrator.kind=\"shardlow\""], &dir);
+    assert!(!err.contains("gamma dt / m"), "{err}");
+}
+
 /// Every shipped case passes `fluctus check`, and the ones with observables
 /// print their sampling plan.
 #[test]

@@ -261,30 +261,70 @@ fn forces_and_virials_match_a_brute_force_sum() {
     }
 }
 
+/// Every integrator conserves the total momentum with unequal masses: the
+/// pair forces and the pair maps of the splitting schemes change v_i and v_j
+/// by ±Δp/m (to round-off, relative to Σ m|v|).
 #[test]
 fn momentum_is_conserved_with_unequal_masses() {
     let dir = temp_dir("momentum");
-    let case = case_from(&dir, &mixture(500), &[]);
-    with_threads(2, || {
-        let mut e = build_engine(&case, None).expect("engine");
-        let p0 = e.momentum();
-        let scale: f64 = {
-            // Σ m |v|: the momentum scale that round-off is relative to.
-            let f = e.frame();
-            let n = e.particles();
-            let masses: Vec<f64> = e.species_by_tag().iter().map(|&s| if s == 0 { 1.0 } else { 2.5 }).collect();
-            (0..n).map(|i| masses[i] * (0..3).map(|k| f.velocities[3 * i + k].powi(2)).sum::<f64>().sqrt()).sum()
-        };
-        for _ in 0..500 {
-            e.advance().expect("stable");
-        }
-        let p1 = e.momentum();
-        for k in 0..3 {
-            let rel = (p1[k] - p0[k]).abs() / scale;
-            eprintln!("momentum component {k}: |ΔP|/Σm|v| = {rel:.2e}");
-            assert!(rel < 1e-12, "component {k}: |ΔP|/Σm|v| = {rel:e}");
-        }
-    });
+    for integrator in Integrator::ALL {
+        let keys = integrator.case_keys();
+        let sets: Vec<&str> = keys.iter().map(String::as_str).collect();
+        let case = case_from(&dir, &mixture(500), &sets);
+        with_threads(2, || {
+            let mut e = build_engine(&case, None).expect("engine");
+            let p0 = e.momentum();
+            let scale: f64 = {
+                // Σ m |v|: the momentum scale that round-off is relative to.
+                let f = e.frame();
+                let n = e.particles();
+                let masses: Vec<f64> = e.species_by_tag().iter().map(|&s| if s == 0 { 1.0 } else { 2.5 }).collect();
+                (0..n).map(|i| masses[i] * (0..3).map(|k| f.velocities[3 * i + k].powi(2)).sum::<f64>().sqrt()).sum()
+            };
+            for _ in 0..500 {
+                e.advance().expect("stable");
+            }
+            let p1 = e.momentum();
+            for k in 0..3 {
+                let rel = (p1[k] - p0[k]).abs() / scale;
+                eprintln!("{}: momentum component {k}: |ΔP|/Σm|v| = {rel:.2e}", integrator.name());
+                assert!(rel < 1e-12, "{}: component {k}: |ΔP|/Σm|v| = {rel:e}", integrator.name());
+            }
+        });
+    }
+}
+
+/// Without a thermostat (γ = 0: no friction, no noise) every scheme is
+/// velocity-Verlet with the conservative force: the splitting schemes' pair
+/// sweeps do nothing, and baoab's two half drifts make the one drift up to
+/// rounding. Over 20 steps (0.4 time units, before chaos amplifies
+/// round-off) every velocity agrees with vv's to 1e-9 of the largest.
+#[test]
+fn without_a_thermostat_every_scheme_is_velocity_verlet() {
+    let dir = temp_dir("gamma0");
+    let base = standard_fluid(6.0, 0.02, 20, 0, 4);
+    let frames: Vec<(String, Vec<f64>)> = Integrator::ALL
+        .iter()
+        .map(|i| {
+            let keys = i.case_keys();
+            let mut sets: Vec<&str> = keys.iter().map(String::as_str).collect();
+            sets.push("pair.0.gamma=0");
+            let case = case_from(&dir, &base, &sets);
+            let mut e = build_engine(&case, None).expect("engine");
+            for _ in 0..20 {
+                e.advance().expect("stable");
+            }
+            (i.name().to_string(), e.frame().velocities)
+        })
+        .collect();
+    let scale = frames[0].1.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    assert!(scale > 0.1, "nothing moved");
+    for (name, v) in &frames[1..] {
+        let d = v.iter().zip(&frames[0].1).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        // gw-vv with λ = 0.65 predicts the velocity for a dissipative force
+        // that is zero here: it too is vv.
+        assert!(d < 1e-9 * scale, "{name}: max |Δv| = {d:e} against vv");
+    }
 }
 
 /// Groot–Warren velocity-Verlet with λ = ½ is velocity-Verlet with the
