@@ -430,6 +430,7 @@ fn derived(rc: &ResolvedCase) -> String {
         }
     }
     let dt = c.integrator.dt;
+    let m_min = c.particles.iter().map(|q| q.mass).fold(f64::INFINITY, f64::min);
     s += &format!("# time-step advice (dt = {dt})\n");
     for p in &rc.pairs {
         let kind = p.physics.kind();
@@ -444,12 +445,11 @@ fn derived(rc: &ResolvedCase) -> String {
             );
         }
         if let PairPhysics::Dpd(x) = &p.physics {
-            let m = c.particles.iter().map(|q| q.mass).fold(f64::INFINITY, f64::min);
-            let v = x.a.abs() * dt * dt / m;
+            let v = x.a.abs() * dt * dt / m_min;
             let held = fluctus::case::validate::A_DT2_HELD;
             s += &format!(
                 "dpd (a = {}): a * dt^2 / m = {v:.4}; every integrator held up to {held} in the measured stability map \
-                 (README, \"Stability map\") and blew up by 0.64{}\n",
+                 (README, \"Stability map\"); at 0.64 vv and gw-vv always blew up, and all by 2.56{}\n",
                 x.a,
                 if v > held * (1.0 + 1e-9) { "  <- exceeded" } else { "" }
             );
@@ -463,9 +463,9 @@ fn derived(rc: &ResolvedCase) -> String {
             }
             Some(g) => {
                 s += &format!(
-                    "{kind}: keep gamma * dt well below 1 (here {:.3}); measured: vv blows up from gamma * dt ≈ 2.25, gw-vv (lambda = 0.65) from ≈ 1.8{}\n",
-                    g * dt,
-                    if g * dt >= 1.0 { "  <- exceeded" } else { "" }
+                    "{kind}: keep gamma * dt / m well below 1 (here {:.3}); measured: vv blew up from gamma * dt = 1.8–2.25, gw-vv (lambda = 0.65) from 1.1–1.8{}\n",
+                    g * dt / m_min,
+                    if g * dt / m_min >= 1.0 { "  <- exceeded" } else { "" }
                 )
             }
             None => {}

@@ -163,12 +163,12 @@ fn check_warns_from_the_measured_stability_limits() {
     std::fs::write(dir.join("case.toml"), GOOD).unwrap();
     let (code, out, err) = fluctus(&["check", "case.toml", "--set", "integrator.dt=0.1"], &dir);
     assert_eq!(code, 0, "{err}");
-    assert!(out.contains("a * dt^2 / m = 0.2500") && out.contains("blew up by 0.64  <- exceeded"), "{out}");
+    assert!(out.contains("a * dt^2 / m = 0.2500") && out.contains("all by 2.56  <- exceeded"), "{out}");
     assert!(err.contains("a dt² / m = 0.250 is beyond 0.16"), "{err}");
     let (_, out, _) = fluctus(&["check", "case.toml"], &dir);
     assert!(out.contains("a * dt^2 / m = 0.0400") && !out.contains("<- exceeded"), "{out}");
     let (_, _, err) = fluctus(&["check", "case.toml", "--set", "pair.0.gamma=30"], &dir);
-    assert!(err.contains("gamma dt / m = 1.200 ≥ 1") && err.contains("vv blows up from gamma dt ≈ 2.25"), "{err}");
+    assert!(err.contains("gamma dt / m = 1.200 ≥ 1") && err.contains("vv blew up from gamma dt = 1.8–2.25"), "{err}");
     let (_, _, err) =
         fluctus(&["check", "case.toml", "--set", "pair.0.gamma=30", "--set", "integrator.kind=\"shardlow\""], &dir);
     assert!(!err.contains("gamma dt / m"), "{err}");

@@ -166,9 +166,17 @@ fn sweep_tables_match_the_runs_and_a_blow_up_is_a_status() {
     assert_eq!(t0, mtime(&sw.join("runs/shardlow-dt0.02/summary.json")));
     assert_eq!(before, json(&sw.join("runs/shardlow-dt0.02/summary.json")));
     let (_, rows2) = read_csv(&sw.join("sweep.csv"));
+    assert_eq!(rows.len(), rows2.len());
     for (a, b) in rows.iter().zip(&rows2) {
         assert_eq!(field(&head, a, "kt"), field(&head, b, "kt"));
     }
+    // A changed case is not reused: every point runs again.
+    let mut changed = resumed.clone();
+    changed.extend(["--set", "system.seed=6"]);
+    let (code, _, err) = fluctus(&changed, &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("reusing"), "{err}");
+    assert_ne!(before, json(&sw.join("runs/shardlow-dt0.02/summary.json")));
     // A fresh sweep into the same folder moves the earlier tables aside.
     let (code, _, err) = fluctus(&args, &dir);
     assert_eq!(code, 0, "{err}");

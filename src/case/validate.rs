@@ -38,8 +38,9 @@ pub fn check_time_step(rc: &ResolvedCase, max_accel: Option<f64>) -> Result<Vec<
 
 /// The largest a Δt²/m at which every integrator ran stable in the
 /// stability map of the standard fluid (`fluctus sweep --stability`, README
-/// "Stability map": γ ∈ {0.1, 4.5, 45, 450}, a ∈ {25, 100}); all blew up
-/// by 0.64.
+/// "Stability map": γ ∈ {0.1, 4.5, 45, 450}, a ∈ {25, 100}); at the next
+/// doubling, 0.64, vv and gw-vv always blew up and the splitting schemes
+/// sometimes; all blew up by 2.56.
 pub const A_DT2_HELD: f64 = 0.16;
 
 pub(crate) fn validate(rc: &ResolvedCase) -> Result<()> {
@@ -364,8 +365,8 @@ fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
         {
             log::warn!(
                 "{f}: pair.{n}: gamma dt / m = {:.3} ≥ 1: the explicit friction overshoots (measured by `fluctus sweep \
-                 --stability` on the standard fluid: vv blows up from gamma dt ≈ 2.25, gw-vv with lambda = 0.65 from \
-                 ≈ 1.8); keep it well below 1, or use a splitting scheme (integrator.kind = \"shardlow\", \"pair-ou\", \
+                 --stability` on the standard fluid: vv blew up from gamma dt = 1.8–2.25, gw-vv with lambda = 0.65 \
+                 from 1.1–1.8); keep it well below 1, or use a splitting scheme (integrator.kind = \"shardlow\", \"pair-ou\", \
                  \"strang\" or \"baoab\"), stable at any gamma dt",
                 g * dt / m
             );
@@ -376,8 +377,8 @@ fn check_dt_scale(rc: &ResolvedCase) -> Result<()> {
         {
             log::warn!(
                 "{f}: pair.{n}: a dt² / m = {:.3} is beyond {A_DT2_HELD}, the largest step every integrator held in the \
-                 measured stability map (a = 25 at dt = 0.08, a = 100 at dt = 0.04; kT there 4–12 % high at gamma = 4.5); \
-                 every integrator blew up by a dt² / m = 0.64",
+                 measured stability map (a = 25 at dt = 0.08, a = 100 at dt = 0.04; kT there off by 3–12 % at gamma = 4.5); \
+                 at 0.64 vv and gw-vv always blew up and the splitting schemes sometimes, and all by 2.56",
                 x.a.abs() * dt * dt / m
             );
         }

@@ -3,9 +3,9 @@
 //! `integrator.dt`, equilibration likewise), with the observables the map
 //! needs added when the case has none of their kind: configurational
 //! temperature (every 0.2 time units, or a tenth of the production if that
-//! is shorter), VACF (window min(5, a sixteenth of
-//! the production time), when that is at least 1) and g(r) (every time
-//! unit, or a tenth of the production).
+//! is shorter), VACF (window min(5, 0.95 × a sixteenth of the production
+//! time: half a segment of 8, less rounding), when that is at least 1) and
+//! g(r) (every time unit, or a tenth of the production).
 //!
 //! Per point, `sweep.csv` has:
 //! * `kt` — the kinetic temperature of the summary (`temperature`, read at
@@ -26,10 +26,10 @@
 //!
 //! `sweep.md` adds, per scheme, the largest Δt at which both temperature
 //! errors stay within 1 % and 0.5 % — between grid points interpolated on
-//! log |error| against log Δt — and the cost per unit time there. The error
-//! of that Δt follows from the errors of the two temperatures it is read
-//! from; a point whose temperature error bar is wider than the target is
-//! flagged "unresolved" rather than trusted.
+//! log |error| against log Δt — and the cost per unit time there. A point
+//! whose temperature error bar is wider than the target is flagged
+//! "unresolved" rather than trusted; a point missing a temperature (an
+//! observable it could not sample) counts as outside every target.
 
 use super::{
     PointRun, SweepOptions, SweepProgress, estimate, load_point, num, point_name, pool, run_point, set_integrator, sig,
@@ -107,6 +107,8 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
     let bi = &base.case.integrator;
     let (t_total, t_eq) = (bi.steps as f64 * bi.dt, bi.equilibration as f64 * bi.dt);
     let thermo_time = base.case.output.thermo_every as f64 * bi.dt;
+    // thermo_every = 0 (no thermo rows) stays 0.
+    let thermo_every = |dt: f64| if thermo_time > 0.0 { steps_for(thermo_time, dt) } else { 0 };
     let kt0 = base.case.system.kt;
     if kt0.is_nan() || kt0 <= 0.0 {
         return Err(Error::input(&base.file, "system.kT", "the sweep measures temperature errors: kT must be > 0"));
@@ -130,7 +132,7 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
     let vacf_window = (0.95 * production / 16.0).min(5.0);
     if !have("vacf") && vacf_window < 1.0 {
         log::warn!(
-            "{}: {production} time units of production are too few for D from the VACF (the sweep needs ≥ 16): no D",
+            "{}: {production} time units of production are too few for D from the VACF (the sweep needs ≥ 16.9): no D",
             base.file
         );
     }
@@ -159,7 +161,7 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
                 let file = base.file.clone();
                 let added = add.clone();
                 let res = load_point(opts, &name, |t| {
-                    set_integrator(t, &file, i, dt, steps, eq, steps_for(thermo_time, dt))?;
+                    set_integrator(t, &file, i, dt, steps, eq, thermo_every(dt))?;
                     if !added.is_empty() {
                         let arr = t.entry("observe").or_insert_with(|| toml::Value::Array(Vec::new()));
                         let toml::Value::Array(arr) = arr else {
@@ -186,6 +188,14 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
                     (res, _) => break res?,
                 }
             };
+            // SPH/SDPD time-step limits, which `run` checks at its start: here,
+            // before any point runs.
+            crate::case::validate::check_time_step(&rc, None).map_err(|e| match e {
+                Error::Input { file, key, message } => {
+                    Error::Input { file, key, message: format!("{message} (sweep point {name})") }
+                }
+                e => e,
+            })?;
             cases.push((*i, dt, name, rc));
         }
     }
@@ -315,15 +325,27 @@ fn point_of(i: Integrator, dt: f64, name: &str, pr: &PointRun) -> Point {
     }
 }
 
-/// The larger of the two temperature errors (the kinetic one alone when
-/// the case has no configurational temperature), with its standard error.
-fn worst(p: &Point, kt0: f64, after_thermostat: bool) -> (f64, f64) {
+/// The larger of the two temperature errors, with its standard error; the
+/// kinetic one alone when the sweep measures no configurational temperature
+/// (`conf`: it does). A temperature missing at a point, or without an error
+/// bar, is an infinite error there: such a point never counts as within a
+/// target.
+fn worst(p: &Point, kt0: f64, after_thermostat: bool, conf: bool) -> (f64, f64) {
     let kin = match (after_thermostat, p.kt_after_thermostat) {
         (true, Some(a)) => rel(a, kt0),
         _ => rel(p.kt, kt0),
     };
-    let conf = rel(p.kt_conf, kt0);
-    if conf.0.is_finite() && conf.0.abs() > kin.0.abs() { (conf.0.abs(), conf.1) } else { (kin.0.abs(), kin.1) }
+    let c = rel(p.kt_conf, kt0);
+    let finite = |e: (f64, f64)| e.0.is_finite() && e.1.is_finite();
+    if !finite(kin) || (conf && !finite(c)) {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    if conf && c.0.abs() > kin.0.abs() { (c.0.abs(), c.1) } else { (kin.0.abs(), kin.1) }
+}
+
+/// Whether any point of the sweep has a configurational temperature.
+fn measures_conf(points: &[&Point]) -> bool {
+    points.iter().any(|p| p.kt_conf.0.is_finite())
 }
 
 /// Picks the g(r) reference and fills in each point's L2 distance to it.
@@ -334,7 +356,7 @@ fn finish(acc: &mut Accuracy) {
     let reference = with_rdf
         .iter()
         .filter(|p| p.dt == dt_min)
-        .min_by(|a, b| worst(a, kt0, false).0.total_cmp(&worst(b, kt0, false).0))
+        .min_by(|a, b| worst(a, kt0, false, true).0.total_cmp(&worst(b, kt0, false, true).0))
         .map(|p| (p.name.clone(), p.rdf.clone()));
     acc.reference = reference.as_ref().map(|r| r.0.clone());
     let Some((_, Some((r_ref, g_ref)))) = reference else { return };
@@ -367,8 +389,9 @@ pub enum Reach {
 }
 
 pub fn reach(points: &[&Point], kt0: f64, target: f64, after_thermostat: bool) -> Reach {
+    let conf = measures_conf(points);
     let ok: Vec<(f64, (f64, f64))> =
-        points.iter().filter(|p| p.ok()).map(|p| (p.dt, worst(p, kt0, after_thermostat))).collect();
+        points.iter().filter(|p| p.ok()).map(|p| (p.dt, worst(p, kt0, after_thermostat, conf))).collect();
     if ok.is_empty() {
         return Reach::None;
     }

@@ -119,7 +119,7 @@ fn sub_table<'a>(t: &'a mut toml::Table, key: &str, file: &str) -> Result<&'a mu
 /// Sets the integrator of a case table: kind (and λ for gw-vv), Δt, steps
 /// and equilibration; turns the trajectory and periodic checkpoints off
 /// (a point's final checkpoint is still written) and sets the thermo
-/// interval to `thermo_every` steps.
+/// interval to `thermo_every` steps (0: no thermo rows).
 fn set_integrator(
     t: &mut toml::Table,
     file: &str,
@@ -141,7 +141,7 @@ fn set_integrator(
     let o = sub_table(t, "output", file)?;
     o.insert("trajectory_every".into(), 0.into());
     o.insert("checkpoint_every".into(), 0.into());
-    o.insert("thermo_every".into(), (thermo_every.max(1) as i64).into());
+    o.insert("thermo_every".into(), (thermo_every as i64).into());
     Ok(())
 }
 
@@ -174,8 +174,11 @@ fn run_point(
     let case_file = dir.join(POINT_CASE);
     let summary_file = dir.join(run::SUMMARY);
     let mut restart = None;
+    // The case's own text, without the header comments (they name the case
+    // file's path and the fluctus version).
+    let body = |t: &str| t.lines().filter(|l| !l.starts_with('#')).collect::<Vec<_>>().join("\n");
     if opts.resume
-        && std::fs::read_to_string(&case_file).ok().as_deref() == Some(text.as_str())
+        && std::fs::read_to_string(&case_file).ok().map(|t| body(&t)) == Some(body(&text))
         && let Some(v) = read_summary(&summary_file)
     {
         match v["status"].as_str() {

@@ -58,6 +58,9 @@ pub struct Cell {
     pub kt: (f64, f64),
     /// The first Δt that blew up (`None`: stable up to the last doubling).
     pub dt_unstable: Option<f64>,
+    /// A Δt the case refused (its own time-step limits), which ended the
+    /// doubling there.
+    pub refused: Option<f64>,
 }
 
 pub struct Stability {
@@ -115,8 +118,15 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &StabilityGrid) -> Result<Stabil
     for i in &integrators {
         for &a in &grid.a_values {
             for &gamma in &grid.gammas {
-                let mut cell =
-                    Cell { integrator: *i, gamma, a, dt_stable: None, kt: (f64::NAN, f64::NAN), dt_unstable: None };
+                let mut cell = Cell {
+                    integrator: *i,
+                    gamma,
+                    a,
+                    dt_stable: None,
+                    kt: (f64::NAN, f64::NAN),
+                    dt_unstable: None,
+                    refused: None,
+                };
                 let mut dt = grid.dt_start;
                 let mut halvings = 0;
                 let mut doublings = 0;
@@ -156,7 +166,7 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &StabilityGrid) -> Result<Stabil
                                 message,
                                 kt: (f64::NAN, f64::NAN),
                             });
-                            cell.dt_unstable = Some(dt);
+                            cell.refused = Some(dt);
                             break;
                         }
                         Err(e) => return Err(e),
@@ -242,12 +252,14 @@ fn write_all(dir: &std::path::Path, st: &Stability, grid: &StabilityGrid) -> Res
 
 /// "0.08 (kT 1.05)", "< 0.0002", or "≥ 1.28 (…)".
 pub(super) fn cell_text(c: &Cell, kt0: f64) -> String {
-    match c.dt_stable {
-        None => format!("< {}", sig(c.dt_unstable.unwrap_or(f64::NAN), 3)),
-        Some(dt) => {
-            let ge = if c.dt_unstable.is_none() { "≥ " } else { "" };
+    match (c.dt_stable, c.refused) {
+        (None, Some(r)) => format!("refused at {}", sig(r, 3)),
+        (None, None) => format!("< {}", sig(c.dt_unstable.unwrap_or(f64::NAN), 3)),
+        (Some(dt), _) => {
+            let ge = if c.dt_unstable.is_none() && c.refused.is_none() { "≥ " } else { "" };
             let err = 100.0 * (c.kt.0 - kt0) / kt0;
-            format!("{ge}{} (kT {:+.1} %)", sig(dt, 3), err)
+            let refused = c.refused.map_or(String::new(), |r| format!("; refused at {}", sig(r, 3)));
+            format!("{ge}{} (kT {:+.1} %{refused})", sig(dt, 3), err)
         }
     }
 }
@@ -256,7 +268,7 @@ fn markdown(st: &Stability, grid: &StabilityGrid) -> String {
     let mut s = format!(
         "# Stability map\n\nLargest stable Δt (doubling from {}, {} time units per try) and the kinetic temperature's error \
          there, per integrator; rows a, columns γ. \"<\": unstable even at the smallest Δt tried; \"≥\": stable up to the \
-         last doubling.\n",
+         last doubling; \"refused\": a Δt the case's own time-step limits refuse ended the doubling.\n",
         st.grid_dt_start, grid.time
     );
     let mut names: Vec<&'static str> = Vec::new();
