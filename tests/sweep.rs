@@ -7,21 +7,6 @@
 mod common;
 use common::*;
 use std::path::Path;
-use std::process::Command;
-
-fn fluctus(args: &[&str], cwd: &Path) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_fluctus"))
-        .args(args)
-        .current_dir(cwd)
-        .env("FLUCTUS_MODELS", Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
-        .output()
-        .expect("run fluctus");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 /// L = 4 standard fluid (192 particles), 20 time units of which 2 equilibration.
 const CASE: &str = r#"

@@ -126,3 +126,19 @@ thermo_every = 0
 "#
     )
 }
+
+/// Runs the `fluctus` binary in `cwd` with the shipped models: (exit code,
+/// stdout, stderr).
+pub fn fluctus(args: &[&str], cwd: &std::path::Path) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_fluctus"))
+        .args(args)
+        .current_dir(cwd)
+        .env("FLUCTUS_MODELS", std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
+        .output()
+        .expect("run fluctus");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
