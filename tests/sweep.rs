@@ -271,3 +271,68 @@ fn stability_map_halves_below_the_explicit_friction_limit() {
     let png = std::fs::read(dir.join("st/stability.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
+
+/// SIGINT during a point: exit 130, the point's summary says "interrupted";
+/// `--resume` continues that point from its checkpoint (the summary names
+/// the step) and it ends on the digest of an uninterrupted sweep's point.
+#[test]
+fn an_interrupted_sweep_resumes_bit_for_bit() {
+    let dir = temp_dir("sweep-sigint");
+    std::fs::write(dir.join("case.toml"), CASE).unwrap();
+    let args = |out: &'static str| -> Vec<&'static str> {
+        vec![
+            "sweep",
+            "case.toml",
+            "--integrators",
+            "vv,shardlow",
+            "--dt",
+            "0.01",
+            "--set",
+            "integrator.steps=3000",
+            "--out",
+            out,
+            "--cost-steps",
+            "5",
+            "--cost-repeats",
+            "1",
+        ]
+    };
+    let (code, _, err) = fluctus(&args("whole"), &dir);
+    assert_eq!(code, 0, "{err}");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fluctus"))
+        .args(args("cut"))
+        .current_dir(&dir)
+        .env("FLUCTUS_MODELS", Path::new(env!("CARGO_MANIFEST_DIR")).join("models"))
+        .stderr(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    // Interrupt once the second point has written its first thermo rows.
+    let second = dir.join("cut/runs/shardlow-dt0.01/thermo.csv");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&second).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(t0.elapsed().as_secs() < 60, "the second point never started");
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let pid = child.id().to_string();
+    assert!(std::process::Command::new("kill").args(["-INT", &pid]).status().unwrap().success());
+    let status = child.wait().unwrap();
+    let point = |out: &str| json(&dir.join(out).join("runs/shardlow-dt0.01/summary.json"));
+    if status.code() != Some(130) {
+        // The point finished before the signal landed: nothing to resume.
+        assert_eq!(status.code(), Some(0), "{status:?}");
+        eprintln!("the sweep finished before SIGINT; the resume path was not exercised");
+        return;
+    }
+    assert_eq!(point("cut")["status"], "interrupted");
+    let mut resumed = args("cut");
+    resumed.push("--resume");
+    let (code, _, err) = fluctus(&resumed, &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("reusing cut/runs/vv-dt0.01"), "{err}");
+    let s = point("cut");
+    assert_eq!(s["status"], "ok");
+    assert!(s["restarted_from_step"].as_u64().unwrap() > 0, "{s}");
+    assert_eq!(s["state_digest"], point("whole")["state_digest"]);
+    assert_eq!(s["observables"]["temperature"], point("whole")["observables"]["temperature"]);
+}
