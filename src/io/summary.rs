@@ -99,7 +99,7 @@ impl Summary {
 
 /// Writes `text` to a temporary file unique to this process and renames it
 /// over `path`: a reader sees the old file or the new one, never a torn one.
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
+pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
     let tmp = crate::io::unique_tmp(path);
     if let Err(e) = std::fs::write(&tmp, text) {
         let _ = std::fs::remove_file(&tmp);

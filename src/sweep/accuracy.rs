@@ -188,14 +188,6 @@ pub fn sweep(opts: &mut SweepOptions<'_>, grid: &AccuracyGrid) -> Result<Accurac
                     (res, _) => break res?,
                 }
             };
-            // SPH/SDPD time-step limits, which `run` checks at its start: here,
-            // before any point runs.
-            crate::case::validate::check_time_step(&rc, None).map_err(|e| match e {
-                Error::Input { file, key, message } => {
-                    Error::Input { file, key, message: format!("{message} (sweep point {name})") }
-                }
-                e => e,
-            })?;
             cases.push((*i, dt, name, rc));
         }
     }

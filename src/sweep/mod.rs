@@ -247,28 +247,41 @@ fn pool(n: usize) -> Result<rayon::ThreadPool> {
         .map_err(|e| Error::Other(format!("cannot start {n} threads: {e}")))
 }
 
-/// Writes `text` to `dir/name` through a temporary file (a reader sees the
-/// old table or the new one).
+/// Writes `text` to `dir/name` atomically (a reader sees the old table or
+/// the new one), as the summary is written.
 fn write_table(dir: &Path, name: &str, text: &str) -> Result<()> {
-    let path = dir.join(name);
-    let tmp = crate::io::unique_tmp(&path);
-    std::fs::write(&tmp, text).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))
+    crate::io::summary::write_atomic(&dir.join(name), text)
+}
+
+/// The integrator names of `names` in first-seen order, each once.
+fn scheme_names(names: impl Iterator<Item = &'static str>) -> Vec<&'static str> {
+    let mut out: Vec<&'static str> = Vec::new();
+    for n in names {
+        if !out.contains(&n) {
+            out.push(n);
+        }
+    }
+    out
 }
 
 /// Loads the case of one grid point (the user's `--set` first, then the
-/// sweep's edits), naming the point in any error.
+/// sweep's edits) and checks its time step as `run` will at its start (the
+/// SPH/SDPD limits), naming the point in any error: a point `run` would
+/// refuse is refused here, before any point runs.
 fn load_point(
     opts: &SweepOptions<'_>,
     label: &str,
     edit: impl FnOnce(&mut toml::Table) -> Result<()>,
 ) -> Result<ResolvedCase> {
-    case::load_edited(&opts.case, &opts.sets, edit).map_err(|e| match e {
+    let at_point = |e: Error| match e {
         Error::Input { file, key, message } => {
             Error::Input { file, key, message: format!("{message} (sweep point {label})") }
         }
         e => e,
-    })
+    };
+    let rc = case::load_edited(&opts.case, &opts.sets, edit).map_err(at_point)?;
+    case::validate::check_time_step(&rc, None).map_err(at_point)?;
+    Ok(rc)
 }
 
 /// `x` to `digits` significant digits, for tables.

@@ -32,12 +32,7 @@ pub fn error_against_cost(path: &Path, acc: &Accuracy, grid: &super::accuracy::A
     crate::io::series::register_font();
     let threads = grid.cost_threads.iter().copied().max().unwrap_or(1);
     let floor = 1e-4;
-    let mut names: Vec<&'static str> = Vec::new();
-    for p in &acc.points {
-        if !names.contains(&p.integrator.name()) {
-            names.push(p.integrator.name());
-        }
-    }
+    let names = super::scheme_names(acc.points.iter().map(|p| p.integrator.name()));
     // (label, colour index, thin, points (cost, |err|)) per panel.
     type Line = (String, usize, bool, Vec<(f64, f64)>);
     let mut panels: [Vec<Line>; 2] = [Vec::new(), Vec::new()];
@@ -119,12 +114,7 @@ pub fn error_against_cost(path: &Path, acc: &Accuracy, grid: &super::accuracy::A
 /// smallest, green the largest, grey none stable) and labelled with the Δt and the kT error there.
 pub fn stability_map(path: &Path, st: &Stability, grid: &StabilityGrid) -> Res {
     crate::io::series::register_font();
-    let mut names: Vec<&'static str> = Vec::new();
-    for c in &st.cells {
-        if !names.contains(&c.integrator.name()) {
-            names.push(c.integrator.name());
-        }
-    }
+    let names = super::scheme_names(st.cells.iter().map(|c| c.integrator.name()));
     if names.is_empty() {
         return Err("no cell yet".into());
     }

@@ -271,12 +271,7 @@ fn markdown(st: &Stability, grid: &StabilityGrid) -> String {
          last doubling; \"refused\": a Δt the case's own time-step limits refuse ended the doubling.\n",
         st.grid_dt_start, grid.time
     );
-    let mut names: Vec<&'static str> = Vec::new();
-    for c in &st.cells {
-        if !names.contains(&c.integrator.name()) {
-            names.push(c.integrator.name());
-        }
-    }
+    let names = super::scheme_names(st.cells.iter().map(|c| c.integrator.name()));
     for n in names {
         s += &format!("\n## {n}\n\n| a \\ γ |");
         for g in &grid.gammas {
