@@ -492,6 +492,19 @@ impl<const D: usize> NeighbourList<D> {
         (g.mode == Mode::Shifted && !g.cell_start.is_empty()).then_some((g.ncell, &g.cell_start[..]))
     }
 
+    /// The grid's cells per axis (x fastest in the flattened index), for a
+    /// schedule built from cells at positions the list was not built at;
+    /// `None` in the min-image mode (fewer than three cells along some axis).
+    pub fn cell_grid(&self) -> Option<[usize; D]> {
+        (self.grid.mode == Mode::Shifted).then_some(self.grid.ncell)
+    }
+
+    /// The flattened cell of the grid holding `x` (a position in the box).
+    #[inline]
+    pub fn cell_index(&self, x: &Vector<D>) -> usize {
+        self.grid.cell_of(x)
+    }
+
     /// Number of stored pairs (within cutoff + skin at the last build; none
     /// are stored without a skin unless [`Self::keep_list`]).
     pub fn pairs(&self) -> usize {

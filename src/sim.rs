@@ -121,7 +121,12 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let sim_box = SimBox::new(Vector::<D>::from_iterator(params.box_edges.iter().copied()));
         let cutoff = field.max_cutoff();
         let mut nl = NeighbourList::new(cutoff, skin, sim_box, p.len());
-        if field.sweeps_per_step() > 1 || params.integrator.sweeps_pairs() {
+        // A pair sweep reads the stored list, except `baoab`'s where the list
+        // is not valid, which finds its pairs from the cell grid (all but the
+        // smallest boxes).
+        let i = params.integrator;
+        let grid_sweep = nl.cell_grid().is_some() && crate::integrate::pairs::builds_from_cells(D);
+        if field.sweeps_per_step() > 1 || i.sweeps_pairs() && (i.sweeps_at_list_positions() || !grid_sweep) {
             nl.keep_list();
         }
         let n = p.len();

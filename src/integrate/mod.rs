@@ -88,6 +88,13 @@ impl Integrator {
         }
     }
 
+    /// Whether its pair sweeps run at the positions of the last list build
+    /// (the start of the step), so that they read the stored list; `baoab`
+    /// sweeps at mid-step, where the list is valid only within a skin.
+    pub fn sweeps_at_list_positions(&self) -> bool {
+        matches!(self, Integrator::Shardlow | Integrator::PairOu | Integrator::Strang)
+    }
+
     /// Its `integrator.kind` name.
     pub fn name(&self) -> &'static str {
         match self {
@@ -418,19 +425,62 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
     /// velocities, at the positions `at`; the list must be valid there.
     pub fn sweep_pairs(&mut self, at: Positions, ctx: &StepContext, h: f64, map: PairMap, order: Order) {
         self.schedule.update(&self.nl);
+        self.sweep_scheduled(at, ctx, h, map, order);
+    }
+
+    /// One forward pair sweep ([`pairs`]) of `map` over a time `h` at the
+    /// trial positions, on the trial velocities as `start` sets them (after
+    /// any re-sort), for a sweep there that no force evaluation shares
+    /// (`baoab`'s at mid-step). With the list when it is valid there; else
+    /// the pairs are found from the cell grid within the sweep
+    /// ([`pairs::PairSchedule::sweep_at`]: no re-sort, no list build; the
+    /// force evaluation after it re-sorts and rebuilds at its own
+    /// positions); in a box too small for that, after [`Core::relist`].
+    pub fn sweep_at_trial(&mut self, start: impl FnOnce(&mut Trial<D>), ctx: &StepContext, h: f64, map: PairMap) {
+        let valid = !self.nl.needs_rebuild(&self.trial.x);
+        match self.nl.cell_grid().filter(|_| !valid && pairs::builds_from_cells(D)) {
+            Some(ncell) => {
+                start(&mut self.trial);
+                let nl = &self.nl;
+                let t = &mut self.trial;
+                let on = pairs::Sweep {
+                    field: &self.field,
+                    sim_box: &self.sim_box,
+                    p: &self.p,
+                    x: &t.x,
+                    v: &mut t.v,
+                    n_species: self.n_species,
+                    ctx,
+                    h,
+                    map,
+                };
+                self.schedule.sweep_at(ncell, on, |x| nl.cell_index(x));
+            }
+            None => {
+                if !valid {
+                    self.relist();
+                }
+                start(&mut self.trial);
+                self.sweep_pairs(Positions::Trial, ctx, h, map, Order::Forward);
+            }
+        }
+    }
+
+    /// [`Core::sweep_pairs`] on the schedule as it is.
+    pub fn sweep_scheduled(&mut self, at: Positions, ctx: &StepContext, h: f64, map: PairMap, order: Order) {
         let x = if at == Positions::Start { &self.p.x } else { &self.trial.x };
-        self.schedule.sweep(
-            &self.field,
-            &self.sim_box,
-            &self.p,
+        let on = pairs::Sweep {
+            field: &self.field,
+            sim_box: &self.sim_box,
+            p: &self.p,
             x,
-            &mut self.trial.v,
-            self.n_species,
+            v: &mut self.trial.v,
+            n_species: self.n_species,
             ctx,
             h,
             map,
-            order,
-        );
+        };
+        self.schedule.sweep(on, order);
     }
 }
 

@@ -35,9 +35,9 @@
 //! changes the pair momentum along e by Δp: v_i += Δp e/m_i, v_j −= Δp e/m_j.
 //! * [`PairMap::ShardlowS1`] (Shardlow, SIAM J. Sci. Comput. 24, 1267
 //!   (2003); the form of LAMMPS `fix shardlow`): with R = ½σw_R√h ξ and
-//!   g = ½γw_D h, an explicit half Δp = R − g u, then with u′ recomputed
-//!   from the new velocities an implicit half Δp = (R − g u′)/(1 + g/μ),
-//!   the same ξ in both. Keeps Var(u) = kT/μ of an isolated pair for any h.
+//!   g = ½γw_D h, an explicit half Δp₁ = R − g u, then at the pair's
+//!   u′ = u + Δp₁/μ after it an implicit half Δp₂ = (R − g u′)/(1 + g/μ),
+//!   the same ξ in both, applied as one kick Δp₁ + Δp₂. Keeps Var(u) = kT/μ of an isolated pair for any h.
 //! * [`PairMap::ExactOu`]: the exact Ornstein–Uhlenbeck flow of an isolated
 //!   pair over h, with k = γw_D/μ: u′ = u e^{−kh} + [(kT/μ)(1 − e^{−2kh})]^½ ξ,
 //!   Δp = μ(u′ − u), where kT/μ = (σw_R)²/(2γw_D μ). The map is exact in
@@ -65,17 +65,162 @@ pub enum Order {
     Reverse,
 }
 
+/// Where a schedule's pairs came from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum Source {
+    #[default]
+    None,
+    /// The neighbour list of that build ([`NeighbourList::builds`]).
+    List(u64),
+    /// A cell grid at given positions ([`PairSchedule::build_at`]).
+    Cells,
+}
+
 /// The pairs of the neighbour list by block and phase (module doc).
 #[derive(Clone, Debug, Default)]
 pub struct PairSchedule {
-    /// The list build it was made from ([`NeighbourList::builds`]).
-    built: Option<u64>,
+    source: Source,
     /// Storage indices (i, j), grouped by block.
     pairs: Vec<[u32; 2]>,
     /// Block b holds `pairs[block_start[b]..block_start[b + 1]]`.
     block_start: Vec<u32>,
     /// Phase p holds blocks `phase_start[p]..phase_start[p + 1]`.
     phase_start: Vec<u32>,
+    /// The block order of the last cell grid (a function of the grid only).
+    order: BlockOrder,
+    /// Scratch of [`PairSchedule::build_at`], kept between steps.
+    scratch: CellScratch,
+}
+
+/// The blocks of a grid of `ncell` cells ranked by (colour, anchor).
+#[derive(Clone, Debug, Default)]
+struct BlockOrder {
+    ncell: Vec<usize>,
+    /// The rank of the block anchored at each cell.
+    rank: Vec<u32>,
+    /// The anchor cell of each rank.
+    anchor: Vec<u32>,
+    /// Colour p holds ranks `phase_start[p]..phase_start[p + 1]`.
+    phase_start: Vec<u32>,
+}
+
+impl BlockOrder {
+    /// Brings the order up to date with the grid (a no-op for the same grid).
+    fn ensure(&mut self, ncell: &[usize]) {
+        if self.ncell == ncell {
+            return;
+        }
+        let d = ncell.len();
+        let ncells: usize = ncell.iter().product();
+        let ncol: Vec<usize> = ncell.iter().map(|&n| colours(n)).collect();
+        let total_colours: usize = ncol.iter().product();
+        // The colour of each anchor cell (flattened index, x fastest).
+        let mut coords = vec![0usize; d];
+        let mut anchor_colour = Vec::with_capacity(ncells);
+        for _ in 0..ncells {
+            anchor_colour.push((0..d).rev().fold(0, |acc, k| acc * ncol[k] + colour(coords[k], ncell[k])));
+            for k in 0..d {
+                coords[k] += 1;
+                if coords[k] < ncell[k] {
+                    break;
+                }
+                coords[k] = 0;
+            }
+        }
+        let mut per_colour = vec![0u32; total_colours + 1];
+        for &k in &anchor_colour {
+            per_colour[k + 1] += 1;
+        }
+        for k in 0..total_colours {
+            per_colour[k + 1] += per_colour[k];
+        }
+        let mut fill = per_colour.clone();
+        self.rank = vec![0; ncells];
+        self.anchor = vec![0; ncells];
+        for (a, &k) in anchor_colour.iter().enumerate() {
+            self.rank[a] = fill[k];
+            self.anchor[fill[k] as usize] = a as u32;
+            fill[k] += 1;
+        }
+        self.phase_start = per_colour;
+        self.ncell = ncell.to_vec();
+    }
+}
+
+/// The cell sort of [`PairSchedule::build_at`].
+#[derive(Clone, Debug, Default)]
+struct CellScratch {
+    /// The cell of each particle (storage order).
+    cell: Vec<u32>,
+    /// Cell c holds sorted positions `start[c]..start[c + 1]`.
+    start: Vec<u32>,
+    fill: Vec<u32>,
+    /// The storage index at each sorted position (stable: storage order
+    /// within a cell).
+    sorted: Vec<u32>,
+    /// The positions in sorted order, D coordinates each.
+    xs: Vec<f64>,
+    /// Per task of blocks: its pairs, the pairs per block and the gathered
+    /// cells of the block at hand.
+    tasks: Vec<Task>,
+}
+
+/// The output and scratch of one parallel task of [`PairSchedule::build_at`].
+#[derive(Clone, Debug, Default)]
+struct Task {
+    pairs: Vec<[u32; 2]>,
+    lens: Vec<u32>,
+    /// The block's particles, cell by cell in the gathering order: positions
+    /// (D each, at the image nearest the anchor cell) and storage indices.
+    lx: Vec<f64>,
+    li: Vec<u32>,
+    /// The block's pairs as local indices into `lx`/`li`.
+    local: Vec<[u32; 2]>,
+}
+
+impl Task {
+    /// Empty, with room for a dense block's particles and pairs.
+    fn for_blocks<const D: usize>() -> Task {
+        Task {
+            lx: Vec::with_capacity(64 * D),
+            li: Vec::with_capacity(64),
+            local: Vec::with_capacity(256),
+            ..Task::default()
+        }
+    }
+}
+
+/// Blocks per parallel task of [`PairSchedule::build_at`].
+const BLOCKS_PER_TASK: usize = 32;
+
+/// One loop of a block: the A cell, the first and one-past-last B cell
+/// (local positions in the gathering order).
+type BlockLoop = (usize, usize, usize);
+
+/// The cells of a block in the order [`PairSchedule::build_at`] gathers
+/// them, as bit masks (bit k set: the cell past the anchor along axis k),
+/// and its loops: (the A cell, the first and one-past-last B cell), local
+/// positions in that order. A cell pair {P, Q} belongs to the block when no
+/// axis has both cells past the anchor (P & Q = 0); the first loop, A the
+/// anchor cell, takes B from the anchor cell itself (j after i) to the end,
+/// and the order makes every other loop's B cells contiguous. 2-D: {00, 00},
+/// {00, 01}, {00, 10}, {00, 11}, {01, 10}; 3-D: the self pair, the anchor
+/// with its 7 others and the 6 pairs of disjoint non-zero masks.
+fn block_layout(d: usize) -> Option<(&'static [usize], &'static [BlockLoop])> {
+    const ORDER2: [usize; 4] = [0b00, 0b01, 0b10, 0b11];
+    const LOOPS2: [BlockLoop; 2] = [(0, 0, 4), (1, 2, 3)];
+    const ORDER3: [usize; 8] = [0b000, 0b001, 0b110, 0b010, 0b100, 0b101, 0b011, 0b111];
+    const LOOPS3: [BlockLoop; 4] = [(0, 0, 8), (1, 2, 5), (3, 4, 6), (4, 6, 7)];
+    match d {
+        2 => Some((&ORDER2, &LOOPS2)),
+        3 => Some((&ORDER3, &LOOPS3)),
+        _ => None,
+    }
+}
+
+/// Whether [`PairSchedule::build_at`] handles dimension `d`.
+pub fn builds_from_cells(d: usize) -> bool {
+    block_layout(d).is_some()
 }
 
 /// The colour of anchor `a` along an axis of `n` cells, and the number of
@@ -89,15 +234,14 @@ fn colours(n: usize) -> usize {
 }
 
 /// The anchor along one axis of the block holding cells a and b (adjacent
-/// or equal along an axis of n ≥ 3 cells).
+/// or equal along an axis of n ≥ 3 cells): a when b is a or its successor
+/// (with the wrap-around), else b. Written as a select on (b − a) mod n so
+/// that it compiles without branches (it runs once per listed pair).
 #[inline(always)]
 fn anchor(a: usize, b: usize, n: usize) -> usize {
-    if a == b || a + 1 == b || (a + 1 == n && b == 0) {
-        a
-    } else {
-        debug_assert!(b + 1 == a || (b + 1 == n && a == 0), "listed pair between non-adjacent cells");
-        b
-    }
+    let d = if b >= a { b - a } else { b + n - a };
+    debug_assert!(d <= 1 || d == n - 1, "listed pair between non-adjacent cells");
+    if d <= 1 { a } else { b }
 }
 
 impl PairSchedule {
@@ -114,10 +258,10 @@ impl PairSchedule {
     /// Brings the schedule up to date with the list (a no-op unless the list
     /// was rebuilt since).
     pub fn update<const D: usize>(&mut self, nl: &NeighbourList<D>) {
-        if self.built == Some(nl.builds) {
+        if self.source == Source::List(nl.builds) {
             return;
         }
-        self.built = Some(nl.builds);
+        self.source = Source::List(nl.builds);
         self.pairs.clear();
         let Some((ncell, start)) = nl.cells() else {
             for s in &nl.slabs {
@@ -150,25 +294,10 @@ impl PairSchedule {
             coords[start[cell] as usize..start[cell + 1] as usize].fill(c.map(|x| x as u32));
         }
         let flat = |a: [usize; D]| (0..D).rev().fold(0, |acc, k| acc * ncell[k] + a[k]);
-        // Blocks ranked by (colour, anchor): the rank of each anchor cell.
-        let ncol: [usize; D] = ncell.map(colours);
-        let total_colours: usize = ncol.iter().product();
-        let anchor_colour: Vec<usize> =
-            cell_coords.iter().map(|c| (0..D).rev().fold(0, |acc, k| acc * ncol[k] + colour(c[k], ncell[k]))).collect();
-        let mut per_colour = vec![0u32; total_colours + 1];
-        for &k in &anchor_colour {
-            per_colour[k + 1] += 1;
-        }
-        for k in 0..total_colours {
-            per_colour[k + 1] += per_colour[k];
-        }
-        let mut fill = per_colour.clone();
-        let mut rank = vec![0u32; ncells];
-        for (a, &k) in anchor_colour.iter().enumerate() {
-            rank[a] = fill[k];
-            fill[k] += 1;
-        }
-        self.phase_start = per_colour;
+        // Blocks ranked by (colour, anchor).
+        self.order.ensure(&ncell);
+        let rank = &self.order.rank;
+        self.phase_start.clone_from(&self.order.phase_start);
         // The block of every listed pair, slab by slab (in parallel), in
         // list order.
         let blocks: Vec<Vec<u32>> = nl
@@ -211,51 +340,112 @@ impl PairSchedule {
         self.block_start = block_start;
     }
 
-    /// Applies `map` over a time `h` to every pair within the force field's
-    /// range at positions `x`, in the schedule's order (or its reverse),
-    /// updating `v` in place; `ctx` keys the noise (its sub-step names the
-    /// sweep within the step).
-    #[allow(clippy::too_many_arguments)]
-    pub fn sweep<const D: usize, F: ForceField<D>>(
-        &self,
-        field: &F,
+    /// Builds the schedule directly at positions `x` (storage order), with no
+    /// neighbour list, in the order [`PairSchedule::sweep_at`] visits the
+    /// pairs.
+    ///
+    /// The particles are counting-sorted by cell (`cell_of`, on a grid of
+    /// `ncell` cells at least `range` wide, three or more per axis; stable,
+    /// so the order is a function of `x` and the storage order). Blocks are
+    /// those of the list schedule (module doc), ranked the same way: the
+    /// block anchored at cell a holds the pairs between its 2^D cells whose
+    /// lower cell is a along every axis. Its cells are gathered in the order
+    /// of [`block_layout`] and its pairs visited loop by loop, each A
+    /// particle against its B candidates in gathered order. Every pair closer
+    /// than `range` is in exactly one block; blocks are built in parallel
+    /// tasks and laid out in rank order, so the result does not depend on
+    /// the thread count. 2-D and 3-D only ([`builds_from_cells`]).
+    pub fn build_at<const D: usize>(
+        &mut self,
+        ncell: [usize; D],
         sim_box: &SimBox<D>,
-        p: &Particles<D>,
+        range: f64,
         x: &[Vector<D>],
-        v: &mut [Vector<D>],
-        n_species: usize,
-        ctx: &StepContext,
-        h: f64,
-        map: PairMap,
-        order: Order,
+        cell_of: impl Fn(&Vector<D>) -> usize + Sync,
     ) {
-        let rc2 = field.max_cutoff().powi(2);
-        let shared = SharedVelocities(v.as_mut_ptr(), v.len());
+        self.source = Source::Cells;
+        self.order.ensure(&ncell);
+        let ncells: usize = ncell.iter().product();
+        let sc = &mut self.scratch;
+        sc.sort(ncells, x, cell_of);
+        // A hair over the range: the sweep's own test at the minimum image
+        // decides, so a pair on the boundary is found either way.
+        let grid = CellGrid { ncell, sim_box, range2: range * range * (1.0 + 1e-12), start: &sc.start, xs: &sc.xs };
+        sc.tasks.resize_with(ncells.div_ceil(BLOCKS_PER_TASK), Default::default);
+        let sorted = &sc.sorted;
+        sc.tasks.par_iter_mut().zip(self.order.anchor.par_chunks(BLOCKS_PER_TASK)).for_each(|(task, anchors)| {
+            let Task { pairs, lens, lx, li, local } = task;
+            pairs.clear();
+            lens.clear();
+            for &a in anchors {
+                grid.block(a as usize, sorted, lx, li, local);
+                pairs.extend(local.iter().map(|&[k, l]| [li[k as usize], li[l as usize]]));
+                lens.push(local.len() as u32);
+            }
+        });
+        self.pairs.clear();
+        self.block_start.clear();
+        self.block_start.push(0);
+        for Task { pairs, lens, .. } in &sc.tasks {
+            for &l in lens {
+                let last = *self.block_start.last().unwrap_or(&0);
+                self.block_start.push(last + l);
+            }
+            self.pairs.extend_from_slice(pairs);
+        }
+        self.phase_start.clone_from(&self.order.phase_start);
+    }
+
+    /// One forward pair sweep at positions `x` with no neighbour list and
+    /// no stored schedule: the blocks of [`PairSchedule::build_at`], each
+    /// found and swept at once, phase by phase (for a sweep at positions no
+    /// force evaluation shares: `baoab`'s at mid-step, which this spares a
+    /// re-sort and a list build). The pairs and their order are those of
+    /// `build_at`; the separation of a pair is taken from the gathered
+    /// positions (the image nearest the block's anchor cell), the same
+    /// value for the range test and the map. Leaves the schedule empty.
+    pub fn sweep_at<const D: usize, F: ForceField<D>>(
+        &mut self,
+        ncell: [usize; D],
+        on: Sweep<'_, D, F>,
+        cell_of: impl Fn(&Vector<D>) -> usize + Sync,
+    ) {
+        self.source = Source::None;
+        self.pairs.clear();
+        self.block_start.clear();
+        self.phase_start.clear();
+        self.order.ensure(&ncell);
+        let ncells: usize = ncell.iter().product();
+        let sc = &mut self.scratch;
+        sc.sort(ncells, on.x, cell_of);
+        let sim_box = on.sim_box;
+        let kernel = Kernel::new(on);
+        let grid = CellGrid { ncell, sim_box, range2: kernel.rc2, start: &sc.start, xs: &sc.xs };
+        let sorted = &sc.sorted;
+        let order = &self.order;
+        for ph in 0..order.phase_start.len() - 1 {
+            let anchors = &order.anchor[order.phase_start[ph] as usize..order.phase_start[ph + 1] as usize];
+            anchors.par_iter().with_min_len(BLOCKS_PER_TASK).for_each_init(Task::for_blocks::<D>, |task, &a| {
+                let Task { lx, li, local, .. } = task;
+                grid.block(a as usize, sorted, lx, li, local);
+                for &[k, l] in local.iter() {
+                    let (k, l) = (k as usize, l as usize);
+                    let rij = Vector::<D>::from_fn(|d, _| lx[k * D + d] - lx[l * D + d]);
+                    kernel.pair(li[k] as usize, li[l] as usize, rij);
+                }
+            });
+        }
+    }
+
+    /// Applies the map of `on` to every pair within the force field's range
+    /// at its positions, in the schedule's order (or its reverse), updating
+    /// its velocities in place.
+    pub fn sweep<const D: usize, F: ForceField<D>>(&self, on: Sweep<'_, D, F>, order: Order) {
+        let (sim_box, x) = (on.sim_box, on.x);
+        let kernel = Kernel::new(on);
         let pair = |&[i, j]: &[u32; 2]| {
             let (i, j) = (i as usize, j as usize);
-            let rij = sim_box.min_image(x[i] - x[j]);
-            let r2 = rij.norm_squared();
-            if r2 >= rc2 {
-                return;
-            }
-            let r = r2.sqrt();
-            // SAFETY: blocks of one phase hold disjoint particles (module
-            // doc), and only one block runs a given pair, so no two threads
-            // touch v[i] or v[j] at once.
-            let (vi, vj) = unsafe { shared.pair(i, j) };
-            let g = PairGeom {
-                rij,
-                r2,
-                r,
-                inv_r: 1.0 / r,
-                vij: *vi - *vj,
-                tag_i: p.tag[i],
-                tag_j: p.tag[j],
-                kind: p.species[i] as usize * n_species + p.species[j] as usize,
-            };
-            let e = rij * g.inv_r;
-            let (im_i, im_j) = (p.inv_mass[i], p.inv_mass[j]);
-            field.friction(&g, &mut |pf| apply(map, &pf, &g, ctx, h, e, vi, vj, im_i, im_j));
+            kernel.pair(i, j, sim_box.min_image(x[i] - x[j]));
         };
         let nphase = self.phases();
         for k in 0..nphase {
@@ -271,6 +461,190 @@ impl PairSchedule {
                 blocks.for_each(run);
             }
         }
+    }
+}
+
+/// The cell-sorted positions of [`PairSchedule::build_at`] and
+/// [`PairSchedule::sweep_at`], and the search for one block's pairs.
+struct CellGrid<'a, const D: usize> {
+    ncell: [usize; D],
+    sim_box: &'a SimBox<D>,
+    /// Pairs closer than √range2 are found.
+    range2: f64,
+    start: &'a [u32],
+    xs: &'a [f64],
+}
+
+impl<const D: usize> CellGrid<'_, D> {
+    /// Gathers the block anchored at cell `a` into `lx` (positions, D each,
+    /// at the image nearest the anchor: a cell past the last along an axis
+    /// wraps to the first, shifted by +L there) and `li` (storage indices,
+    /// from `sorted`), and writes its pairs in range, in the block's order,
+    /// as local index pairs into `local`.
+    #[inline]
+    fn block(&self, a: usize, sorted: &[u32], lx: &mut Vec<f64>, li: &mut Vec<u32>, local: &mut Vec<[u32; 2]>) {
+        let (cells, loops) = block_layout(D).expect("cell blocks in 2-D or 3-D");
+        let ncell = self.ncell;
+        let mut rem = a;
+        let ac: [usize; D] = std::array::from_fn(|k| {
+            let c = rem % ncell[k];
+            rem /= ncell[k];
+            c
+        });
+        lx.clear();
+        li.clear();
+        let mut first = [0usize; 9];
+        for (p, &bits) in cells.iter().enumerate() {
+            let mut c = 0;
+            let mut shift = [0.0; D];
+            for k in (0..D).rev() {
+                let mut r = ac[k] + ((bits >> k) & 1);
+                if r == ncell[k] {
+                    r = 0;
+                    shift[k] = self.sim_box.l[k];
+                }
+                c = c * ncell[k] + r;
+            }
+            first[p] = li.len();
+            let (m0, m1) = (self.start[c] as usize, self.start[c + 1] as usize);
+            let at = lx.len();
+            lx.extend_from_slice(&self.xs[m0 * D..m1 * D]);
+            if shift.iter().any(|&s| s != 0.0) {
+                for q in lx[at..].chunks_exact_mut(D) {
+                    q.iter_mut().zip(&shift).for_each(|(x, s)| *x += s);
+                }
+            }
+            li.extend_from_slice(&sorted[m0..m1]);
+        }
+        first[cells.len()] = li.len();
+        // Every candidate written, the count advanced only for a pair in
+        // range (no branch on the distance).
+        local.clear();
+        let mut len = 0;
+        for (n, &(pa, b0, b1)) in loops.iter().enumerate() {
+            let (k0, k1) = (first[pa], first[pa + 1]);
+            let (j0, j1) = (first[b0], first[b1]);
+            local.resize(len + (k1 - k0) * (j1 - j0), [0, 0]);
+            for k in k0..k1 {
+                let xk = &lx[k * D..k * D + D];
+                let lo = if n == 0 { k + 1 } else { j0 };
+                for (m, q) in lx[lo * D..j1 * D].chunks_exact(D).enumerate() {
+                    let r2: f64 = (0..D).map(|d| (xk[d] - q[d]) * (xk[d] - q[d])).sum();
+                    local[len] = [k as u32, (lo + m) as u32];
+                    len += usize::from(r2 < self.range2);
+                }
+            }
+        }
+        local.truncate(len);
+    }
+}
+
+impl CellScratch {
+    /// Counting-sorts the particles at `x` by `cell_of` (stable) and
+    /// gathers their positions in that order.
+    fn sort<const D: usize>(&mut self, ncells: usize, x: &[Vector<D>], cell_of: impl Fn(&Vector<D>) -> usize + Sync) {
+        let n = x.len();
+        let chunk = crate::neighbour::CHUNK;
+        self.cell.resize(n, 0);
+        self.cell.par_chunks_mut(chunk).enumerate().for_each(|(c, out)| {
+            for (l, o) in out.iter_mut().enumerate() {
+                *o = cell_of(&x[c * chunk + l]) as u32;
+            }
+        });
+        self.start.clear();
+        self.start.resize(ncells + 1, 0);
+        for &c in &self.cell {
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 0..ncells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.fill.clone_from(&self.start);
+        self.sorted.resize(n, 0);
+        for (i, &c) in self.cell.iter().enumerate() {
+            let slot = &mut self.fill[c as usize];
+            self.sorted[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        self.xs.resize(n * D, 0.0);
+        let sorted = &self.sorted;
+        self.xs.par_chunks_mut(chunk * D).enumerate().for_each(|(c, out)| {
+            for (l, o) in out.chunks_exact_mut(D).enumerate() {
+                o.copy_from_slice(x[sorted[c * chunk + l] as usize].as_slice());
+            }
+        });
+    }
+}
+
+/// What a pair sweep reads and changes: the force field's thermostat as
+/// pair data, the particles at positions `x` (storage order) in their box,
+/// the velocities `v` it updates in place, and the map over a time `h`;
+/// `ctx` keys the noise (its sub-step names the sweep within the step).
+pub struct Sweep<'a, const D: usize, F> {
+    pub field: &'a F,
+    pub sim_box: &'a SimBox<D>,
+    pub p: &'a Particles<D>,
+    pub x: &'a [Vector<D>],
+    pub v: &'a mut [Vector<D>],
+    pub n_species: usize,
+    pub ctx: &'a StepContext,
+    pub h: f64,
+    pub map: PairMap,
+}
+
+/// What a sweep applies to one pair.
+struct Kernel<'a, const D: usize, F> {
+    field: &'a F,
+    p: &'a Particles<D>,
+    n_species: usize,
+    ctx: &'a StepContext,
+    h: f64,
+    map: PairMap,
+    rc2: f64,
+    v: SharedVelocities<D>,
+}
+
+impl<'a, const D: usize, F: ForceField<D>> Kernel<'a, D, F> {
+    fn new(on: Sweep<'a, D, F>) -> Self {
+        Kernel {
+            field: on.field,
+            p: on.p,
+            n_species: on.n_species,
+            ctx: on.ctx,
+            h: on.h,
+            map: on.map,
+            rc2: on.field.max_cutoff().powi(2),
+            v: SharedVelocities(on.v.as_mut_ptr(), on.v.len()),
+        }
+    }
+
+    /// The map on pair (i, j) at separation r_ij = r_i − r_j, if closer than
+    /// the cutoff.
+    #[inline(always)]
+    fn pair(&self, i: usize, j: usize, rij: Vector<D>) {
+        let r2 = rij.norm_squared();
+        if r2 >= self.rc2 {
+            return;
+        }
+        let r = r2.sqrt();
+        let p = self.p;
+        // SAFETY: blocks of one phase hold disjoint particles (module doc),
+        // and only one block runs a given pair, so no two threads touch v[i]
+        // or v[j] at once.
+        let (vi, vj) = unsafe { self.v.pair(i, j) };
+        let g = PairGeom {
+            rij,
+            r2,
+            r,
+            inv_r: 1.0 / r,
+            vij: *vi - *vj,
+            tag_i: p.tag[i],
+            tag_j: p.tag[j],
+            kind: p.species[i] as usize * self.n_species + p.species[j] as usize,
+        };
+        let e = rij * g.inv_r;
+        let (im_i, im_j) = (p.inv_mass[i], p.inv_mass[j]);
+        self.field.friction(&g, &mut |pf| apply(self.map, &pf, &g, self.ctx, self.h, e, vi, vj, im_i, im_j));
     }
 }
 
@@ -294,18 +668,25 @@ fn apply<const D: usize>(
     }
     let xi = if pf.sigma_wr > 0.0 { ctx.key(pf.stream).pair_variate(g.tag_i, g.tag_j, pf.noise) } else { 0.0 };
     let inv_mu = im_i + im_j;
+    // Everything but u = e·v_ij is computed before the velocities are read:
+    // consecutive pairs sharing a particle then wait on one dot product and
+    // one kick each.
     let kick = |dp: f64, vi: &mut Vector<D>, vj: &mut Vector<D>| {
         *vi += e * (dp * im_i);
         *vj -= e * (dp * im_j);
     };
     match map {
         PairMap::ShardlowS1 => {
+            // Explicit half dp₁ = R − g u, then the implicit half at
+            // u′ = u + dp₁/μ (the pair's u after the first half, e unit):
+            // dp₂ = (R − g u′)/(1 + g/μ).
             let r = 0.5 * pf.sigma_wr * h.sqrt() * xi;
             let gh = 0.5 * pf.gamma_wd * h;
+            let implicit = 1.0 / (1.0 + gh * inv_mu);
             let u = e.dot(&(*vi - *vj));
-            kick(r - gh * u, vi, vj);
-            let u = e.dot(&(*vi - *vj));
-            kick((r - gh * u) / (1.0 + gh * inv_mu), vi, vj);
+            let dp1 = r - gh * u;
+            let dp2 = (r - gh * (u + dp1 * inv_mu)) * implicit;
+            kick(dp1 + dp2, vi, vj);
         }
         PairMap::ExactOu => {
             let kh = pf.gamma_wd * inv_mu * h;
@@ -313,9 +694,11 @@ fn apply<const D: usize>(
             // expm1 (exact at small κ, where 1 − e^{−2κ} would cancel).
             let em = (-kh).exp_m1();
             let var = pf.sigma_wr * pf.sigma_wr * inv_mu / (2.0 * pf.gamma_wd) * (-em * (2.0 + em));
+            // Δp = μ(u′ − u) = μ(e^{−κ} − 1) u + μ √var ξ.
+            let mu = 1.0 / inv_mu;
+            let (a, b) = (mu * em, mu * var.sqrt() * xi);
             let u = e.dot(&(*vi - *vj));
-            let u_new = u * (1.0 + em) + var.sqrt() * xi;
-            kick((u_new - u) / inv_mu, vi, vj);
+            kick(a * u + b, vi, vj);
         }
     }
 }
@@ -430,6 +813,21 @@ mod tests {
         assert!(mean_s1 < -80.0, "S1 at κ = 50 reflects u (⟨u′⟩ = {mean_s1:.1} √(kT/μ))");
     }
 
+    /// No particle is in two blocks of one phase of `s`.
+    fn assert_phases_share_no_particle(s: &PairSchedule, npart: usize) {
+        for ph in 0..s.phases() {
+            let mut owner = vec![usize::MAX; npart];
+            for blk in s.phase_start[ph] as usize..s.phase_start[ph + 1] as usize {
+                for &[i, j] in s.block(blk) {
+                    for q in [i as usize, j as usize] {
+                        assert!(owner[q] == usize::MAX || owner[q] == blk, "particle {q} in two blocks of phase {ph}");
+                        owner[q] = blk;
+                    }
+                }
+            }
+        }
+    }
+
     /// Blocks of one phase touch disjoint particles, and every listed pair is
     /// scheduled once: in every grid mode and for odd and even cell counts.
     #[test]
@@ -460,20 +858,7 @@ mod tests {
                 .collect();
             want.sort();
             assert_eq!(sorted, want, "every listed pair once (L = {l}, D = {D})");
-            for ph in 0..s.phases() {
-                let mut owner = vec![usize::MAX; npart];
-                for blk in s.phase_start[ph] as usize..s.phase_start[ph + 1] as usize {
-                    for &[i, j] in s.block(blk) {
-                        for q in [i as usize, j as usize] {
-                            assert!(
-                                owner[q] == usize::MAX || owner[q] == blk,
-                                "particle {q} in two blocks of phase {ph}"
-                            );
-                            owner[q] = blk;
-                        }
-                    }
-                }
-            }
+            assert_phases_share_no_particle(&s, npart);
         }
         check::<3>(2.5, 300, 0.2); // min-image mode: one block
         check::<3>(7.0, 1000, 0.3); // 5 cells per axis (odd)
@@ -481,5 +866,46 @@ mod tests {
         check::<3>(4.0, 200, 0.2); // 3 cells per axis
         check::<2>(11.0, 2000, 0.3); // 8 cells
         check::<2>(9.5, 1500, 0.2); // 7 cells
+    }
+
+    /// The schedule built from cells at unsorted positions
+    /// ([`PairSchedule::build_at`]) holds every pair closer than the range
+    /// exactly once (against all pairs by brute force), blocks of one phase
+    /// share no particle, and it is the same on one thread as on three.
+    #[test]
+    fn cell_schedule_holds_every_pair_once() {
+        fn check<const D: usize>(l: f64, npart: usize, range: f64) {
+            let b = SimBox::<D>::new(Vector::<D>::repeat(l));
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(12);
+            let x: Vec<Vector<D>> = (0..npart).map(|_| Vector::<D>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
+            let nl = NeighbourList::new(range, 0.0, b, npart);
+            let ncell = nl.cell_grid().expect("shifted mode");
+            let build = |threads: usize| {
+                let mut s = PairSchedule::default();
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                pool.install(|| s.build_at(ncell, &b, range, &x, |p| nl.cell_index(p)));
+                s
+            };
+            let s = build(1);
+            let s3 = build(3);
+            assert_eq!((&s.pairs, &s.block_start, &s.phase_start), (&s3.pairs, &s3.block_start, &s3.phase_start));
+            let mut got: Vec<[u32; 2]> = s.pairs.iter().map(|&[i, j]| [i.min(j), i.max(j)]).collect();
+            got.sort();
+            let mut want = Vec::new();
+            for i in 0..npart {
+                for j in i + 1..npart {
+                    if b.min_image(x[i] - x[j]).norm() < range {
+                        want.push([i as u32, j as u32]);
+                    }
+                }
+            }
+            assert_eq!(got, want, "every pair within range once (L = {l}, D = {D})");
+            assert_phases_share_no_particle(&s, npart);
+        }
+        check::<3>(7.0, 1000, 1.3); // 5 cells per axis (odd)
+        check::<3>(8.0, 1500, 1.2); // 6 cells per axis (even)
+        check::<3>(4.0, 200, 1.2); // 3 cells per axis
+        check::<2>(11.0, 2000, 1.3); // 8 cells
+        check::<2>(9.5, 1500, 1.2); // 7 cells
     }
 }

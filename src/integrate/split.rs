@@ -28,7 +28,7 @@
 //! friction along e).
 
 use super::vv::Step;
-use super::{Core, Order, PairMap, Positions, Velocities};
+use super::{Core, Order, PairMap, Positions, Trial, Velocities};
 use crate::field::ForceField;
 use crate::geom::Vector;
 use crate::pair::StepContext;
@@ -63,9 +63,8 @@ pub fn baoab<const D: usize, F: ForceField<D>>(core: &mut Core<D, F>, ctx: &Step
         (half, half * hdt)
     })?;
     // O at x½, on v½.
-    core.relist();
-    core.trial.v.copy_from_slice(&core.trial.v_force);
-    core.sweep_pairs(Positions::Trial, &ctx.with_substep(1), ctx.dt, PairMap::ExactOu, Order::Forward);
+    let from_half_kick = |t: &mut Trial<D>| t.v.copy_from_slice(&t.v_force);
+    core.sweep_at_trial(from_half_kick, &ctx.with_substep(1), ctx.dt, PairMap::ExactOu);
     let (v, m) = (&core.trial.v, &core.p.mass);
     core.kinetic_after_thermostat = Some(ordered_sum_by(v.len(), |i| m[i] * v[i].norm_squared()));
     // A: x' = x½ + ½Δt v½'; then B with the new force.
