@@ -125,7 +125,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         // is not valid, which finds its pairs from the cell grid (all but the
         // smallest boxes).
         let i = params.integrator;
-        let grid_sweep = nl.cell_grid().is_some() && crate::integrate::pairs::builds_from_cells(D);
+        let grid_sweep = crate::integrate::pairs::sweep_grid(&nl).is_some();
         if field.sweeps_per_step() > 1 || i.sweeps_pairs() && (i.sweeps_at_list_positions() || !grid_sweep) {
             nl.keep_list();
         }

@@ -425,7 +425,7 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
     /// velocities, at the positions `at`; the list must be valid there.
     pub fn sweep_pairs(&mut self, at: Positions, ctx: &StepContext, h: f64, map: PairMap, order: Order) {
         self.schedule.update(&self.nl);
-        self.sweep_scheduled(at, ctx, h, map, order);
+        self.with_sweep(at, ctx, h, map, |schedule, _, on| schedule.sweep(on, order));
     }
 
     /// One forward pair sweep ([`pairs`]) of `map` over a time `h` at the
@@ -438,23 +438,12 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
     /// positions); in a box too small for that, after [`Core::relist`].
     pub fn sweep_at_trial(&mut self, start: impl FnOnce(&mut Trial<D>), ctx: &StepContext, h: f64, map: PairMap) {
         let valid = !self.nl.needs_rebuild(&self.trial.x);
-        match self.nl.cell_grid().filter(|_| !valid && pairs::builds_from_cells(D)) {
+        match pairs::sweep_grid(&self.nl).filter(|_| !valid) {
             Some(ncell) => {
                 start(&mut self.trial);
-                let nl = &self.nl;
-                let t = &mut self.trial;
-                let on = pairs::Sweep {
-                    field: &self.field,
-                    sim_box: &self.sim_box,
-                    p: &self.p,
-                    x: &t.x,
-                    v: &mut t.v,
-                    n_species: self.n_species,
-                    ctx,
-                    h,
-                    map,
-                };
-                self.schedule.sweep_at(ncell, on, |x| nl.cell_index(x));
+                self.with_sweep(Positions::Trial, ctx, h, map, |schedule, nl, on| {
+                    schedule.sweep_at(ncell, on, |x| nl.cell_index(x))
+                });
             }
             None => {
                 if !valid {
@@ -466,8 +455,16 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
     }
 
-    /// [`Core::sweep_pairs`] on the schedule as it is.
-    pub fn sweep_scheduled(&mut self, at: Positions, ctx: &StepContext, h: f64, map: PairMap, order: Order) {
+    /// Runs `sweep` with the schedule, the list and what a sweep of `map`
+    /// over `h` on the trial velocities at the positions `at` reads.
+    fn with_sweep(
+        &mut self,
+        at: Positions,
+        ctx: &StepContext,
+        h: f64,
+        map: PairMap,
+        sweep: impl FnOnce(&mut pairs::PairSchedule, &NeighbourList<D>, pairs::Sweep<'_, D, F>),
+    ) {
         let x = if at == Positions::Start { &self.p.x } else { &self.trial.x };
         let on = pairs::Sweep {
             field: &self.field,
@@ -480,7 +477,7 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
             h,
             map,
         };
-        self.schedule.sweep(on, order);
+        sweep(&mut self.schedule, &self.nl, on);
     }
 }
 

@@ -218,9 +218,11 @@ fn block_layout(d: usize) -> Option<(&'static [usize], &'static [BlockLoop])> {
     }
 }
 
-/// Whether [`PairSchedule::build_at`] handles dimension `d`.
-pub fn builds_from_cells(d: usize) -> bool {
-    block_layout(d).is_some()
+/// The cell grid of `nl` when pairs can be found from it
+/// ([`PairSchedule::build_at`], [`PairSchedule::sweep_at`]): three or more
+/// cells per axis (not the list's min-image mode), in 2-D or 3-D.
+pub fn sweep_grid<const D: usize>(nl: &NeighbourList<D>) -> Option<[usize; D]> {
+    nl.cell_grid().filter(|_| block_layout(D).is_some())
 }
 
 /// The colour of anchor `a` along an axis of `n` cells, and the number of
@@ -354,7 +356,7 @@ impl PairSchedule {
     /// particle against its B candidates in gathered order. Every pair closer
     /// than `range` is in exactly one block; blocks are built in parallel
     /// tasks and laid out in rank order, so the result does not depend on
-    /// the thread count. 2-D and 3-D only ([`builds_from_cells`]).
+    /// the thread count. 2-D and 3-D only ([`sweep_grid`]).
     pub fn build_at<const D: usize>(
         &mut self,
         ncell: [usize; D],
