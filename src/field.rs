@@ -57,6 +57,10 @@ pub trait ForceField<const D: usize>: Send + Sync {
     /// The thermostat of the pair as data ([`PairEvaluator::friction`]).
     #[inline(always)]
     fn friction(&self, _g: &crate::pair::PairGeom<D>, _visit: &mut impl FnMut(crate::pair::PairFriction)) {}
+    /// The stream of most of the field's friction ([`PairEvaluator::friction_stream`]).
+    fn friction_stream(&self) -> Option<crate::noise::Stream> {
+        None
+    }
     /// Energy held by the field state (SPH: Σ m u(ρ)); pair potentials are
     /// tallied by the sweep instead.
     fn field_energy(&self, _mass: &[f64]) -> f64 {
@@ -116,6 +120,9 @@ impl<const D: usize, E: PairEvaluator<D>> ForceField<D> for Pairwise<D, E> {
     #[inline(always)]
     fn friction(&self, g: &crate::pair::PairGeom<D>, visit: &mut impl FnMut(crate::pair::PairFriction)) {
         self.eval.friction(g, visit);
+    }
+    fn friction_stream(&self) -> Option<crate::noise::Stream> {
+        self.eval.friction_stream()
     }
     fn configurational(
         &mut self,

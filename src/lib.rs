@@ -39,6 +39,8 @@ pub mod reduce;
 pub mod run;
 pub mod setup;
 pub mod sim;
+#[cfg(target_arch = "x86_64")]
+pub mod simd;
 pub mod sph;
 pub mod stats;
 pub mod sweep;

@@ -142,14 +142,95 @@ impl StepKey {
     /// One unit-variance variate θ for the pair (`a`, `b`), symmetric in the tags.
     #[inline(always)]
     pub fn pair_variate(&self, a: u32, b: u32, kind: NoiseKind) -> f64 {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        self.pair_variate_from(lo, hi, self.block(lo, hi, 0), kind)
+    }
+
+    /// [`StepKey::pair_variate`] of the pair of tags `lo` < `hi` given its
+    /// block 0, `first` (from [`StepKey::first_blocks`]).
+    #[inline(always)]
+    pub fn pair_variate_from(&self, lo: u32, hi: u32, first: [u32; 4], kind: NoiseKind) -> f64 {
         match kind {
-            NoiseKind::Gaussian => StandardNormal.sample(&mut self.pair(a, b)),
+            NoiseKind::Gaussian => {
+                StandardNormal.sample(&mut PairRng { key: *self, lo, hi, draw: 1, buf: first, pos: 0 })
+            }
             NoiseKind::Uniform => {
-                let w = self.block(a, b, 0);
-                let u = rand_philox::u32_to_unit_f64(w[0]);
+                let u = rand_philox::u32_to_unit_f64(first[0]);
                 3f64.sqrt() * (2.0 * u - 1.0)
             }
         }
+    }
+
+    /// Block 0 of each pair of tags (`lo[m]`, `hi[m]`), lo < hi, into
+    /// `out[m]`: [`StepKey::block`] word for word, eight pairs at a time
+    /// in vector lanes where the CPU has AVX-512 (tested against the scalar
+    /// blocks).
+    pub fn first_blocks(&self, lo: &[u32], hi: &[u32], out: &mut [[u32; 4]]) {
+        assert!(lo.len() == hi.len() && out.len() == lo.len());
+        let mut done = 0;
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx512() {
+            // SAFETY: the CPU has the feature the function enables.
+            done = unsafe { self.first_blocks_avx512(lo, hi, out) };
+        }
+        for m in done..lo.len() {
+            out[m] = self.block(lo[m], hi[m], 0);
+        }
+    }
+
+    /// [`StepKey::first_blocks`] for the whole multiples of eight pairs
+    /// (returned): the ten Philox4x32-10 rounds of [`StepKey::blocks`] with
+    /// one pair per 64-bit lane (each word zero-extended, the 32×32 → 64-bit
+    /// products by `vpmuludq`).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn first_blocks_avx512(&self, lo: &[u32], hi: &[u32], out: &mut [[u32; 4]]) -> usize {
+        use std::arch::x86_64::*;
+        let full = lo.len() / 8 * 8;
+        let m0 = _mm512_set1_epi64(0xD251_1F53);
+        let m1 = _mm512_set1_epi64(0xCD9E_8D57);
+        let low = _mm512_set1_epi64(0xFFFF_FFFF);
+        for c in (0..full).step_by(8) {
+            // SAFETY: c + 8 ≤ len for both tag slices.
+            let (a, b) = unsafe {
+                (_mm256_loadu_si256(lo.as_ptr().add(c).cast()), _mm256_loadu_si256(hi.as_ptr().add(c).cast()))
+            };
+            let mut x = [
+                _mm512_cvtepu32_epi64(a),
+                _mm512_cvtepu32_epi64(b),
+                _mm512_set1_epi64(self.step_lo as i64),
+                _mm512_set1_epi64(self.step_hi as i64),
+            ];
+            let mut key = self.key;
+            for r in 0..10 {
+                if r > 0 {
+                    key[0] = key[0].wrapping_add(0x9E37_79B9);
+                    key[1] = key[1].wrapping_add(0xBB67_AE85);
+                }
+                let p0 = _mm512_mul_epu32(m0, x[0]);
+                let p1 = _mm512_mul_epu32(m1, x[2]);
+                let k0 = _mm512_set1_epi64(key[0] as i64);
+                let k1 = _mm512_set1_epi64(key[1] as i64);
+                x = [
+                    _mm512_xor_si512(_mm512_xor_si512(_mm512_srli_epi64::<32>(p1), x[1]), k0),
+                    _mm512_and_si512(p1, low),
+                    _mm512_xor_si512(_mm512_xor_si512(_mm512_srli_epi64::<32>(p0), x[3]), k1),
+                    _mm512_and_si512(p0, low),
+                ];
+            }
+            let mut words = [[0u32; 8]; 4];
+            for (w, v) in words.iter_mut().zip(x) {
+                // SAFETY: 8 u32 fit in the destination.
+                unsafe { _mm256_storeu_si256(w.as_mut_ptr().cast(), _mm512_cvtepi64_epi32(v)) };
+            }
+            for (l, o) in out[c..c + 8].iter_mut().enumerate() {
+                *o = [words[0][l], words[1][l], words[2][l], words[3][l]];
+            }
+        }
+        full
     }
 }
 
@@ -280,6 +361,40 @@ pub fn stream_seed(seed: u64, stream: Stream) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The batched first blocks (eight pairs per vector where the CPU has
+    /// AVX-512, the rest scalar) equal the scalar blocks word for word, for
+    /// every count of pairs up to 41 (whole vectors and tails), extreme
+    /// tags, seeds and steps, and the variates drawn from them equal
+    /// `pair_variate`'s.
+    #[test]
+    fn first_blocks_equal_the_scalar_blocks() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 32) as u32
+        };
+        for (seed, step, sub) in [(0, 0, 0), (COUNTER_FIELD_LIMIT - 1, COUNTER_FIELD_LIMIT - 1, 255), (2024, 77, 1)] {
+            let key = StepKey::new(seed, Stream::DpdPair, step, sub);
+            for n in 0..=41 {
+                let (mut lo, mut hi) = (Vec::new(), Vec::new());
+                for m in 0..n {
+                    let (a, b) = if m == 0 { (u32::MAX - 1, u32::MAX) } else { (next(), next()) };
+                    lo.push(a.min(b));
+                    hi.push(a.max(b));
+                }
+                let mut out = vec![[0; 4]; n];
+                key.first_blocks(&lo, &hi, &mut out);
+                for m in 0..n {
+                    assert_eq!(out[m], key.block(lo[m], hi[m], 0), "n = {n}, pair {m}");
+                    for kind in [NoiseKind::Gaussian, NoiseKind::Uniform] {
+                        let x = key.pair_variate_from(lo[m], hi[m], out[m], kind);
+                        assert_eq!(x.to_bits(), key.pair_variate(hi[m], lo[m], kind).to_bits());
+                    }
+                }
+            }
+        }
+    }
 
     /// Random123 `kat_vectors`, the three philox4x32 10 lines
     /// (counter[4], key[2] → output[4]).

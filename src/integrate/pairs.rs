@@ -158,7 +158,8 @@ struct CellScratch {
     /// The storage index at each sorted position (stable: storage order
     /// within a cell).
     sorted: Vec<u32>,
-    /// The positions in sorted order, D coordinates each.
+    /// The positions in sorted order, by coordinate: coordinate d of sorted
+    /// position s at `xs[d * n + s]` (n particles).
     xs: Vec<f64>,
     /// Per task of blocks: its pairs, the pairs per block and the gathered
     /// cells of the block at hand.
@@ -171,11 +172,18 @@ struct Task {
     pairs: Vec<[u32; 2]>,
     lens: Vec<u32>,
     /// The block's particles, cell by cell in the gathering order: positions
-    /// (D each, at the image nearest the anchor cell) and storage indices.
+    /// (at the image nearest the anchor cell) by coordinate, coordinate d of
+    /// local particle k at `lx[d * nb + k]` (nb particles), and storage
+    /// indices.
     lx: Vec<f64>,
     li: Vec<u32>,
-    /// The block's pairs as local indices into `lx`/`li`.
-    local: Vec<[u32; 2]>,
+    /// The block's pairs as local indices into `lx`/`li`: pair m is
+    /// (`lk[m]`, `lj[m]`).
+    local: LocalPairs,
+    /// The block's pairs' tags (smaller, larger) and first noise blocks.
+    lo: Vec<u32>,
+    hi: Vec<u32>,
+    first: Vec<[u32; 4]>,
 }
 
 impl Task {
@@ -184,7 +192,7 @@ impl Task {
         Task {
             lx: Vec::with_capacity(64 * D),
             li: Vec::with_capacity(64),
-            local: Vec::with_capacity(256),
+            local: LocalPairs { lk: Vec::with_capacity(256), lj: Vec::with_capacity(256), len: 0 },
             ..Task::default()
         }
     }
@@ -376,13 +384,13 @@ impl PairSchedule {
         sc.tasks.resize_with(ncells.div_ceil(BLOCKS_PER_TASK), Default::default);
         let sorted = &sc.sorted;
         sc.tasks.par_iter_mut().zip(self.order.anchor.par_chunks(BLOCKS_PER_TASK)).for_each(|(task, anchors)| {
-            let Task { pairs, lens, lx, li, local } = task;
+            let Task { pairs, lens, lx, li, local, .. } = task;
             pairs.clear();
             lens.clear();
             for &a in anchors {
                 grid.block(a as usize, sorted, lx, li, local);
-                pairs.extend(local.iter().map(|&[k, l]| [li[k as usize], li[l as usize]]));
-                lens.push(local.len() as u32);
+                pairs.extend(local.iter().map(|(k, l)| [li[k], li[l]]));
+                lens.push(local.len as u32);
             }
         });
         self.pairs.clear();
@@ -427,15 +435,22 @@ impl PairSchedule {
         let order = &self.order;
         for ph in 0..order.phase_start.len() - 1 {
             let anchors = &order.anchor[order.phase_start[ph] as usize..order.phase_start[ph + 1] as usize];
-            anchors.par_iter().with_min_len(BLOCKS_PER_TASK).for_each_init(Task::for_blocks::<D>, |task, &a| {
-                let Task { lx, li, local, .. } = task;
-                grid.block(a as usize, sorted, lx, li, local);
-                for &[k, l] in local.iter() {
-                    let (k, l) = (k as usize, l as usize);
-                    let rij = Vector::<D>::from_fn(|d, _| lx[k * D + d] - lx[l * D + d]);
-                    kernel.pair(li[k] as usize, li[l] as usize, rij);
-                }
-            });
+            anchors.par_iter().with_min_len(BLOCKS_PER_TASK).for_each_init(
+                || (Task::for_blocks::<D>(), Vec::<PairKick<D>>::with_capacity(256)),
+                |task, &a| {
+                    let (task, kicks) = task;
+                    let Task { lx, li, local, lo, hi, first, .. } = task;
+                    grid.block(a as usize, sorted, lx, li, local);
+                    let nb = li.len();
+                    let first = kernel.first_blocks(local.iter().map(|(k, l)| (li[k], li[l])), lo, hi, first);
+                    kicks.clear();
+                    for (m, (k, l)) in local.iter().enumerate() {
+                        let rij = Vector::<D>::from_fn(|d, _| lx[d * nb + k] - lx[d * nb + l]);
+                        kernel.prepare(li[k] as usize, li[l] as usize, rij, first.map(|f| f[m]), |k| kicks.push(k));
+                    }
+                    kicks.iter().for_each(|k| kernel.kick(k));
+                },
+            );
         }
     }
 
@@ -447,7 +462,7 @@ impl PairSchedule {
         let kernel = Kernel::new(on);
         let pair = |&[i, j]: &[u32; 2]| {
             let (i, j) = (i as usize, j as usize);
-            kernel.pair(i, j, sim_box.min_image(x[i] - x[j]));
+            kernel.pair(i, j, sim_box.min_image(x[i] - x[j]), None);
         };
         let nphase = self.phases();
         for k in 0..nphase {
@@ -478,23 +493,60 @@ struct CellGrid<'a, const D: usize> {
 }
 
 impl<const D: usize> CellGrid<'_, D> {
-    /// Gathers the block anchored at cell `a` into `lx` (positions, D each,
-    /// at the image nearest the anchor: a cell past the last along an axis
-    /// wraps to the first, shifted by +L there) and `li` (storage indices,
-    /// from `sorted`), and writes its pairs in range, in the block's order,
-    /// as local index pairs into `local`.
+    /// Gathers the block anchored at cell `a` into `lx` (positions by
+    /// coordinate, at the image nearest the anchor: a cell past the last
+    /// along an axis wraps to the first, shifted by +L there) and `li`
+    /// (storage indices, from `sorted`), and writes its pairs in range, in
+    /// the block's order, as local index pairs into `local`.
     #[inline]
-    fn block(&self, a: usize, sorted: &[u32], lx: &mut Vec<f64>, li: &mut Vec<u32>, local: &mut Vec<[u32; 2]>) {
+    fn block(&self, a: usize, sorted: &[u32], lx: &mut Vec<f64>, li: &mut Vec<u32>, local: &mut LocalPairs) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::simd::avx512() {
+            // SAFETY: the CPU has the features the function enables.
+            return unsafe { self.block_avx512(a, sorted, lx, li, local) };
+        }
+        self.block_with::<false>(a, sorted, lx, li, local);
+    }
+
+    /// [`CellGrid::block`] with AVX-512: the cells moved by masked vector
+    /// loads and stores, the pairs found by [`LocalPairs::search_avx512`].
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX-512VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn block_avx512(
+        &self,
+        a: usize,
+        sorted: &[u32],
+        lx: &mut Vec<f64>,
+        li: &mut Vec<u32>,
+        local: &mut LocalPairs,
+    ) {
+        self.block_with::<true>(a, sorted, lx, li, local);
+    }
+
+    /// [`CellGrid::block`], vectorised or not (the same result).
+    #[inline(always)]
+    fn block_with<const SIMD: bool>(
+        &self,
+        a: usize,
+        sorted: &[u32],
+        lx: &mut Vec<f64>,
+        li: &mut Vec<u32>,
+        local: &mut LocalPairs,
+    ) {
         let (cells, loops) = block_layout(D).expect("cell blocks in 2-D or 3-D");
         let ncell = self.ncell;
+        let n = self.xs.len() / D;
         let mut rem = a;
         let ac: [usize; D] = std::array::from_fn(|k| {
             let c = rem % ncell[k];
             rem /= ncell[k];
             c
         });
-        lx.clear();
-        li.clear();
+        // The cells' sorted ranges and shifts, then the block's size.
+        let mut range = [(0usize, 0usize, [0.0; D]); 8];
         let mut first = [0usize; 9];
         for (p, &bits) in cells.iter().enumerate() {
             let mut c = 0;
@@ -507,37 +559,209 @@ impl<const D: usize> CellGrid<'_, D> {
                 }
                 c = c * ncell[k] + r;
             }
-            first[p] = li.len();
             let (m0, m1) = (self.start[c] as usize, self.start[c + 1] as usize);
-            let at = lx.len();
-            lx.extend_from_slice(&self.xs[m0 * D..m1 * D]);
-            if shift.iter().any(|&s| s != 0.0) {
-                for q in lx[at..].chunks_exact_mut(D) {
-                    q.iter_mut().zip(&shift).for_each(|(x, s)| *x += s);
+            range[p] = (m0, m1, shift);
+            first[p + 1] = first[p] + (m1 - m0);
+        }
+        let nb = first[cells.len()];
+        lx.resize(nb * D, 0.0);
+        li.resize(nb, 0);
+        for (p, &(m0, m1, shift)) in range[..cells.len()].iter().enumerate() {
+            for d in 0..D {
+                let out = &mut lx[d * nb + first[p]..d * nb + first[p + 1]];
+                let from = &self.xs[d * n + m0..d * n + m1];
+                #[cfg(target_arch = "x86_64")]
+                if SIMD {
+                    // SAFETY: only reached from `block_avx512`.
+                    unsafe { simd_move::f64s(out, from, shift[d]) };
+                    continue;
+                }
+                out.copy_from_slice(from);
+                if shift[d] != 0.0 {
+                    out.iter_mut().for_each(|x| *x += shift[d]);
                 }
             }
-            li.extend_from_slice(&sorted[m0..m1]);
+            let out = &mut li[first[p]..first[p + 1]];
+            #[cfg(target_arch = "x86_64")]
+            if SIMD {
+                // SAFETY: as above.
+                unsafe { simd_move::u32s(out, &sorted[m0..m1]) };
+                continue;
+            }
+            out.copy_from_slice(&sorted[m0..m1]);
         }
-        first[cells.len()] = li.len();
-        // Every candidate written, the count advanced only for a pair in
-        // range (no branch on the distance).
-        local.clear();
+        #[cfg(target_arch = "x86_64")]
+        if SIMD {
+            // SAFETY: as above.
+            return unsafe { local.search_avx512::<D>(lx, nb, &first, loops, self.range2) };
+        }
+        local.search_scalar::<D>(lx, nb, &first, loops, self.range2);
+    }
+}
+
+/// Moves of a few elements by masked AVX-512 loads and stores (a cell's
+/// worth: cheaper than a call to `memcpy`).
+#[cfg(target_arch = "x86_64")]
+mod simd_move {
+    use std::arch::x86_64::*;
+
+    /// `to` = `from` (+ `shift` when it is not zero, as the scalar path).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn f64s(to: &mut [f64], from: &[f64], shift: f64) {
+        assert_eq!(to.len(), from.len());
+        let n = to.len();
+        let mut c = 0;
+        while c < n {
+            let mask: __mmask8 = if n - c >= 8 { 0xff } else { (1u8 << (n - c)) - 1 };
+            // SAFETY: the lanes in the mask are within both slices.
+            unsafe {
+                let mut v = _mm512_maskz_loadu_pd(mask, from.as_ptr().add(c));
+                if shift != 0.0 {
+                    v = _mm512_add_pd(v, _mm512_set1_pd(shift));
+                }
+                _mm512_mask_storeu_pd(to.as_mut_ptr().add(c), mask, v);
+            }
+            c += 8;
+        }
+    }
+
+    /// `to` = `from`.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn u32s(to: &mut [u32], from: &[u32]) {
+        assert_eq!(to.len(), from.len());
+        let n = to.len();
+        let mut c = 0;
+        while c < n {
+            let mask: __mmask16 = if n - c >= 16 { 0xffff } else { (1u16 << (n - c)) - 1 };
+            // SAFETY: the lanes in the mask are within both slices.
+            unsafe {
+                let v = _mm512_maskz_loadu_epi32(mask, from.as_ptr().add(c).cast());
+                _mm512_mask_storeu_epi32(to.as_mut_ptr().add(c).cast(), mask, v);
+            }
+            c += 16;
+        }
+    }
+}
+
+/// The pairs of one block as local indices (pair m is (`lk[m]`, `lj[m]`),
+/// m < `len`; the vectors hold spare room past `len`).
+#[derive(Clone, Debug, Default)]
+struct LocalPairs {
+    lk: Vec<u32>,
+    lj: Vec<u32>,
+    len: usize,
+}
+
+impl LocalPairs {
+    fn iter(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.lk[..self.len].iter().zip(&self.lj[..self.len]).map(|(&k, &l)| (k as usize, l as usize))
+    }
+
+    /// Room for every candidate of `loops` and a vector's spare.
+    fn reserve(&mut self, first: &[usize], loops: &[BlockLoop]) {
+        let most: usize = loops.iter().map(|&(pa, b0, b1)| (first[pa + 1] - first[pa]) * (first[b1] - first[b0])).sum();
+        self.lk.resize(most + 8, 0);
+        self.lj.resize(most + 8, 0);
+    }
+
+    /// The pairs closer than √`range2` among the `nb` gathered particles at
+    /// `lx` (by coordinate) that the block's `loops` visit (cell c at local
+    /// positions `first[c]..first[c + 1]`): each A particle against its B
+    /// candidates in gathered order, one candidate at a time: every
+    /// candidate written, the count advanced only for a pair in range (no
+    /// branch on the distance). The squared distance is
+    /// ((0 + Δx²) + Δy²) + Δz², no fused operations, here and in the
+    /// vectorised [`LocalPairs::search_avx512`], so the two find the same
+    /// pairs (tested).
+    fn search_scalar<const D: usize>(
+        &mut self,
+        lx: &[f64],
+        nb: usize,
+        first: &[usize],
+        loops: &[BlockLoop],
+        range2: f64,
+    ) {
+        self.reserve(first, loops);
         let mut len = 0;
         for (n, &(pa, b0, b1)) in loops.iter().enumerate() {
-            let (k0, k1) = (first[pa], first[pa + 1]);
             let (j0, j1) = (first[b0], first[b1]);
-            local.resize(len + (k1 - k0) * (j1 - j0), [0, 0]);
-            for k in k0..k1 {
-                let xk = &lx[k * D..k * D + D];
-                let lo = if n == 0 { k + 1 } else { j0 };
-                for (m, q) in lx[lo * D..j1 * D].chunks_exact(D).enumerate() {
-                    let r2: f64 = (0..D).map(|d| (xk[d] - q[d]) * (xk[d] - q[d])).sum();
-                    local[len] = [k as u32, (lo + m) as u32];
-                    len += usize::from(r2 < self.range2);
+            for k in first[pa]..first[pa + 1] {
+                let xk: [f64; D] = std::array::from_fn(|d| lx[d * nb + k]);
+                for j in if n == 0 { k + 1 } else { j0 }..j1 {
+                    let mut r2 = 0.0;
+                    for d in 0..D {
+                        let t = xk[d] - lx[d * nb + j];
+                        r2 += t * t;
+                    }
+                    self.lk[len] = k as u32;
+                    self.lj[len] = j as u32;
+                    len += usize::from(r2 < range2);
                 }
             }
         }
-        local.truncate(len);
+        self.len = len;
+    }
+
+    /// [`LocalPairs::search_scalar`] eight candidates at a time: masked loads of
+    /// the candidates' coordinates, the squared distance lane by lane in the
+    /// scalar order, the hits' indices compressed into `lj` (and A's index
+    /// broadcast into `lk`).
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F and AVX-512VL.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f,avx512vl")]
+    unsafe fn search_avx512<const D: usize>(
+        &mut self,
+        lx: &[f64],
+        nb: usize,
+        first: &[usize],
+        loops: &[BlockLoop],
+        range2: f64,
+    ) {
+        use std::arch::x86_64::*;
+        self.reserve(first, loops);
+        assert!(lx.len() >= D * nb);
+        let mut len = 0;
+        let r2v = _mm512_set1_pd(range2);
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        for (n, &(pa, b0, b1)) in loops.iter().enumerate() {
+            let (j0, j1) = (first[b0], first[b1]);
+            for k in first[pa]..first[pa + 1] {
+                let xk: [__m512d; D] = std::array::from_fn(|d| _mm512_set1_pd(lx[d * nb + k]));
+                let kv = _mm256_set1_epi32(k as i32);
+                let mut j = if n == 0 { k + 1 } else { j0 };
+                while j < j1 {
+                    let mask: __mmask8 = if j1 - j >= 8 { 0xff } else { (1u8 << (j1 - j)) - 1 };
+                    let mut r2 = _mm512_setzero_pd();
+                    for (d, &c) in xk.iter().enumerate() {
+                        // SAFETY: lanes in the mask read lx[d·nb + j..d·nb + j1]
+                        // (in bounds); masked lanes are not read.
+                        let q = unsafe { _mm512_maskz_loadu_pd(mask, lx.as_ptr().add(d * nb + j)) };
+                        let t = _mm512_sub_pd(c, q);
+                        r2 = _mm512_add_pd(r2, _mm512_mul_pd(t, t));
+                    }
+                    let hit = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(mask, r2, r2v);
+                    let jv = _mm256_add_epi32(_mm256_set1_epi32(j as i32), lanes);
+                    // SAFETY: `reserve` left 8 slots past the most pairs.
+                    unsafe {
+                        _mm256_mask_compressstoreu_epi32(self.lj.as_mut_ptr().add(len).cast(), hit, jv);
+                        _mm256_storeu_si256(self.lk.as_mut_ptr().add(len).cast(), kv);
+                    }
+                    len += hit.count_ones() as usize;
+                    j += 8;
+                }
+            }
+        }
+        self.len = len;
     }
 }
 
@@ -570,11 +794,16 @@ impl CellScratch {
         }
         self.xs.resize(n * D, 0.0);
         let sorted = &self.sorted;
-        self.xs.par_chunks_mut(chunk * D).enumerate().for_each(|(c, out)| {
-            for (l, o) in out.chunks_exact_mut(D).enumerate() {
-                o.copy_from_slice(x[sorted[c * chunk + l] as usize].as_slice());
-            }
-        });
+        if n == 0 {
+            return;
+        }
+        for (d, col) in self.xs.chunks_exact_mut(n).enumerate() {
+            col.par_chunks_mut(chunk).enumerate().for_each(|(c, out)| {
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = x[sorted[c * chunk + l] as usize][d];
+                }
+            });
+        }
     }
 }
 
@@ -604,6 +833,8 @@ struct Kernel<'a, const D: usize, F> {
     map: PairMap,
     rc2: f64,
     v: SharedVelocities<D>,
+    /// The stream whose first blocks [`Kernel::first_blocks`] computes.
+    batch: Option<crate::noise::Stream>,
 }
 
 impl<'a, const D: usize, F: ForceField<D>> Kernel<'a, D, F> {
@@ -617,92 +848,169 @@ impl<'a, const D: usize, F: ForceField<D>> Kernel<'a, D, F> {
             map: on.map,
             rc2: on.field.max_cutoff().powi(2),
             v: SharedVelocities(on.v.as_mut_ptr(), on.v.len()),
+            batch: on.field.friction_stream(),
         }
     }
 
+    /// The first noise blocks of the field's friction stream for the pairs
+    /// of storage indices `pairs`, all at once ([`crate::noise::StepKey::first_blocks`]),
+    /// or none when the field names no stream; `lo`, `hi` and `out` are
+    /// scratch.
+    fn first_blocks<'o>(
+        &self,
+        pairs: impl Iterator<Item = (u32, u32)>,
+        lo: &mut Vec<u32>,
+        hi: &mut Vec<u32>,
+        out: &'o mut Vec<[u32; 4]>,
+    ) -> Option<&'o [[u32; 4]]> {
+        let stream = self.batch?;
+        lo.clear();
+        hi.clear();
+        for (i, j) in pairs {
+            let (a, b) = (self.p.tag[i as usize], self.p.tag[j as usize]);
+            lo.push(a.min(b));
+            hi.push(a.max(b));
+        }
+        out.resize(lo.len(), [0; 4]);
+        self.ctx.key(stream).first_blocks(lo, hi, out);
+        Some(out)
+    }
+
     /// The map on pair (i, j) at separation r_ij = r_i − r_j, if closer than
-    /// the cutoff.
+    /// the cutoff; `first`, the pair's first noise block of the batch stream
+    /// when computed ahead.
     #[inline(always)]
-    fn pair(&self, i: usize, j: usize, rij: Vector<D>) {
+    fn pair(&self, i: usize, j: usize, rij: Vector<D>, first: Option<[u32; 4]>) {
+        self.prepare(i, j, rij, first, |k| self.kick(&k));
+    }
+
+    /// The kicks of pair (i, j) at separation r_ij = r_i − r_j, if closer
+    /// than the cutoff, each handed to `emit` (one per friction part, in the
+    /// field's order): everything of the map but the pair's velocities, so a
+    /// block's kicks can be prepared together, free of the chain of velocity
+    /// updates, then applied in order ([`Kernel::kick`]): the same result as
+    /// preparing and applying them pair by pair. (The friction data sees
+    /// v_ij = 0: it may depend on the geometry only.)
+    #[inline(always)]
+    fn prepare(&self, i: usize, j: usize, rij: Vector<D>, first: Option<[u32; 4]>, mut emit: impl FnMut(PairKick<D>)) {
         let r2 = rij.norm_squared();
         if r2 >= self.rc2 {
             return;
         }
         let r = r2.sqrt();
         let p = self.p;
-        // SAFETY: blocks of one phase hold disjoint particles (module doc),
-        // and only one block runs a given pair, so no two threads touch v[i]
-        // or v[j] at once.
-        let (vi, vj) = unsafe { self.v.pair(i, j) };
         let g = PairGeom {
             rij,
             r2,
             r,
             inv_r: 1.0 / r,
-            vij: *vi - *vj,
+            vij: Vector::<D>::zeros(),
             tag_i: p.tag[i],
             tag_j: p.tag[j],
             kind: p.species[i] as usize * self.n_species + p.species[j] as usize,
         };
         let e = rij * g.inv_r;
         let (im_i, im_j) = (p.inv_mass[i], p.inv_mass[j]);
-        self.field.friction(&g, &mut |pf| apply(self.map, &pf, &g, self.ctx, self.h, e, vi, vj, im_i, im_j));
+        let first = first.zip(self.batch);
+        let (map, ctx, h) = (self.map, self.ctx, self.h);
+        self.field.friction(&g, &mut |pf| {
+            if let Some(c) = coefficients(map, &pf, &g, ctx, first, h, im_i + im_j) {
+                emit(PairKick { i: i as u32, j: j as u32, e, im_i, im_j, c });
+            }
+        });
+    }
+
+    /// Applies one prepared kick to the velocities.
+    #[inline(always)]
+    fn kick(&self, k: &PairKick<D>) {
+        // SAFETY: blocks of one phase hold disjoint particles (module doc),
+        // and only one block runs a given pair, so no two threads touch v[i]
+        // or v[j] at once.
+        let (vi, vj) = unsafe { self.v.pair(k.i as usize, k.j as usize) };
+        kick_pair(self.map, k, vi, vj);
     }
 }
 
-/// One map on one pair (module doc).
-#[allow(clippy::too_many_arguments)]
+/// The kick of `map` on velocities `vi`, `vj` ([`coefficients`]).
 #[inline(always)]
-fn apply<const D: usize>(
+fn kick_pair<const D: usize>(map: PairMap, k: &PairKick<D>, vi: &mut Vector<D>, vj: &mut Vector<D>) {
+    let u = k.e.dot(&(*vi - *vj));
+    let dp = match map {
+        PairMap::ShardlowS1 => {
+            let [r, gh, implicit] = k.c;
+            let dp1 = r - gh * u;
+            let dp2 = (r - gh * (u + dp1 * (k.im_i + k.im_j))) * implicit;
+            dp1 + dp2
+        }
+        PairMap::ExactOu => k.c[0] * u + k.c[1],
+    };
+    *vi += k.e * (dp * k.im_i);
+    *vj -= k.e * (dp * k.im_j);
+}
+
+/// One friction part's map on one pair, all but its velocities: the pair
+/// (storage indices), the unit vector e = r_ij/r, the inverse masses and the
+/// map's coefficients ([`coefficients`]).
+#[derive(Clone, Copy, Debug)]
+struct PairKick<const D: usize> {
+    i: u32,
+    j: u32,
+    e: Vector<D>,
+    im_i: f64,
+    im_j: f64,
+    c: [f64; 3],
+}
+
+/// The coefficients of one map on one pair (module doc), none for a part
+/// without friction; `inv_mu` = 1/m_i + 1/m_j. With u = e·v_ij read when the
+/// kick is applied ([`Kernel::kick`]):
+/// * S1: [R, g, 1/(1 + g/μ)] with R = ½σw_R√Δt ξ and g = ½γw_D Δt: the
+///   explicit half Δp₁ = R − g u, then the implicit half at u′ = u + Δp₁/μ
+///   (the pair's u after the first half, e unit), Δp₂ = (R − g u′)/(1 + g/μ);
+///   the kick is Δp₁ + Δp₂;
+/// * exact OU: [μ(e^{−κ} − 1), μ√var ξ, 0], the kick Δp = μ(u′ − u) =
+///   μ(e^{−κ} − 1) u + μ √var ξ.
+#[inline(always)]
+fn coefficients<const D: usize>(
     map: PairMap,
     pf: &PairFriction,
     g: &PairGeom<D>,
     ctx: &StepContext,
+    first: Option<([u32; 4], crate::noise::Stream)>,
     h: f64,
-    e: Vector<D>,
-    vi: &mut Vector<D>,
-    vj: &mut Vector<D>,
-    im_i: f64,
-    im_j: f64,
-) {
+    inv_mu: f64,
+) -> Option<[f64; 3]> {
     if pf.gamma_wd <= 0.0 {
-        return;
+        return None;
     }
-    let xi = if pf.sigma_wr > 0.0 { ctx.key(pf.stream).pair_variate(g.tag_i, g.tag_j, pf.noise) } else { 0.0 };
-    let inv_mu = im_i + im_j;
-    // Everything but u = e·v_ij is computed before the velocities are read:
-    // consecutive pairs sharing a particle then wait on one dot product and
-    // one kick each.
-    let kick = |dp: f64, vi: &mut Vector<D>, vj: &mut Vector<D>| {
-        *vi += e * (dp * im_i);
-        *vj -= e * (dp * im_j);
+    let xi = if pf.sigma_wr <= 0.0 {
+        0.0
+    } else if let Some((block, stream)) = first
+        && stream == pf.stream
+    {
+        let (lo, hi) = (g.tag_i.min(g.tag_j), g.tag_i.max(g.tag_j));
+        ctx.key(pf.stream).pair_variate_from(lo, hi, block, pf.noise)
+    } else {
+        ctx.key(pf.stream).pair_variate(g.tag_i, g.tag_j, pf.noise)
     };
-    match map {
+    Some(match map {
         PairMap::ShardlowS1 => {
-            // Explicit half dp₁ = R − g u, then the implicit half at
-            // u′ = u + dp₁/μ (the pair's u after the first half, e unit):
-            // dp₂ = (R − g u′)/(1 + g/μ).
             let r = 0.5 * pf.sigma_wr * h.sqrt() * xi;
             let gh = 0.5 * pf.gamma_wd * h;
-            let implicit = 1.0 / (1.0 + gh * inv_mu);
-            let u = e.dot(&(*vi - *vj));
-            let dp1 = r - gh * u;
-            let dp2 = (r - gh * (u + dp1 * inv_mu)) * implicit;
-            kick(dp1 + dp2, vi, vj);
+            [r, gh, 1.0 / (1.0 + gh * inv_mu)]
         }
         PairMap::ExactOu => {
             let kh = pf.gamma_wd * inv_mu * h;
             // e^{−κ} and 1 − e^{−2κ} = −(e^{−κ} − 1)(1 + e^{−κ}) from one
             // expm1 (exact at small κ, where 1 − e^{−2κ} would cancel).
             let em = (-kh).exp_m1();
-            let var = pf.sigma_wr * pf.sigma_wr * inv_mu / (2.0 * pf.gamma_wd) * (-em * (2.0 + em));
-            // Δp = μ(u′ − u) = μ(e^{−κ} − 1) u + μ √var ξ.
-            let mu = 1.0 / inv_mu;
-            let (a, b) = (mu * em, mu * var.sqrt() * xi);
-            let u = e.dot(&(*vi - *vj));
-            kick(a * u + b, vi, vj);
+            // var = σ²w_R²/(2γw_D μ) (1 − e^{−2κ}); from the one quotient
+            // q = 1/(2γw_D/μ): μ = 2γw_D q and μ² var = σ²w_R² (1 − e^{−2κ}) q.
+            let q = 1.0 / (2.0 * pf.gamma_wd * inv_mu);
+            let mu = 2.0 * pf.gamma_wd * q;
+            [mu * em, (pf.sigma_wr * pf.sigma_wr * (-em * (2.0 + em)) * q).sqrt() * xi, 0.0]
         }
-    }
+    })
 }
 
 /// The velocity array shared by the blocks of one phase.
@@ -769,7 +1077,9 @@ mod tests {
                         kind: 0,
                     };
                     let ctx = StepContext::new(5, s, h);
-                    apply(map, &pf, &g, &ctx, h, e, &mut vi, &mut vj, 1.0 / m_i, 1.0 / m_j);
+                    let (im_i, im_j) = (1.0 / m_i, 1.0 / m_j);
+                    let c = coefficients(map, &pf, &g, &ctx, None, h, im_i + im_j).expect("a pair with friction");
+                    kick_pair(map, &PairKick { i: 0, j: 1, e, im_i, im_j, c }, &mut vi, &mut vj);
                     let u1 = e.dot(&(vi - vj)) / target.sqrt();
                     s1 += u1;
                     s2 += u1 * u1;
@@ -874,6 +1184,58 @@ mod tests {
     /// ([`PairSchedule::build_at`]) holds every pair closer than the range
     /// exactly once (against all pairs by brute force), blocks of one phase
     /// share no particle, and it is the same on one thread as on three.
+    #[test]
+    fn vector_and_scalar_searches_find_the_same_pairs() {
+        fn check<const D: usize>(seed: u64) {
+            let (_, loops) = block_layout(D).unwrap();
+            let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+            for _ in 0..200 {
+                // 2^D cells of 0–19 particles in a 2 × 2 (× 2) box of unit
+                // cells, some exactly at the range from a neighbour.
+                let counts: Vec<usize> = (0..1 << D).map(|_| rng.random_range(0..20)).collect();
+                let mut first = vec![0];
+                for c in &counts {
+                    first.push(first.last().unwrap() + c);
+                }
+                let nb = *first.last().unwrap();
+                let mut lx: Vec<f64> = (0..nb * D).map(|_| rng.random::<f64>() * 2.0).collect();
+                if nb > 1 {
+                    lx[1] = lx[0] + 1.0;
+                    for d in 1..D {
+                        lx[d * nb + 1] = lx[d * nb];
+                    }
+                }
+                let mut scalar = LocalPairs::default();
+                scalar.search_scalar::<D>(&lx, nb, &first, loops, 1.0);
+                let mut vector = LocalPairs::default();
+                vector.search_scalar::<D>(&lx, nb, &first, loops, 1.0);
+                #[cfg(target_arch = "x86_64")]
+                if crate::simd::avx512() {
+                    vector = LocalPairs::default();
+                    // SAFETY: the CPU has the features.
+                    unsafe { vector.search_avx512::<D>(&lx, nb, &first, loops, 1.0) };
+                }
+                let pairs = |p: &LocalPairs| p.iter().collect::<Vec<_>>();
+                assert_eq!(pairs(&vector), pairs(&scalar));
+                // Against the distances themselves.
+                let mut want = Vec::new();
+                for (n, &(pa, b0, b1)) in loops.iter().enumerate() {
+                    for k in first[pa]..first[pa + 1] {
+                        for j in if n == 0 { k + 1 } else { first[b0] }..first[b1] {
+                            let r2: f64 = (0..D).map(|d| (lx[d * nb + k] - lx[d * nb + j]).powi(2)).sum();
+                            if r2 < 1.0 {
+                                want.push((k, j));
+                            }
+                        }
+                    }
+                }
+                assert_eq!(pairs(&scalar), want);
+            }
+        }
+        check::<3>(5);
+        check::<2>(6);
+    }
+
     #[test]
     fn cell_schedule_holds_every_pair_once() {
         fn check<const D: usize>(l: f64, npart: usize, range: f64) {

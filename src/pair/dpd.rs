@@ -157,6 +157,9 @@ impl<const D: usize> PairEvaluator<D> for DpdThermostat {
             });
         }
     }
+    fn friction_stream(&self) -> Option<Stream> {
+        Some(self.stream)
+    }
 }
 
 /// `model = "dpd"`: Groot–Warren DPD, the soft repulsion plus the DPD

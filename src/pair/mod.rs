@@ -152,6 +152,13 @@ pub trait PairEvaluator<const D: usize>: Sync + Send {
     /// integrator) uses this instead of the summed force.
     #[inline(always)]
     fn friction(&self, _g: &PairGeom<D>, _visit: &mut impl FnMut(PairFriction)) {}
+    /// The stream a [`PairFriction`] of this physics most often draws from
+    /// (none without a thermostat): a sweep may compute that stream's first
+    /// noise blocks for many pairs at once. A hint for speed only: a part on
+    /// another stream draws its own.
+    fn friction_stream(&self) -> Option<crate::noise::Stream> {
+        None
+    }
 }
 
 /// The thermostat of one pair as data: the dissipative force on i is
@@ -198,6 +205,9 @@ impl<const D: usize, A: PairEvaluator<D>, B: PairEvaluator<D>> PairEvaluator<D> 
         self.0.friction(g, visit);
         self.1.friction(g, visit);
     }
+    fn friction_stream(&self) -> Option<crate::noise::Stream> {
+        self.0.friction_stream().or(self.1.friction_stream())
+    }
 }
 
 /// A thermostat that the integrator applies pair by pair (a splitting
@@ -220,6 +230,9 @@ impl<const D: usize, E: PairEvaluator<D>> PairEvaluator<D> for FrictionOnly<E> {
     #[inline(always)]
     fn friction(&self, g: &PairGeom<D>, visit: &mut impl FnMut(PairFriction)) {
         self.0.friction(g, visit);
+    }
+    fn friction_stream(&self) -> Option<crate::noise::Stream> {
+        self.0.friction_stream()
     }
 }
 
