@@ -41,7 +41,7 @@ fn main() {
     let e = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(th, PairTable::new(1, NoiseKind::Gaussian)));
     let mut f = vec![Vector::<3>::zeros(); n];
     let mut buf = ForceScratch::default();
-    let inp = ForceInput { sim_box: &b, x: &x, v: &v, tag: &tag, species: &species, n_species: 1 };
+    let inp = ForceInput { sim_box: &b, x: &x, v: &v, tag: &tag, species: &species, n_species: 1, body: &[] };
     let t = Instant::now();
     for s in 0..reps {
         let ctx = StepContext::new(1, s as u64, 0.04);

@@ -67,6 +67,8 @@ pub struct Checkpoint {
     /// sweep (`baoab`), one per sample; empty otherwise (and absent from
     /// the file then, as in checkpoints written before it existed).
     pub samples_after_thermostat: Vec<f64>,
+    /// The rigid bodies (in the JSON metadata; absent without bodies).
+    pub bodies: Vec<crate::body::BodyRecord>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -87,6 +89,8 @@ struct Meta {
     case_text: String,
     #[serde(default)]
     species_names: Vec<String>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    bodies: Vec<crate::body::BodyRecord>,
 }
 
 /// A writer that hashes what passes through it.
@@ -133,6 +137,7 @@ impl Checkpoint {
             builds: self.builds,
             case_text: self.case_text.clone(),
             species_names: self.species_names.clone(),
+            bodies: self.bodies.clone(),
         }
     }
 
@@ -240,6 +245,7 @@ impl Checkpoint {
             field_state,
             observers,
             samples_after_thermostat,
+            bodies: meta.bodies,
         };
         ck.check_layout(meta.particles, &bad)?;
         Ok(ck)
@@ -389,6 +395,17 @@ mod tests {
             field_state: vec![1.0, 0.98, -0.5, 0.25],
             observers: vec![7, 0, 255, 3],
             samples_after_thermostat: vec![0.99],
+            bodies: vec![crate::body::BodyRecord {
+                motion: crate::body::Motion::Moving {
+                    velocity: [0.5, -0.0, 0.0],
+                    angular_velocity: [0.0, 0.0, 1e-300],
+                },
+                first_tag: 1,
+                mass: 2.0f64.to_bits(),
+                inertia: [0, 0, 1.5f64.to_bits()],
+                offsets: vec![0.0f64.to_bits(), (-0.0f64).to_bits(), 0],
+                state: (0..25).map(|k| (k as f64 * 0.1).to_bits()).collect(),
+            }],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
         assert_eq!(back, ck);

@@ -265,6 +265,10 @@ pub struct ForceInput<'a, const D: usize> {
     pub tag: &'a [u32],
     pub species: &'a [u16],
     pub n_species: usize,
+    /// The rigid body of each particle ([`crate::body::NO_BODY`] for none);
+    /// empty when there are no bodies. Pairs of two sites of one body are
+    /// left out of force sweeps ([`ForceInput::same_body`]).
+    pub body: &'a [u32],
 }
 
 impl<'a, const D: usize> ForceInput<'a, D> {
@@ -278,7 +282,16 @@ impl<'a, const D: usize> ForceInput<'a, D> {
         v: &'a [Vector<D>],
         n_species: usize,
     ) -> Self {
-        ForceInput { sim_box, x, v, tag: &p.tag, species: &p.species, n_species }
+        ForceInput { sim_box, x, v, tag: &p.tag, species: &p.species, n_species, body: &p.body }
+    }
+    /// Whether i and j are sites of one rigid body (with `BODIES` false,
+    /// always false: the sweep of a simulation without bodies is compiled
+    /// without the test). Such pairs are excluded: they cannot move
+    /// relative to each other, and a non-central force between them would
+    /// give the body a spurious torque (docs/physics.md, "Colloids").
+    #[inline(always)]
+    pub fn same_body<const BODIES: bool>(&self, i: usize, j: usize) -> bool {
+        BODIES && self.body[i] == self.body[j] && self.body[i] != crate::body::NO_BODY
     }
     /// The geometry of pair (i, j) as evaluators see it.
     #[inline(always)]
@@ -297,15 +310,16 @@ impl<'a, const D: usize> ForceInput<'a, D> {
     }
 }
 
-/// The sweep of a pair evaluator: +F on i, −F on j, each part's virial.
-struct ForceVisitor<'a, const D: usize, E> {
+/// The sweep of a pair evaluator: +F on i, −F on j, each part's virial;
+/// pairs within one rigid body left out when `BODIES`.
+struct ForceVisitor<'a, const D: usize, E, const BODIES: bool> {
     eval: &'a E,
     ctx: &'a StepContext,
     inp: &'a ForceInput<'a, D>,
     range2: f64,
 }
 
-impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for ForceVisitor<'_, D, E> {
+impl<const D: usize, E: PairEvaluator<D>, const BODIES: bool> PairVisitor<D> for ForceVisitor<'_, D, E, BODIES> {
     type Acc = Vector<D>;
     #[inline(always)]
     fn range2(&self) -> f64 {
@@ -323,6 +337,9 @@ impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for ForceVisitor<'_, D,
         r2: f64,
         tally: &mut ForceTally,
     ) -> Option<(Vector<D>, Vector<D>)> {
+        if self.inp.same_body::<BODIES>(i, j) {
+            return None;
+        }
         let g = self.inp.geom(i, j, rij, r2);
         let pf = self.eval.eval(&g, self.ctx);
         let ft = pf.total();
@@ -344,8 +361,14 @@ pub fn compute_forces<const D: usize, E: PairEvaluator<D>>(
     scratch: &mut ForceScratch<D>,
     f: &mut [Vector<D>],
 ) -> ForceTally {
-    let visitor = ForceVisitor { eval, ctx, inp, range2: eval.max_cutoff().powi(2) };
-    sweep(&visitor, inp.sim_box, inp.x, nl, rebuild, scratch, f)
+    let range2 = eval.max_cutoff().powi(2);
+    if inp.body.is_empty() {
+        let visitor = ForceVisitor::<D, E, false> { eval, ctx, inp, range2 };
+        sweep(&visitor, inp.sim_box, inp.x, nl, rebuild, scratch, f)
+    } else {
+        let visitor = ForceVisitor::<D, E, true> { eval, ctx, inp, range2 };
+        sweep(&visitor, inp.sim_box, inp.x, nl, rebuild, scratch, f)
+    }
 }
 
 /// The conservative force on a particle and its term of the Laplacian sum.
@@ -367,13 +390,13 @@ impl<const D: usize> Accum for CurvatureAcc<D> {
     }
 }
 
-struct CurvatureVisitor<'a, const D: usize, E> {
+struct CurvatureVisitor<'a, const D: usize, E, const BODIES: bool> {
     eval: &'a E,
     inp: &'a ForceInput<'a, D>,
     range2: f64,
 }
 
-impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for CurvatureVisitor<'_, D, E> {
+impl<const D: usize, E: PairEvaluator<D>, const BODIES: bool> PairVisitor<D> for CurvatureVisitor<'_, D, E, BODIES> {
     type Acc = CurvatureAcc<D>;
     fn range2(&self) -> f64 {
         self.range2
@@ -386,6 +409,9 @@ impl<const D: usize, E: PairEvaluator<D>> PairVisitor<D> for CurvatureVisitor<'_
         r2: f64,
         _tally: &mut ForceTally,
     ) -> Option<(CurvatureAcc<D>, CurvatureAcc<D>)> {
+        if self.inp.same_body::<BODIES>(i, j) {
+            return None;
+        }
         let (f, lap) = self.eval.curvature(&self.inp.geom(i, j, rij, r2));
         Some((CurvatureAcc { f, lap }, CurvatureAcc { f: -f, lap }))
     }
@@ -402,8 +428,12 @@ pub fn curvature_sums<const D: usize, E: PairEvaluator<D>>(
     nl: &mut NeighbourList<D>,
     scratch: &mut SweepScratch<CurvatureAcc<D>>,
 ) -> (f64, f64) {
-    let visitor = CurvatureVisitor { eval, inp, range2: eval.max_cutoff().powi(2) };
+    let range2 = eval.max_cutoff().powi(2);
     let mut out = vec![CurvatureAcc::zero(); inp.x.len()];
-    sweep(&visitor, inp.sim_box, inp.x, nl, false, scratch, &mut out);
+    if inp.body.is_empty() {
+        sweep(&CurvatureVisitor::<D, E, false> { eval, inp, range2 }, inp.sim_box, inp.x, nl, false, scratch, &mut out);
+    } else {
+        sweep(&CurvatureVisitor::<D, E, true> { eval, inp, range2 }, inp.sim_box, inp.x, nl, false, scratch, &mut out);
+    }
     (ordered_sum(&out, |a| a.f.norm_squared()), ordered_sum(&out, |a| a.lap))
 }

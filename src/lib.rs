@@ -19,6 +19,7 @@
 // chains; clippy's preference for the latter is not taken.
 #![allow(clippy::needless_range_loop)]
 
+pub mod body;
 pub mod case;
 pub mod checkpoint;
 pub mod combine;

@@ -49,14 +49,17 @@ pub enum Stream {
     InitialVelocities = 3,
     /// The SDPD Wiener increments of a pair ([`crate::sph`]).
     SdpdPair = 4,
+    /// Rigid bodies at set-up: random centres and random site templates
+    /// (non-pair stream, seeded into xoshiro).
+    BodyPlacement = 5,
 }
 
 impl Stream {
     /// Every stream, in id order (a new stream is added here too).
-    pub const ALL: [Stream; 4] =
-        [Stream::DpdPair, Stream::InitialPositions, Stream::InitialVelocities, Stream::SdpdPair];
+    pub const ALL: [Stream; 5] =
+        [Stream::DpdPair, Stream::InitialPositions, Stream::InitialVelocities, Stream::SdpdPair, Stream::BodyPlacement];
     /// One more than the largest id.
-    pub const SLOTS: usize = 5;
+    pub const SLOTS: usize = 6;
 }
 
 /// Shape of the pair random variate θ_ij (zero mean, unit variance).

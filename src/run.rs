@@ -196,6 +196,25 @@ fn check_state(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()> {
     // the minimum image assume both).
     let d = c.system.dimension;
     let inside = |x: &[f64]| x.chunks_exact(d).all(|p| p.iter().zip(case_box).all(|(x, l)| (0.0..*l).contains(x)));
+    let entries = crate::case::scene::body_entries(case);
+    if entries.len() != ck.bodies.len() {
+        return refuse(
+            "body",
+            format!("the case has {} rigid bodies, the checkpoint {}", entries.len(), ck.bodies.len()),
+        );
+    }
+    for (b, (&e, r)) in entries.iter().zip(&ck.bodies).enumerate() {
+        if c.body[e].motion(d) != r.motion {
+            return refuse(
+                &format!("body.{e}.motion"),
+                format!(
+                    "body {b} moves as {:?} in the checkpoint, as {:?} in the case; a restart keeps the motion",
+                    r.motion,
+                    c.body[e].motion(d)
+                ),
+            );
+        }
+    }
     if !inside(&ck.x) || !inside(&ck.x_ref) {
         return refuse("(checkpoint)", "holds positions outside the box or not finite".into());
     }

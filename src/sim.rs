@@ -5,6 +5,7 @@
 //! building a simulation from a case lives in [`crate::setup`] (this module
 //! does not read the case).
 
+use crate::body::{Bodies, BodyDef, BodyRecord, BodyState, NO_BODY};
 use crate::checkpoint::Checkpoint;
 use crate::driver::{ForceInput, ForceTally};
 use crate::error::{Error, Result};
@@ -83,6 +84,10 @@ pub trait Engine: Send {
     fn configurational(&mut self) -> std::result::Result<(f64, f64), String>;
     /// Masses in tag order.
     fn masses_by_tag(&self) -> Vec<f64>;
+    /// The rigid bodies, in body order (empty without bodies).
+    fn bodies(&self) -> Vec<crate::body::BodyReport> {
+        Vec::new()
+    }
     fn volume(&self) -> f64;
 }
 
@@ -141,6 +146,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
                 max_move: cutoff,
                 schedule: Default::default(),
                 kinetic_after_thermostat: None,
+                bodies: None,
             },
             integrator: params.integrator,
             step: 0,
@@ -151,13 +157,38 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         }
     }
 
-    /// A fresh start from placed particles: sorted into cell order, forces
-    /// evaluated (keyed by step 0).
-    pub fn create(field: F, params: &Params, p: Particles<D>) -> Self {
+    /// Installs the rigid bodies (sites with 1/m = 0: the particle loops
+    /// leave them to the bodies).
+    fn install_bodies(&mut self, bodies: Vec<(BodyDef, BodyState)>) {
+        if bodies.is_empty() {
+            return;
+        }
+        let (defs, state): (Vec<_>, Vec<_>) = bodies.into_iter().unzip();
+        let c = &mut self.core;
+        let b = Bodies::new(defs, state, &c.p);
+        for k in 0..b.len() {
+            for &i in b.sites(k) {
+                c.p.inv_mass[i as usize] = 0.0;
+            }
+        }
+        c.bodies = Some(b);
+    }
+
+    /// A fresh start from placed particles and bodies (their sites among
+    /// the particles, `p.body` naming them): the sites put where their
+    /// bodies say, sorted into cell order, forces evaluated (keyed by step 0).
+    pub fn create(field: F, params: &Params, p: Particles<D>, bodies: Vec<(BodyDef, BodyState)>) -> Self {
         let mut s = Self::new_from(field, params, p, params.skin);
+        s.install_bodies(bodies);
         let c = &mut s.core;
+        if let Some(b) = &c.bodies {
+            b.place_committed(&c.sim_box, &mut c.p.x, &mut c.p.img, &mut c.p.v);
+        }
         let perm = c.nl.sort_permutation(&c.p.x);
         c.p.permute(&perm);
+        if let Some(b) = c.bodies.as_mut() {
+            b.reindex(&c.p);
+        }
         c.field.permute(&perm);
         c.field.start_state();
         let ctx = s.ctx(0);
@@ -167,6 +198,9 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         s.tally = c.field.forces(&ctx, &inp, &c.p.mass, &mut c.nl, true, &mut f);
         c.p.f = f;
         c.field.accept_state();
+        if let Some(b) = c.bodies.as_mut() {
+            b.init_forces(&c.p.f);
+        }
         s
     }
 
@@ -175,7 +209,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let n = ck.tag.len();
         let vecs =
             |flat: &[f64]| -> Vec<Vector<D>> { flat.chunks_exact(D).map(Vector::<D>::from_column_slice).collect() };
-        let p = Particles {
+        let mut p = Particles {
             x: vecs(&ck.x),
             v: vecs(&ck.v),
             f: vecs(&ck.f),
@@ -184,11 +218,14 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
             species: ck.species.clone(),
             inv_mass: ck.mass.iter().map(|m| 1.0 / m).collect(),
             mass: ck.mass.clone(),
+            body: Vec::new(),
         };
         if p.x.len() != n || p.img.len() != n {
             return Err(Error::input("(checkpoint)", "particles", "the arrays have inconsistent lengths"));
         }
+        let bodies = restore_bodies(&ck.bodies, &mut p)?;
         let mut s = Self::new_from(field, params, p, ck.skin);
+        s.install_bodies(bodies);
         s.core.field.restore_state(&ck.field_state).map_err(|e| Error::input("(checkpoint)", "field state", e))?;
         s.step = ck.step;
         s.tally = ForceTally { virial: ck.virial, energy: ck.energy, ..Default::default() };
@@ -207,9 +244,30 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         Ok(s)
     }
 
+    /// Σ m v² of the mobile particles, plus Σ (M V² + ω·π) of the free
+    /// bodies.
     fn kinetic_sum(&self) -> f64 {
-        let (v, m) = (&self.core.p.v, &self.core.p.mass);
-        ordered_sum_by(v.len(), |i| m[i] * v[i].norm_squared())
+        let p = &self.core.p;
+        let (v, m) = (&p.v, &p.mass);
+        match &self.core.bodies {
+            None => ordered_sum_by(v.len(), |i| m[i] * v[i].norm_squared()),
+            Some(b) => {
+                ordered_sum_by(v.len(), |i| if p.mobile(i) { m[i] * v[i].norm_squared() } else { 0.0 }) + b.mv2()
+            }
+        }
+    }
+
+    /// Degrees of freedom of the kinetic temperature: D per mobile
+    /// particle plus each free body's, less D when the total momentum is
+    /// conserved ([`crate::body`]).
+    fn dof(&self) -> f64 {
+        match &self.core.bodies {
+            None => self.core.p.dof(),
+            Some(b) => {
+                let fixed = if b.momentum_conserved() { D as f64 } else { 0.0 };
+                (D * self.core.p.mobile_count()) as f64 + b.dof() - fixed
+            }
+        }
     }
 
     fn tag_order(&self) -> Vec<u32> {
@@ -241,7 +299,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
 
     fn thermo(&self) -> Thermo {
         let mv2 = self.kinetic_sum();
-        let dof = self.core.p.dof();
+        let dof = self.dof();
         let w = self.tally.virial_total();
         Thermo {
             step: self.step,
@@ -307,6 +365,11 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
                 h.update(c[i].to_bits().to_le_bytes());
             }
         }
+        if let Some(b) = &self.core.bodies {
+            for w in b.digest_bits() {
+                h.update(w.to_le_bytes());
+            }
+        }
         h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
 
@@ -337,6 +400,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             builds: self.core.nl.builds,
             case_text: String::new(),
             species_names: Vec::new(),
+            bodies: self.core.bodies.as_ref().map_or_else(Vec::new, |b| b.records()),
         }
     }
 
@@ -367,8 +431,13 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
 
     fn pressure_tensor(&self) -> Option<[Tensor; 4]> {
         let pairs = self.tally.stress?;
-        let (v, m) = (&self.core.p.v, &self.core.p.mass);
-        let kin = ordered_tensor_sum(v.len(), |t, i| add_outer(t, &(v[i] * m[i]), &v[i]));
+        let p = &self.core.p;
+        let (v, m) = (&p.v, &p.mass);
+        let kin = ordered_tensor_sum(v.len(), |t, i| {
+            if p.mobile(i) {
+                add_outer(t, &(v[i] * m[i]), &v[i])
+            }
+        });
         let inv_v = 1.0 / self.core.sim_box.volume();
         let scale = |t: &Tensor| -> Tensor { std::array::from_fn(|k| t[k] * inv_v) };
         Some([scale(&kin), scale(&pairs[0]), scale(&pairs[1]), scale(&pairs[2])])
@@ -387,4 +456,36 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
     fn volume(&self) -> f64 {
         self.core.sim_box.volume()
     }
+
+    fn bodies(&self) -> Vec<crate::body::BodyReport> {
+        self.core.bodies.as_ref().map_or_else(Vec::new, |b| b.reports())
+    }
+}
+
+/// The bodies of a checkpoint, with `p.body` set from their member tags
+/// (each body's members are the tags first_tag.., consecutive).
+fn restore_bodies<const D: usize>(records: &[BodyRecord], p: &mut Particles<D>) -> Result<Vec<(BodyDef, BodyState)>> {
+    if records.is_empty() {
+        return Ok(Vec::new());
+    }
+    let bad = |m: String| Error::input("(checkpoint)", "bodies", m);
+    let n = p.len();
+    let mut owner = vec![NO_BODY; n];
+    let mut out = Vec::with_capacity(records.len());
+    for (b, r) in records.iter().enumerate() {
+        let (d, s) = r.restore().map_err(bad)?;
+        let (t0, len) = (d.first_tag as usize, d.len());
+        if t0 + len > n {
+            return Err(bad(format!("body {b} has members up to tag {}, the checkpoint {n} particles", t0 + len - 1)));
+        }
+        for o in &mut owner[t0..t0 + len] {
+            if *o != NO_BODY {
+                return Err(bad(format!("bodies {} and {b} share a member", *o)));
+            }
+            *o = b as u32;
+        }
+        out.push((d, s));
+    }
+    p.body = p.tag.iter().map(|&t| owner.get(t as usize).copied().unwrap_or(NO_BODY)).collect();
+    Ok(out)
 }

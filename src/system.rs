@@ -102,6 +102,9 @@ pub struct Particles<const D: usize> {
     pub mass: Vec<f64>,
     /// 1/m, kept beside `mass` (and permuted with it) for the integrator.
     pub inv_mass: Vec<f64>,
+    /// The rigid body each particle is a site of ([`crate::body::NO_BODY`]
+    /// for a mobile particle); empty when the simulation has no bodies.
+    pub body: Vec<u32>,
 }
 
 impl<const D: usize> Particles<D> {
@@ -124,11 +127,23 @@ impl<const D: usize> Particles<D> {
         apply(&mut self.species, perm);
         apply(&mut self.mass, perm);
         apply(&mut self.inv_mass, perm);
+        if !self.body.is_empty() {
+            apply(&mut self.body, perm);
+        }
     }
-    /// Degrees of freedom of the kinetic temperature, D (N − 1): the total
-    /// momentum is conserved (and zero at the start). The one place that
-    /// counts them: particles that do not move (frozen walls) and rigid
-    /// bodies will subtract theirs here.
+    /// Whether particle `i` (storage index) is mobile: not a body site.
+    #[inline(always)]
+    pub fn mobile(&self, i: usize) -> bool {
+        self.body.is_empty() || self.body[i] == crate::body::NO_BODY
+    }
+    /// Mobile particles (not body sites).
+    pub fn mobile_count(&self) -> usize {
+        if self.body.is_empty() { self.len() } else { self.body.iter().filter(|&&b| b == crate::body::NO_BODY).count() }
+    }
+    /// Degrees of freedom of the kinetic temperature of the mobile
+    /// particles, D (N − 1) with the total momentum conserved (and zero at
+    /// the start). Rigid bodies add theirs ([`crate::body::Bodies::dof`];
+    /// the simulation's `dof` combines the two).
     pub fn dof(&self) -> f64 {
         dof(D, self.len())
     }

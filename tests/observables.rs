@@ -50,7 +50,7 @@ fn check_curvature<F: ForceField<3>>(
     let species = vec![0u16; n];
     let mass = vec![1.0; n];
     let _ = energy(field, x, nl); // builds the kept list at x
-    let inp = ForceInput { sim_box: &sim_box, x, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+    let inp = ForceInput { sim_box: &sim_box, x, v: &zeros, tag: &tags, species: &species, n_species: 1, body: &[] };
     let (grad2, lap) = field.configurational(&inp, &mass, nl).expect("configurational sums");
     let u0 = energy(field, x, nl);
     let (mut fd_grad2, mut fd_lap) = (0.0, 0.0);
@@ -93,7 +93,7 @@ fn dpd_curvature_sums_are_the_derivatives_of_u() {
         let n = y.len();
         let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
         let b = SimBox::new(Vector::<3>::repeat(l));
-        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1, body: &[] };
         let mut out = vec![Vector::<3>::zeros(); n];
         f.forces(&ctx0(), &inp, &vec![1.0; n], nl, nl.builds == 0, &mut out).energy
     };
@@ -116,7 +116,7 @@ fn sph_pressure_curvature_sums_are_the_derivatives_of_u() {
         let n = y.len();
         let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
         let b = SimBox::new(Vector::<3>::repeat(l));
-        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1 };
+        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1, body: &[] };
         let mut out = vec![Vector::<3>::zeros(); n];
         let mass = vec![1.0; n];
         f.start_state();

@@ -10,6 +10,7 @@
 
 pub mod models;
 pub mod pairs;
+pub mod scene;
 pub mod schema;
 pub mod set;
 pub mod validate;
@@ -49,6 +50,9 @@ pub struct ResolvedCase {
     pub name: String,
     pub case: Case,
     pub pairs: Vec<ResolvedPair>,
+    /// Particles per species as the scene places them (cases with bodies,
+    /// where carving makes the count a matter of placement; computed once).
+    pub(crate) census: std::sync::OnceLock<Vec<u64>>,
 }
 
 impl ResolvedCase {
@@ -90,7 +94,13 @@ impl ResolvedCase {
         (0..self.case.particles.len()).map(|s| self.species_count(s)).sum()
     }
     /// Particles of species `s` (index in case order) the case creates.
+    /// With bodies, as the scene places them ([`scene::census`]; the
+    /// validation has checked that it can).
     pub fn species_count(&self, s: usize) -> u64 {
+        if !self.case.body.is_empty() {
+            let n = self.census.get_or_init(|| scene::census(self).unwrap_or_default());
+            return n.get(s).copied().unwrap_or(0);
+        }
         let l = &self.case.system.box_;
         let vol: f64 = l.iter().product();
         let Some(p) = self.case.particles.get(s) else { return 0 };
@@ -137,7 +147,7 @@ pub fn load_edited(
     for (n, raw) in case.pair.iter().enumerate() {
         pairs.push(resolve_pair(raw, n, &file, &model_dirs)?);
     }
-    let rc = ResolvedCase { file, name, case, pairs };
+    let rc = ResolvedCase { file, name, case, pairs, census: Default::default() };
     validate::validate(&rc)?;
     Ok(rc)
 }

@@ -21,6 +21,103 @@ pub struct Case {
     /// The observables to measure (`[[observe]]`); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub observe: Vec<ObserveSpec>,
+    /// Rigid bodies of frozen sites (`[[body]]`); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub body: Vec<BodySpec>,
+}
+
+/// One `[[body]]` entry: one or more rigid bodies of one shape, their sites
+/// the particles of a `[[particles]]` species that is placed only inside
+/// them (that entry's `mass`, and its `number_density` (random sites) or
+/// `lattice = "sc"` + `spacing` (a lattice centred on each body) as the
+/// site density inside the body). Every body of an entry has the same
+/// sites (one template). Other species are not placed inside a body
+/// (`carve`, default true).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    /// The species of its sites.
+    pub species: String,
+    pub shape: BodyShape,
+    /// Sphere (disc in 2-D) radius.
+    pub radius: f64,
+    /// Centres of the bodies, one per body.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub centers: Vec<Vec<f64>>,
+    /// Or: this many bodies at random centres, no two closer than
+    /// 2 radius + `gap` (periodic), and none overlapping another entry's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub count: Option<u64>,
+    /// Smallest surface-to-surface distance of randomly placed bodies (default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gap: Option<f64>,
+    #[serde(default)]
+    pub motion: BodyMotion,
+    /// `motion = "moving"`: the imposed velocity (D components, default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub velocity: Option<Vec<f64>>,
+    /// `motion = "moving"`: the imposed angular velocity (3 components in
+    /// 3-D, 1 (about z) in 2-D; default 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub angular_velocity: Option<Vec<f64>>,
+    /// Remove the other species' particles from inside the bodies at set-up.
+    #[serde(default = "yes")]
+    pub carve: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyShape {
+    /// A sphere (a disc in 2-D) of `radius`.
+    Sphere,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyMotion {
+    /// Moves under the forces and torques of the fluid.
+    #[default]
+    Free,
+    /// Held in place; the force and torque on it are recorded (drag).
+    Fixed,
+    /// At the imposed `velocity` and `angular_velocity`.
+    Moving,
+}
+
+impl BodySpec {
+    /// The number of bodies of this entry.
+    pub fn bodies(&self) -> usize {
+        if self.centers.is_empty() { self.count.unwrap_or(0) as usize } else { self.centers.len() }
+    }
+    /// The body's shape contains the point at `d` from its centre.
+    pub fn contains(&self, d2: f64) -> bool {
+        match self.shape {
+            BodyShape::Sphere => d2 < self.radius * self.radius,
+        }
+    }
+    /// The motion, with imposed velocities padded to three components.
+    pub fn motion(&self, dim: usize) -> crate::body::Motion {
+        use crate::body::Motion;
+        match self.motion {
+            BodyMotion::Free => Motion::Free,
+            BodyMotion::Fixed => Motion::Fixed,
+            BodyMotion::Moving => {
+                let v = self.velocity.clone().unwrap_or_default();
+                let w = self.angular_velocity.clone().unwrap_or_default();
+                let velocity = std::array::from_fn(|k| v.get(k).copied().unwrap_or(0.0));
+                let angular_velocity = if dim == 2 {
+                    [0.0, 0.0, w.first().copied().unwrap_or(0.0)]
+                } else {
+                    std::array::from_fn(|k| w.get(k).copied().unwrap_or(0.0))
+                };
+                Motion::Moving { velocity, angular_velocity }
+            }
+        }
+    }
 }
 
 /// One `[[observe]]` entry. All sampling runs after `integrator.equilibration`.

@@ -48,6 +48,7 @@ pub(crate) fn validate(rc: &ResolvedCase) -> Result<()> {
     let err = |k: &str, m: String| Err(Error::input(f, k, m));
     system(rc)?;
     particles(rc)?;
+    bodies(rc)?;
     pairs(rc)?;
     warn_unpaired(rc)?;
     integrator(rc)?;
@@ -132,6 +133,10 @@ fn particles(rc: &ResolvedCase) -> Result<()> {
                 Some(a) => return err(&k("spacing"), format!("must be > 0 (got {a})")),
                 None => return err(&k("spacing"), "required with lattice".into()),
             }
+            if scene::body_entry_of(rc, n).is_some() {
+                // The sites of a body: a lattice centred on each body (`bodies`).
+                continue;
+            }
             let a = p.spacing.unwrap_or(1.0);
             for (axis, &l) in s.box_.iter().enumerate() {
                 let m = l / a;
@@ -144,7 +149,8 @@ fn particles(rc: &ResolvedCase) -> Result<()> {
                     );
                 }
             }
-            if let Some(q) = c.particles[..n].iter().position(|q| q.lattice.is_some()) {
+            if let Some(q) = (0..n).find(|&q| c.particles[q].lattice.is_some() && scene::body_entry_of(rc, q).is_none())
+            {
                 return err(
                     &k("lattice"),
                     format!(
@@ -155,6 +161,158 @@ fn particles(rc: &ResolvedCase) -> Result<()> {
         } else if p.spacing.is_some() {
             return err(&k("spacing"), "only allowed with lattice".into());
         }
+    }
+    Ok(())
+}
+
+/// The rigid bodies: their species, shapes, centres, motion, the scene
+/// placeable, an integrator that moves them.
+fn bodies(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    if c.body.is_empty() {
+        return Ok(());
+    }
+    let d = c.system.dimension;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    let shortest = c.system.box_.iter().copied().fold(f64::INFINITY, f64::min);
+    for (n, b) in c.body.iter().enumerate() {
+        let k = |x: &str| format!("body.{n}.{x}");
+        let Some(s) = rc.species_index(&b.species) else {
+            let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
+            return err(
+                &k("species"),
+                format!(
+                    "unknown species `{}`: the sites are a [[particles]] species (defined are {})",
+                    b.species,
+                    names.join(", ")
+                ),
+            );
+        };
+        let sp = &c.particles[s];
+        let ps = |x: &str| format!("particles.{s}.{x}");
+        if sp.count.is_some() {
+            return err(
+                &ps("count"),
+                format!(
+                    "species `{}` is the sites of body.{n}: give its site density inside the body as number_density (random sites) or lattice = \"sc\" with spacing",
+                    b.species
+                ),
+            );
+        }
+        if sp.initial_flow.is_some() {
+            return err(
+                &ps("initial_flow"),
+                format!("species `{}` is the sites of body.{n}, which move with the body", b.species),
+            );
+        }
+        if !(b.radius.is_finite() && b.radius > 0.0 && 2.0 * b.radius < shortest) {
+            return err(
+                &k("radius"),
+                format!("must be > 0 and the diameter below the shortest box edge, {shortest} (got {})", b.radius),
+            );
+        }
+        match (b.centers.is_empty(), b.count) {
+            (false, None) => {}
+            (true, Some(m)) if m >= 1 => {}
+            (true, Some(_)) => return err(&k("count"), "must be ≥ 1".into()),
+            _ => {
+                return err(
+                    &k("centers"),
+                    "give exactly one of centers (a list of positions) or count (random centres)".into(),
+                );
+            }
+        }
+        for (m, x) in b.centers.iter().enumerate() {
+            if x.len() != d || !finite(x) {
+                return err(&k("centers"), format!("centre {m} must have {d} finite coordinates (got {x:?})"));
+            }
+        }
+        if let Some(g) = b.gap {
+            if b.count.is_none() {
+                return err(&k("gap"), "only with count (random centres)".into());
+            }
+            if !(g.is_finite() && g >= 0.0) {
+                return err(&k("gap"), format!("must be ≥ 0 (got {g})"));
+            }
+        }
+        let moving = b.motion == BodyMotion::Moving;
+        for (key, v, len) in
+            [("velocity", &b.velocity, d), ("angular_velocity", &b.angular_velocity, if d == 2 { 1 } else { 3 })]
+        {
+            let Some(v) = v else { continue };
+            if !moving {
+                return err(&k(key), "only with motion = \"moving\"".into());
+            }
+            if v.len() != len || !finite(v) {
+                return err(&k(key), format!("must have {len} finite components in {d}-D (got {v:?})"));
+            }
+        }
+        if sp.lattice.is_none() {
+            let rho = sp.number_density.unwrap_or(0.0);
+            let vol = if d == 2 {
+                std::f64::consts::PI * b.radius.powi(2)
+            } else {
+                4.0 / 3.0 * std::f64::consts::PI * b.radius.powi(3)
+            };
+            if (rho * vol).round() < 1.0 {
+                return err(
+                    &ps("number_density"),
+                    format!(
+                        "{rho} sites per unit volume put no site in a body of radius {} (volume {vol:.4})",
+                        b.radius
+                    ),
+                );
+            }
+        }
+    }
+    // Given centres must not overlap (random ones are placed apart).
+    let centres: Vec<(usize, &Vec<f64>, f64)> =
+        c.body.iter().enumerate().flat_map(|(n, b)| b.centers.iter().map(move |x| (n, x, b.radius))).collect();
+    for (a, (na, xa, ra)) in centres.iter().enumerate() {
+        for (nb, xb, rb) in &centres[..a] {
+            let d2: f64 = xa
+                .iter()
+                .zip(xb.iter())
+                .zip(&c.system.box_)
+                .map(|((p, q), l)| {
+                    let mut x = (p - q).rem_euclid(*l);
+                    if x > 0.5 * l {
+                        x -= l;
+                    }
+                    x * x
+                })
+                .sum();
+            if d2 < (ra + rb).powi(2) {
+                return err(
+                    &format!("body.{na}.centers"),
+                    format!(
+                        "a body at {xa:?} overlaps the body of body.{nb} at {xb:?} (centres {:.4} apart, radii {ra} + {rb})",
+                        d2.sqrt()
+                    ),
+                );
+            }
+        }
+    }
+    let kind = c.integrator.kind;
+    if !matches!(kind, IntegratorKind::Vv | IntegratorKind::GwVv) {
+        let name = serde_json::to_value(kind).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        return err(
+            "integrator.kind",
+            format!(
+                "\"{name}\" cannot move rigid bodies yet (its pair sweeps would kick body sites one by one): use \"vv\" or \"gw-vv\" with [[body]]"
+            ),
+        );
+    }
+    if let Some(n) = rc.pairs.iter().position(|p| p.physics.sph().is_some()) {
+        return err(
+            &format!("pair.{n}.model"),
+            "rigid bodies in an SPH/SDPD fluid are not supported yet (DPD, dpd-tstat, LJ and WCA pairs are)".into(),
+        );
+    }
+    if let Err(e) = scene::census(rc) {
+        return err("body", e);
     }
     Ok(())
 }

@@ -250,6 +250,10 @@ pub struct Core<const D: usize, F> {
     /// Σ m v² right after the thermostat sweep of the last step, for schemes
     /// where that differs from the end of the step (`baoab`); `None` otherwise.
     pub kinetic_after_thermostat: Option<f64>,
+    /// The rigid bodies, if the case has any ([`crate::body`]): their sites
+    /// are moved by [`Core::drift_bodies`] and [`Core::kick_bodies`], not by
+    /// the particle loops (which see them with 1/m = 0).
+    pub bodies: Option<crate::body::Bodies<D>>,
 }
 
 /// Where a drift takes its velocities from: the state's (`Start`) or the
@@ -373,8 +377,26 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
     }
 
+    /// The bodies' first half step over `dt` ([`crate::body::Bodies::predict`]):
+    /// their sites' trial positions, images and force velocities are
+    /// written over what the particle drift gave them. No bodies: nothing.
+    pub fn drift_bodies(&mut self, dt: f64) {
+        if let Some(b) = self.bodies.as_mut() {
+            let t = &mut self.trial;
+            b.predict(dt, &self.sim_box, &mut t.x, &mut t.img, &mut t.v_force);
+        }
+    }
+
+    /// The bodies' second half step from the new forces
+    /// ([`crate::body::Bodies::correct`]): their sites' trial velocities.
+    pub fn kick_bodies(&mut self, dt: f64) {
+        if let Some(b) = self.bodies.as_mut() {
+            b.correct(dt, &self.trial.f, &mut self.trial.v);
+        }
+    }
+
     /// The trial state becomes the state (positions, velocities, forces,
-    /// images, field state).
+    /// images, field state, bodies).
     pub fn commit(&mut self) {
         let t = &mut self.trial;
         std::mem::swap(&mut self.p.x, &mut t.x);
@@ -382,6 +404,9 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         std::mem::swap(&mut self.p.f, &mut t.f);
         std::mem::swap(&mut self.p.img, &mut t.img);
         self.field.accept_state();
+        if let Some(b) = self.bodies.as_mut() {
+            b.commit();
+        }
     }
 
     /// Makes the neighbour list valid at the trial positions (a scheme that
@@ -408,6 +433,9 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
         self.trial.img = permuted(&self.trial.img, &perm);
         self.field.permute(&perm);
+        if let Some(b) = self.bodies.as_mut() {
+            b.reindex(&self.p);
+        }
     }
 
     /// Moves the trial positions on by `h` times the trial velocities, and

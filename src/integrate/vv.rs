@@ -8,6 +8,9 @@
 //!   4423 (1997), eq. 16): x' = x + Δt v + ½Δt² f/m;  ṽ = v + λΔt f/m;
 //!   f' = F(x', ṽ);  v' = v + ½Δt (f + f')/m. λ = ½ is `vv` up to rounding.
 //!
+//! Rigid bodies take the velocity-Verlet step of [`crate::body`] in both
+//! (their sites at the half-step velocity for the dissipative force).
+//!
 //! Field state with a rate drifts ½Δt at the old rate before the force
 //! evaluation and ½Δt at the new rate after it (the SPH continuity density:
 //! the half-step scheme of LAMMPS `fix sph`; docs/physics.md, "Integrators").
@@ -47,10 +50,13 @@ fn vv_step<const D: usize, F: ForceField<D>>(
     kick: impl Fn(&Kick<'_, D>) -> Vector<D> + Sync,
 ) -> Step {
     core.drift(predict)?;
+    core.drift_bodies(ctx.dt);
     let tally = core.evaluate(ctx, 0.5 * ctx.dt)?;
     if core.field.drift_state(0.5 * ctx.dt) {
         core.check_field()?;
     }
-    core.finish(kick)?;
+    core.kick(kick)?;
+    core.kick_bodies(ctx.dt);
+    core.commit();
     Ok(tally)
 }

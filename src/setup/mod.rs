@@ -59,7 +59,8 @@ pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
         Some(ck) => Box::new(Simulation::<D, F>::restore(field, &params, ck)?),
         None => {
             let params = Params { skin: effective_skin(case), ..params };
-            Box::new(Simulation::<D, F>::create(field, &params, place::initial_particles::<D>(case)))
+            let (p, bodies) = place::initial_state::<D>(case)?;
+            Box::new(Simulation::<D, F>::create(field, &params, p, bodies))
         }
     })
 }

@@ -1,69 +1,43 @@
-//! Particle placement: case → [`Particles`] (lattice sites, uniform random
-//! positions, an initial flow), with Maxwell–Boltzmann velocities. Every
-//! source of particles (later: regions, LAMMPS data files) ends here.
+//! Particle placement: case → [`Particles`] and rigid bodies (the scene's
+//! positions, [`crate::case::scene`]; an initial flow), with
+//! Maxwell–Boltzmann velocities. Every source of particles (later: LAMMPS
+//! data files) ends here.
 
-use crate::case::{InitialFlow, Lattice, ResolvedCase};
+use crate::body::{BodyDef, BodyState, Motion, V3, pad};
+use crate::case::scene::Scene;
+use crate::case::{InitialFlow, ResolvedCase};
+use crate::error::{Error, Result};
 use crate::geom::Vector;
 use crate::noise::{Stream, stream_seed};
-use crate::system::{Particles, SimBox, equipartition_mv2};
-use rand::{RngExt, SeedableRng};
+use crate::system::{Particles, equipartition_mv2};
+use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// Places the particles (species in case order, tags 0..N in that order) and
-/// draws Maxwell–Boltzmann velocities with zero total momentum, rescaled to
-/// exactly kT over D N − D degrees of freedom.
-pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
+/// Places the particles (the case's scene, [`crate::case::scene`]: species
+/// in case order, tags 0..N in that order, bodies carved out of the other
+/// species) and draws Maxwell–Boltzmann velocities with zero total
+/// momentum, rescaled to exactly kT over D N − D degrees of freedom. Each
+/// body starts with the momentum and angular momentum its sites drew (its
+/// share of the thermal draw) when free, at rest when held, at its imposed
+/// motion when moving. The scene must be placeable (the validation placed it).
+pub fn initial_state<const D: usize>(case: &ResolvedCase) -> Result<(Particles<D>, Vec<(BodyDef, BodyState)>)> {
     let c = &case.case;
     let l = Vector::<D>::from_iterator(c.system.box_.iter().copied());
-    let vol: f64 = l.iter().product();
-    let mut rng_x = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialPositions));
+    let scene = crate::case::scene::place::<D>(case).map_err(|e| Error::input(&case.file, "body", e))?;
     let mut rng_v = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialVelocities));
+    let mass: Vec<f64> = scene.species.iter().map(|&s| c.particles[s as usize].mass).collect();
     let mut p = Particles {
-        x: vec![],
+        tag: (0..scene.x.len() as u32).collect(),
+        x: scene.x.clone(),
         v: vec![],
         f: vec![],
         img: vec![],
-        tag: vec![],
-        species: vec![],
-        mass: vec![],
+        species: scene.species.clone(),
+        mass,
         inv_mass: vec![],
+        body: scene.body.clone(),
     };
-    for (s, spec) in c.particles.iter().enumerate() {
-        let mut push = |x: Vector<D>| {
-            p.tag.push(p.x.len() as u32);
-            p.x.push(x);
-            p.species.push(s as u16);
-            p.mass.push(spec.mass);
-        };
-        match spec.lattice {
-            Some(Lattice::Sc) => {
-                let a = spec.spacing.unwrap_or(1.0);
-                let cells = crate::case::lattice_cells(&c.system.box_, a);
-                let n: [usize; D] = std::array::from_fn(|k| cells[k]);
-                let total: usize = n.iter().product();
-                for idx in 0..total {
-                    let mut rem = idx;
-                    let mut x = Vector::<D>::zeros();
-                    for k in 0..D {
-                        let ik = rem % n[k];
-                        rem /= n[k];
-                        x[k] = (ik as f64 + 0.5) * l[k] / n[k] as f64;
-                    }
-                    push(x);
-                }
-            }
-            None => {
-                let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
-                for _ in 0..count {
-                    let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
-                    let mut img = [0; D];
-                    SimBox::new(l).wrap(&mut x, &mut img);
-                    push(x);
-                }
-            }
-        }
-    }
     let n = p.x.len();
     let kt = c.system.kt;
     p.v = p
@@ -106,5 +80,37 @@ pub fn initial_particles<const D: usize>(case: &ResolvedCase) -> Particles<D> {
     p.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
     p.f = vec![Vector::<D>::zeros(); n];
     p.img = vec![[0; D]; n];
-    p
+    let bodies = bodies_of(case, &scene, &p);
+    Ok((p, bodies))
+}
+
+/// The bodies of the scene, each from its sites' unwrapped positions and
+/// masses, starting with its sites' momentum and angular momentum (free),
+/// at rest (fixed) or at its imposed motion (moving).
+fn bodies_of<const D: usize>(case: &ResolvedCase, scene: &Scene<D>, p: &Particles<D>) -> Vec<(BodyDef, BodyState)> {
+    let c = &case.case;
+    (0..scene.bodies.len())
+        .map(|b| {
+            let pb = &scene.bodies[b];
+            let n = scene.templates[pb.entry].len();
+            let x: Vec<Vector<D>> = (0..n).map(|k| scene.site(b, k)).collect();
+            let m = &p.mass[pb.first..pb.first + n];
+            let motion = c.body[pb.entry].motion(D);
+            let (def, mut s) = BodyDef::from_sites::<D>(motion, pb.first as u32, &x, m);
+            match motion {
+                Motion::Free => {
+                    let v = &p.v[pb.first..pb.first + n];
+                    let mom: V3 = v.iter().zip(m).map(|(v, m)| pad(v) * *m).sum();
+                    s.v = mom / def.mass;
+                    let l: V3 = x.iter().zip(v).zip(m).map(|((x, v), m)| (pad(x) - s.r).cross(&pad(v)) * *m).sum();
+                    let w_body = s.q.inverse_transform_vector(&l);
+                    // L = I ω in the body frame: π is L there (2-D: its z).
+                    s.pi = if D == 2 { V3::new(0.0, 0.0, w_body.z) } else { w_body };
+                }
+                Motion::Fixed => {}
+                Motion::Moving { velocity, .. } => s.v = V3::from(velocity),
+            }
+            (def, s)
+        })
+        .collect()
 }

@@ -1,0 +1,685 @@
+//! Rigid bodies of frozen sites (colloids; walls are bodies held fixed or
+//! moving at an imposed velocity).
+//!
+//! A body is a set of member particles ("sites") that move as one. Its state
+//! is the centre of mass R (unwrapped), the velocity V, the orientation q
+//! (a unit quaternion, body frame → space frame) and the angular momentum π
+//! in the body (principal) frame. Site i sits at r_i = R + q d_i, d_i its
+//! fixed offset in the body frame, and moves at v_i = V + Ω × (q d_i); both
+//! are written into the particle arrays before every pair force evaluation,
+//! so the dissipative forces see the body's motion (HOOMD fed zero site
+//! velocities to its DPD thermostat for years; docs/physics.md, "Colloids").
+//!
+//! # Equations (docs/physics.md §8)
+//! F = Σ_{i∈B} f_i and T = Σ_{i∈B} (q d_i) × f_i, summed in tag order.
+//! With velocity-Verlet (the fluid's `vv` or `gw-vv`), a free body takes the
+//! NO_SQUISH-type symplectic splitting (Miller, Eleftheriou, Pattnaik,
+//! Ndirango, Newns & Martyna, J. Chem. Phys. 116, 8649 (2002); Dullweber,
+//! Leimkuhler & McLachlan, J. Chem. Phys. 107, 5840 (1997)):
+//!
+//! V½ = V + ½Δt F/M;  π½ = π + ½Δt qᵀT;  R' = R + Δt V½;
+//! (q', π') = free rotor over Δt as the rotations X(½Δt) Y(½Δt) Z(Δt) Y(½Δt) X(½Δt),
+//! each about one principal axis k by θ = τ π_k / I_k: q ← q R_k(θ), π ← R_k(θ)ᵀ π;
+//! forces at r' with the sites at V½ + Ω' × r (the half-step velocity, as `vv`'s fluid);
+//! V' = V½ + ½Δt F'/M;  π'' = π' + ½Δt q'ᵀT'.
+//!
+//! Each axis rotation is exact for the free rotor restricted to that axis,
+//! so |π| and the unit norm of q are kept to rounding, and the scheme is
+//! time-reversible. In 2-D the body rotates about z only (one angle, one
+//! moment of inertia); vectors are padded to three components with z = 0.
+//!
+//! A body held fixed keeps V = Ω = 0; a moving one has an imposed V and Ω
+//! (R += Δt V, q ← exp(Δt Ω) q). Both record the force and torque the
+//! fluid exerts (the drag) and their time integrals (`impulse`): the
+//! momentum the fluid gave them, so that fluid + bodies + held bodies'
+//! impulse is conserved.
+//!
+//! # Degrees of freedom
+//! Sites are not mobile particles: they are left out of the fluid's kinetic
+//! sums. A free body has 3 + 3 (3-D) or 2 + 1 (2-D) degrees of freedom; a
+//! held or moving one none. The total momentum is conserved (and D of them
+//! removed) only when every body is free.
+//!
+//! # Pairs inside one body
+//! are excluded from the force sweep ([`crate::driver`]): with non-central
+//! pair forces they would exert a spurious torque, −c Σ r_ij × (Ω × r_ij).
+
+use crate::geom::Vector;
+use crate::system::{Particles, SimBox};
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// `Particles::body` of a particle that belongs to no body.
+pub const NO_BODY: u32 = u32::MAX;
+
+pub type V3 = Vector3<f64>;
+
+/// How a body moves.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Motion {
+    /// Newton–Euler under the forces and torques of the fluid.
+    Free,
+    /// Held in place (V = Ω = 0); the drag is recorded.
+    Fixed,
+    /// At an imposed velocity and angular velocity (space frame).
+    Moving { velocity: [f64; 3], angular_velocity: [f64; 3] },
+}
+
+/// The fixed make-up of one body.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyDef {
+    pub motion: Motion,
+    pub mass: f64,
+    /// Principal moments of inertia (2-D: only the third, about z, is used).
+    pub inertia: V3,
+    /// Tag of the first member; the members are `first_tag..first_tag + len`.
+    pub first_tag: u32,
+    /// Offsets d_i of the members in the body frame, in tag order.
+    pub offsets: Vec<V3>,
+}
+
+/// The moving part of one body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyState {
+    /// Centre of mass, unwrapped.
+    pub r: V3,
+    pub v: V3,
+    /// Body frame → space frame.
+    pub q: UnitQuaternion<f64>,
+    /// Angular momentum in the body frame (free bodies).
+    pub pi: V3,
+    /// Force and torque (about R) from the last force evaluation.
+    pub force: V3,
+    pub torque: V3,
+    /// ∫ F dt and ∫ T dt of a held or moving body (trapezoidal, as the
+    /// fluid's velocity-Verlet kicks give them).
+    pub impulse: V3,
+    pub angular_impulse: V3,
+}
+
+/// Pads a D-vector to three components.
+#[inline]
+pub fn pad<const D: usize>(x: &Vector<D>) -> V3 {
+    V3::from_fn(|k, _| if k < D { x[k] } else { 0.0 })
+}
+
+/// The first D components.
+#[inline]
+pub fn cut<const D: usize>(x: &V3) -> Vector<D> {
+    Vector::<D>::from_fn(|k, _| x[k])
+}
+
+impl BodyDef {
+    /// The body of sites at unwrapped positions `x` with masses `m` (tags
+    /// `first_tag..`), its principal frame and its state at rest. In 2-D the
+    /// body frame is the space frame at the start.
+    pub fn from_sites<const D: usize>(
+        motion: Motion,
+        first_tag: u32,
+        x: &[Vector<D>],
+        m: &[f64],
+    ) -> (BodyDef, BodyState) {
+        let mass: f64 = m.iter().sum();
+        let r: V3 = x.iter().zip(m).map(|(x, m)| pad(x) * *m).sum::<V3>() / mass;
+        let rel: Vec<V3> = x.iter().map(|x| pad(x) - r).collect();
+        let (q, inertia) = if D == 2 {
+            let izz: f64 = rel.iter().zip(m).map(|(d, m)| m * d.norm_squared()).sum();
+            (UnitQuaternion::identity(), V3::new(0.0, 0.0, izz))
+        } else {
+            let mut t = Matrix3::<f64>::zeros();
+            for (d, m) in rel.iter().zip(m) {
+                t += (Matrix3::identity() * d.norm_squared() - d * d.transpose()) * *m;
+            }
+            let e = t.symmetric_eigen();
+            let mut axes = e.eigenvectors;
+            if axes.determinant() < 0.0 {
+                axes.set_column(2, &(-axes.column(2)));
+            }
+            let rot = Rotation3::from_matrix_unchecked(axes);
+            (UnitQuaternion::from_rotation_matrix(&rot), e.eigenvalues)
+        };
+        let offsets = rel.iter().map(|d| q.inverse_transform_vector(d)).collect();
+        let state = BodyState {
+            r,
+            v: V3::zeros(),
+            q,
+            pi: V3::zeros(),
+            force: V3::zeros(),
+            torque: V3::zeros(),
+            impulse: V3::zeros(),
+            angular_impulse: V3::zeros(),
+        };
+        (BodyDef { motion, mass, inertia, first_tag, offsets }, state)
+    }
+
+    pub fn len(&self) -> usize {
+        self.offsets.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.offsets.is_empty()
+    }
+
+    /// Degrees of freedom: 6 (3-D) or 3 (2-D) when free, else 0.
+    pub fn dof(&self, dim: usize) -> f64 {
+        match self.motion {
+            Motion::Free if dim == 2 => 3.0,
+            Motion::Free => 6.0,
+            _ => 0.0,
+        }
+    }
+
+    /// ω_k = π_k / I_k in the body frame (0 about an axis of no inertia:
+    /// a body of collinear sites does not spin about its axis).
+    pub fn omega_body(&self, pi: &V3, dim: usize) -> V3 {
+        let imax = self.inertia.max();
+        V3::from_fn(|k, _| {
+            let i = self.inertia[k];
+            if (dim == 2 && k < 2) || i <= 1e-12 * imax { 0.0 } else { pi[k] / i }
+        })
+    }
+
+    /// Ω in the space frame.
+    pub fn omega(&self, s: &BodyState, dim: usize) -> V3 {
+        match self.motion {
+            Motion::Free => s.q.transform_vector(&self.omega_body(&s.pi, dim)),
+            Motion::Fixed => V3::zeros(),
+            Motion::Moving { angular_velocity, .. } => V3::from(angular_velocity),
+        }
+    }
+
+    /// The free rotor over `h` (the splitting of the module doc).
+    fn rotate_free(&self, s: &mut BodyState, h: f64, dim: usize) {
+        let axes: &[(usize, f64)] =
+            if dim == 2 { &[(2, 1.0)] } else { &[(0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)] };
+        for &(k, frac) in axes {
+            let w = self.omega_body(&s.pi, dim)[k];
+            if w == 0.0 {
+                continue;
+            }
+            let axis = nalgebra::Unit::new_unchecked(V3::from_fn(|c, _| if c == k { 1.0 } else { 0.0 }));
+            let rk = UnitQuaternion::from_axis_angle(&axis, frac * h * w);
+            s.q *= rk;
+            s.pi = rk.inverse_transform_vector(&s.pi);
+        }
+        s.q.renormalize();
+    }
+
+    /// Kinetic energy ×2: M V² + ω·π (free bodies; held or moving ones 0).
+    pub fn mv2(&self, s: &BodyState, dim: usize) -> f64 {
+        match self.motion {
+            Motion::Free => self.mass * s.v.norm_squared() + self.omega_body(&s.pi, dim).dot(&s.pi),
+            _ => 0.0,
+        }
+    }
+
+    /// Angular momentum about the origin of the unwrapped frame:
+    /// M R × V + q π (free) or the spin of the imposed motion.
+    pub fn angular_momentum(&self, s: &BodyState) -> V3 {
+        let spin = match self.motion {
+            Motion::Free => s.q.transform_vector(&s.pi),
+            _ => V3::zeros(),
+        };
+        s.r.cross(&s.v) * self.mass + spin
+    }
+}
+
+/// What a body is doing, for observables, summaries and tests (space
+/// frame; the position unwrapped).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BodyReport {
+    pub motion: Motion,
+    pub mass: f64,
+    pub sites: usize,
+    /// Principal moments of inertia.
+    pub inertia: [f64; 3],
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub angular_velocity: [f64; 3],
+    /// M R × V + q π about the origin.
+    pub angular_momentum: [f64; 3],
+    /// Orientation quaternion (w, i, j, k).
+    pub orientation: [f64; 4],
+    pub force: [f64; 3],
+    pub torque: [f64; 3],
+    pub impulse: [f64; 3],
+    pub angular_impulse: [f64; 3],
+}
+
+/// One body in a checkpoint: its make-up and state as exact bit patterns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyRecord {
+    pub motion: Motion,
+    pub first_tag: u32,
+    pub mass: u64,
+    pub inertia: [u64; 3],
+    /// d_i, three per site.
+    pub offsets: Vec<u64>,
+    /// r, v, q (i, j, k, w), π, force, torque, impulse, angular impulse.
+    pub state: Vec<u64>,
+}
+
+fn bits(v: &V3) -> [u64; 3] {
+    v.map(f64::to_bits).into()
+}
+
+impl BodyRecord {
+    pub fn of(d: &BodyDef, s: &BodyState) -> Self {
+        let mut state = Vec::with_capacity(25);
+        for v in [s.r, s.v] {
+            state.extend(bits(&v));
+        }
+        state.extend(s.q.coords.iter().map(|x| x.to_bits()));
+        for v in [s.pi, s.force, s.torque, s.impulse, s.angular_impulse] {
+            state.extend(bits(&v));
+        }
+        BodyRecord {
+            motion: d.motion,
+            first_tag: d.first_tag,
+            mass: d.mass.to_bits(),
+            inertia: bits(&d.inertia),
+            offsets: d.offsets.iter().flat_map(bits).collect(),
+            state,
+        }
+    }
+
+    /// The body again; an error says what is inconsistent.
+    pub fn restore(&self) -> Result<(BodyDef, BodyState), String> {
+        let f = |b: &[u64]| -> Vec<f64> { b.iter().map(|&x| f64::from_bits(x)).collect() };
+        let st = f(&self.state);
+        let off = f(&self.offsets);
+        if st.len() != 25 || off.len() % 3 != 0 || off.is_empty() {
+            return Err(format!(
+                "body record of tag {} has {} state words and {} offset words",
+                self.first_tag,
+                st.len(),
+                off.len()
+            ));
+        }
+        if !st.iter().chain(&off).all(|x| x.is_finite()) {
+            return Err(format!("body of first tag {} holds a non-finite value", self.first_tag));
+        }
+        let v3 = |k: usize| V3::new(st[k], st[k + 1], st[k + 2]);
+        let q = nalgebra::Quaternion::new(st[9], st[6], st[7], st[8]);
+        let def = BodyDef {
+            motion: self.motion,
+            mass: f64::from_bits(self.mass),
+            inertia: V3::from(self.inertia.map(f64::from_bits)),
+            first_tag: self.first_tag,
+            offsets: off.chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])).collect(),
+        };
+        if !(def.mass.is_finite() && def.mass > 0.0) {
+            return Err(format!("body of first tag {} has mass {}", self.first_tag, def.mass));
+        }
+        let state = BodyState {
+            r: v3(0),
+            v: v3(3),
+            q: UnitQuaternion::new_unchecked(q),
+            pi: v3(10),
+            force: v3(13),
+            torque: v3(16),
+            impulse: v3(19),
+            angular_impulse: v3(22),
+        };
+        Ok((def, state))
+    }
+}
+
+/// Every body of a simulation, with the storage index of each site.
+#[derive(Clone, Debug)]
+pub struct Bodies<const D: usize> {
+    pub defs: Vec<BodyDef>,
+    /// Committed state, one per body.
+    pub state: Vec<BodyState>,
+    /// State of the step in progress.
+    pub trial: Vec<BodyState>,
+    /// Start of each body's sites in `store` (len = bodies + 1).
+    start: Vec<usize>,
+    /// Storage index of every site, bodies in order, each in tag order.
+    store: Vec<u32>,
+}
+
+impl<const D: usize> Bodies<D> {
+    pub fn new(defs: Vec<BodyDef>, state: Vec<BodyState>, p: &Particles<D>) -> Self {
+        let mut start = vec![0];
+        for d in &defs {
+            start.push(start.last().copied().unwrap_or(0) + d.len());
+        }
+        let n = *start.last().unwrap_or(&0);
+        let mut b = Bodies { defs, trial: state.clone(), state, start, store: vec![0; n] };
+        b.reindex(p);
+        b
+    }
+
+    pub fn len(&self) -> usize {
+        self.defs.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.defs.is_empty()
+    }
+
+    /// The storage indices of body `b`'s sites, in tag order.
+    pub fn sites(&self, b: usize) -> &[u32] {
+        &self.store[self.start[b]..self.start[b + 1]]
+    }
+
+    /// Finds each site's storage index again (after the particles were
+    /// re-ordered).
+    pub fn reindex(&mut self, p: &Particles<D>) {
+        for (k, (&b, &t)) in p.body.iter().zip(&p.tag).enumerate() {
+            if b != NO_BODY {
+                let b = b as usize;
+                self.store[self.start[b] + (t - self.defs[b].first_tag) as usize] = k as u32;
+            }
+        }
+    }
+
+    /// Degrees of freedom of the bodies.
+    pub fn dof(&self) -> f64 {
+        self.defs.iter().map(|d| d.dof(D)).sum()
+    }
+
+    /// Whether the total momentum of fluid and bodies is conserved (every
+    /// body free).
+    pub fn momentum_conserved(&self) -> bool {
+        self.defs.iter().all(|d| d.motion == Motion::Free)
+    }
+
+    /// Σ (M V² + ω·π) of the free bodies.
+    pub fn mv2(&self) -> f64 {
+        self.defs.iter().zip(&self.state).map(|(d, s)| d.mv2(s, D)).sum()
+    }
+
+    /// F and T of each body from the site forces `f` (storage order), in tag
+    /// order, with the sites at `q d_i` about R.
+    fn reduce(&self, b: usize, s: &BodyState, f: &[Vector<D>]) -> (V3, V3) {
+        let mut force = V3::zeros();
+        let mut torque = V3::zeros();
+        for (d, &i) in self.defs[b].offsets.iter().zip(self.sites(b)) {
+            let fi = pad(&f[i as usize]);
+            force += fi;
+            torque += s.q.transform_vector(d).cross(&fi);
+        }
+        (force, torque)
+    }
+
+    /// Sets the committed forces and torques from the forces `f` at the
+    /// committed state (a fresh start).
+    pub fn init_forces(&mut self, f: &[Vector<D>]) {
+        for b in 0..self.len() {
+            let (force, torque) = self.reduce(b, &self.state[b], f);
+            self.state[b].force = force;
+            self.state[b].torque = torque;
+        }
+        self.trial.clone_from(&self.state);
+    }
+
+    /// Writes the positions and images of every site from the body states
+    /// `st` (unwrapped R + q d_i, wrapped into the box).
+    fn place_sites(&self, st: &[BodyState], sim_box: &SimBox<D>, x: &mut [Vector<D>], img: &mut [[i32; D]]) {
+        for (b, (d, s)) in self.defs.iter().zip(st).enumerate() {
+            for (off, &i) in d.offsets.iter().zip(self.sites(b)) {
+                let i = i as usize;
+                let mut xi = cut::<D>(&(s.r + s.q.transform_vector(off)));
+                let mut im = [0i32; D];
+                sim_box.wrap(&mut xi, &mut im);
+                x[i] = xi;
+                img[i] = im;
+            }
+        }
+    }
+
+    /// Writes the velocity V + Ω × (q d_i) of every site from the body
+    /// states `st`.
+    fn site_velocities(&self, st: &[BodyState], v: &mut [Vector<D>]) {
+        for (b, (d, s)) in self.defs.iter().zip(st).enumerate() {
+            let w = d.omega(s, D);
+            for (off, &i) in d.offsets.iter().zip(self.sites(b)) {
+                v[i as usize] = cut::<D>(&(s.v + w.cross(&s.q.transform_vector(off))));
+            }
+        }
+    }
+
+    /// Places the sites of the committed state (positions, images,
+    /// velocities; a fresh start or a restart).
+    pub fn place_committed(&self, sim_box: &SimBox<D>, x: &mut [Vector<D>], img: &mut [[i32; D]], v: &mut [Vector<D>]) {
+        self.place_sites(&self.state, sim_box, x, img);
+        self.site_velocities(&self.state, v);
+    }
+
+    /// First half of a velocity-Verlet step of length `dt` (module doc):
+    /// the trial state at the new positions with the half-step velocities,
+    /// and the sites placed there (`x`, `img`, and `v` the velocities the
+    /// force is evaluated at).
+    pub fn predict(
+        &mut self,
+        dt: f64,
+        sim_box: &SimBox<D>,
+        x: &mut [Vector<D>],
+        img: &mut [[i32; D]],
+        v: &mut [Vector<D>],
+    ) {
+        let h = 0.5 * dt;
+        for (b, d) in self.defs.iter().enumerate() {
+            let mut s = self.state[b];
+            match d.motion {
+                Motion::Free => {
+                    s.v += s.force * (h / d.mass);
+                    s.pi += s.q.inverse_transform_vector(&s.torque) * h;
+                    if D == 2 {
+                        s.v.z = 0.0;
+                        s.pi.x = 0.0;
+                        s.pi.y = 0.0;
+                    }
+                    s.r += s.v * dt;
+                    d.rotate_free(&mut s, dt, D);
+                }
+                Motion::Fixed => {}
+                Motion::Moving { velocity, angular_velocity } => {
+                    s.r += V3::from(velocity) * dt;
+                    s.v = V3::from(velocity);
+                    s.q = UnitQuaternion::from_scaled_axis(V3::from(angular_velocity) * dt) * s.q;
+                    s.q.renormalize();
+                }
+            }
+            self.trial[b] = s;
+        }
+        self.place_sites(&self.trial, sim_box, x, img);
+        self.site_velocities(&self.trial, v);
+    }
+
+    /// Second half of the step: F' and T' from the new forces `f`, the
+    /// closing half kick, the site velocities `v` from it.
+    pub fn correct(&mut self, dt: f64, f: &[Vector<D>], v: &mut [Vector<D>]) {
+        let h = 0.5 * dt;
+        for b in 0..self.len() {
+            let mut s = self.trial[b];
+            let (force, torque) = self.reduce(b, &s, f);
+            let d = &self.defs[b];
+            match d.motion {
+                Motion::Free => {
+                    s.v += force * (h / d.mass);
+                    s.pi += s.q.inverse_transform_vector(&torque) * h;
+                    if D == 2 {
+                        s.v.z = 0.0;
+                        s.pi.x = 0.0;
+                        s.pi.y = 0.0;
+                    }
+                }
+                Motion::Fixed | Motion::Moving { .. } => {
+                    s.impulse += (self.state[b].force + force) * h;
+                    s.angular_impulse += (self.state[b].torque + torque) * h;
+                }
+            }
+            s.force = force;
+            s.torque = torque;
+            self.trial[b] = s;
+        }
+        self.site_velocities(&self.trial, v);
+    }
+
+    /// The step was good: the trial state becomes the state.
+    pub fn commit(&mut self) {
+        std::mem::swap(&mut self.state, &mut self.trial);
+        self.trial.clone_from(&self.state);
+    }
+
+    /// The momentum held bodies took from the fluid so far (Σ impulse).
+    pub fn held_impulse(&self) -> V3 {
+        self.state.iter().map(|s| s.impulse).sum()
+    }
+
+    /// Σ M V of the free bodies.
+    pub fn momentum(&self) -> V3 {
+        self.defs.iter().zip(&self.state).filter(|(d, _)| d.motion == Motion::Free).map(|(d, s)| s.v * d.mass).sum()
+    }
+
+    /// What each body is doing.
+    pub fn reports(&self) -> Vec<BodyReport> {
+        let a = |v: V3| -> [f64; 3] { v.into() };
+        self.defs
+            .iter()
+            .zip(&self.state)
+            .map(|(d, s)| BodyReport {
+                motion: d.motion,
+                mass: d.mass,
+                sites: d.len(),
+                inertia: a(d.inertia),
+                position: a(s.r),
+                velocity: a(s.v),
+                angular_velocity: a(d.omega(s, D)),
+                angular_momentum: a(d.angular_momentum(s)),
+                orientation: [s.q.w, s.q.i, s.q.j, s.q.k],
+                force: a(s.force),
+                torque: a(s.torque),
+                impulse: a(s.impulse),
+                angular_impulse: a(s.angular_impulse),
+            })
+            .collect()
+    }
+
+    /// The bodies as checkpoint records.
+    pub fn records(&self) -> Vec<BodyRecord> {
+        self.defs.iter().zip(&self.state).map(|(d, s)| BodyRecord::of(d, s)).collect()
+    }
+
+    /// The state's bit patterns for the digest.
+    pub fn digest_bits(&self) -> Vec<u64> {
+        let mut out = Vec::new();
+        for s in &self.state {
+            for v in [s.r, s.v, s.pi, s.impulse] {
+                out.extend(v.iter().map(|x| x.to_bits()));
+            }
+            out.extend(s.q.coords.iter().map(|x| x.to_bits()));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn free_rotor_keeps_the_angular_momentum_and_energy_of_a_symmetric_top() {
+        // Sites of an asymmetric body; a free rotor conserves the space-frame
+        // angular momentum exactly in each axis rotation and the energy to
+        // O(Δt²) (bounded, no drift).
+        let x: Vec<Vector<3>> = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0], [1.0, 1.0, 1.0]]
+            .iter()
+            .map(|a| Vector::<3>::from_row_slice(a))
+            .collect();
+        let m = vec![1.0, 2.0, 1.0, 1.5, 0.5];
+        let (d, mut s) = BodyDef::from_sites::<3>(Motion::Free, 0, &x, &m);
+        s.pi = V3::new(0.3, -0.7, 1.1);
+        let l0 = s.q.transform_vector(&s.pi);
+        let e0 = d.mv2(&s, 3);
+        let mut emax: f64 = 0.0;
+        for _ in 0..20000 {
+            d.rotate_free(&mut s, 0.01, 3);
+            let l = s.q.transform_vector(&s.pi);
+            assert!((l - l0).norm() < 1e-11 * l0.norm(), "{l} vs {l0}");
+            emax = emax.max((d.mv2(&s, 3) - e0).abs() / e0);
+        }
+        assert!(emax < 1e-3, "energy error {emax}");
+        assert!(emax > 0.0);
+    }
+
+    #[test]
+    fn force_and_torque_are_the_sums_over_the_sites_in_tag_order() {
+        // Two bodies (tags 1–3 and 5–6) among free particles (0, 4), stored
+        // out of tag order.
+        let xs: Vec<Vector<3>> = [[1.0, 2.0, 3.0], [1.5, 2.0, 3.0], [1.0, 2.7, 3.1], [4.0, 4.0, 4.0], [4.5, 4.2, 4.0]]
+            .iter()
+            .map(|a| Vector::<3>::from_row_slice(a))
+            .collect();
+        let m = [1.0, 2.0, 1.5, 1.0, 3.0];
+        let (d0, s0) = BodyDef::from_sites::<3>(Motion::Free, 1, &xs[..3], &m[..3]);
+        let (d1, s1) = BodyDef::from_sites::<3>(Motion::Fixed, 5, &xs[3..], &m[3..]);
+        // Storage order: tags 6, 0, 2, 4, 1, 5, 3.
+        let tag = vec![6u32, 0, 2, 4, 1, 5, 3];
+        let body: Vec<u32> = tag
+            .iter()
+            .map(|&t| match t {
+                1..=3 => 0,
+                5 | 6 => 1,
+                _ => NO_BODY,
+            })
+            .collect();
+        let n = tag.len();
+        let p = Particles::<3> {
+            x: vec![Vector::<3>::zeros(); n],
+            v: vec![Vector::<3>::zeros(); n],
+            f: vec![Vector::<3>::zeros(); n],
+            img: vec![[0; 3]; n],
+            tag: tag.clone(),
+            species: vec![0; n],
+            mass: vec![1.0; n],
+            inv_mass: vec![1.0; n],
+            body,
+        };
+        let mut b = Bodies::new(vec![d0, d1], vec![s0, s1], &p);
+        assert_eq!(b.sites(0), &[4, 2, 6]);
+        assert_eq!(b.sites(1), &[5, 0]);
+        let f: Vec<Vector<3>> =
+            (0..n).map(|i| Vector::<3>::new(i as f64 - 2.0, 0.5 * i as f64, 1.0 / (1.0 + i as f64))).collect();
+        let mut v = vec![Vector::<3>::zeros(); n];
+        b.correct(0.01, &f, &mut v);
+        for (k, sites) in [(0usize, [1u32, 2, 3].as_slice()), (1, [5u32, 6].as_slice())] {
+            let r = b.trial[k].r;
+            let (mut force, mut torque) = (V3::zeros(), V3::zeros());
+            for &t in sites {
+                let i = tag.iter().position(|&x| x == t).unwrap();
+                force += pad(&f[i]);
+                torque += (pad(&xs[t as usize - 1 - (t > 4) as usize]) - r).cross(&pad(&f[i]));
+            }
+            assert!((b.trial[k].force - force).norm() < 1e-14, "{k}");
+            assert!((b.trial[k].torque - torque).norm() < 1e-13, "{k}");
+        }
+        // The held body books the impulse ½Δt (F_old + F_new) with F_old = 0.
+        assert!((b.trial[1].impulse - b.trial[1].force * 0.005).norm() < 1e-15);
+    }
+
+    #[test]
+    fn principal_frame_reproduces_the_sites() {
+        let x: Vec<Vector<3>> = [[5.0, 1.0, 2.0], [6.0, 1.5, 2.0], [5.5, 3.0, 2.2], [5.0, 1.0, 4.0]]
+            .iter()
+            .map(|a| Vector::<3>::from_row_slice(a))
+            .collect();
+        let m = vec![1.0, 1.0, 2.0, 1.0];
+        let (d, s) = BodyDef::from_sites::<3>(Motion::Free, 7, &x, &m);
+        for (xi, off) in x.iter().zip(&d.offsets) {
+            assert!((s.r + s.q.transform_vector(off) - pad(xi)).norm() < 1e-13);
+        }
+        // The inertia tensor is diagonal in the body frame.
+        let mut t = Matrix3::<f64>::zeros();
+        for (off, m) in d.offsets.iter().zip(&m) {
+            t += (Matrix3::identity() * off.norm_squared() - off * off.transpose()) * *m;
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                let want = if a == b { d.inertia[a] } else { 0.0 };
+                assert!((t[(a, b)] - want).abs() < 1e-12, "{t}");
+            }
+        }
+    }
+}

@@ -1,0 +1,262 @@
+//! The scene of a case: where every particle starts. Species in case order
+//! (tags 0..N in that order), each placed on its lattice or uniformly at
+//! random, except inside rigid bodies (`[[body]]`, carved out); a body
+//! species placed only inside its bodies, every body of an entry from one
+//! template of site offsets. Positions only: velocities and masses are
+//! [`crate::setup::place`]'s. The case's particle counts come from here
+//! when it has bodies ([`super::ResolvedCase::species_count`]).
+
+use super::{BodySpec, Lattice, ResolvedCase};
+use crate::body::NO_BODY;
+use crate::geom::Vector;
+use crate::noise::{Stream, stream_seed};
+use crate::system::SimBox;
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+/// One body of the scene.
+#[derive(Clone, Debug)]
+pub struct PlacedBody<const D: usize> {
+    /// Its `[[body]]` entry.
+    pub entry: usize,
+    pub centre: Vector<D>,
+    /// Index (= tag) of its first site; its sites are consecutive.
+    pub first: usize,
+}
+
+/// The placed scene.
+#[derive(Clone, Debug, Default)]
+pub struct Scene<const D: usize> {
+    /// Wrapped positions, in tag order.
+    pub x: Vec<Vector<D>>,
+    pub species: Vec<u16>,
+    /// The body of each particle ([`NO_BODY`] for none); empty without bodies.
+    pub body: Vec<u32>,
+    pub bodies: Vec<PlacedBody<D>>,
+    /// Site offsets from the centre, one template per `[[body]]` entry.
+    pub templates: Vec<Vec<Vector<D>>>,
+}
+
+impl<const D: usize> Scene<D> {
+    /// The unwrapped position of site `k` of body `b`.
+    pub fn site(&self, b: usize, k: usize) -> Vector<D> {
+        let pb = &self.bodies[b];
+        pb.centre + self.templates[pb.entry][k]
+    }
+}
+
+/// The `[[body]]` entry whose sites a species is, if any.
+pub fn body_entry_of(rc: &ResolvedCase, species: usize) -> Option<usize> {
+    let name = &rc.case.particles.get(species)?.species;
+    rc.case.body.iter().position(|b| &b.species == name)
+}
+
+/// The site offsets of one body of `spec`: the sites of the species'
+/// lattice (centred on the body) inside the shape, or round(ρ V_body)
+/// uniform random points in it (V_body = 4πa³/3, or πa² in 2-D), shifted
+/// so that their mean is the centre (by ≈ a/√n: a site may then stick out
+/// of the nominal shape by as much).
+fn template<const D: usize>(
+    spec: &BodySpec,
+    lattice: Option<(Lattice, f64)>,
+    density: f64,
+    rng: &mut Xoshiro256PlusPlus,
+) -> Vec<Vector<D>> {
+    let a = spec.radius;
+    let mut out = Vec::new();
+    match lattice {
+        Some((Lattice::Sc, h)) => {
+            let m = (a / h).floor() as i64;
+            let side = (2 * m + 1) as usize;
+            for idx in 0..side.pow(D as u32) {
+                let mut rem = idx;
+                let p = Vector::<D>::from_fn(|_, _| {
+                    let i = (rem % side) as i64 - m;
+                    rem /= side;
+                    i as f64 * h
+                });
+                if spec.contains(p.norm_squared()) {
+                    out.push(p);
+                }
+            }
+        }
+        None => {
+            let vol = if D == 2 { std::f64::consts::PI * a * a } else { 4.0 / 3.0 * std::f64::consts::PI * a.powi(3) };
+            let n = (density * vol).round() as usize;
+            while out.len() < n {
+                let p = Vector::<D>::from_fn(|_, _| (2.0 * rng.random::<f64>() - 1.0) * a);
+                if spec.contains(p.norm_squared()) {
+                    out.push(p);
+                }
+            }
+            // Centred: the body's centre of mass (its sites have one mass)
+            // is the centre it was given.
+            let mean = out.iter().sum::<Vector<D>>() / n.max(1) as f64;
+            for p in &mut out {
+                *p -= mean;
+            }
+        }
+    }
+    out
+}
+
+/// Random centres of `spec` (or its given ones), none closer to another
+/// body than the sum of radii plus `gap` (periodic).
+fn centres<const D: usize>(
+    spec: &BodySpec,
+    sim_box: &SimBox<D>,
+    placed: &[(Vector<D>, f64)],
+    rng: &mut Xoshiro256PlusPlus,
+) -> Result<Vec<Vector<D>>, String> {
+    if !spec.centers.is_empty() {
+        return Ok(spec.centers.iter().map(|c| Vector::<D>::from_fn(|k, _| c[k])).collect());
+    }
+    let gap = spec.gap.unwrap_or(0.0);
+    let mut all: Vec<(Vector<D>, f64)> = placed.to_vec();
+    let mut out = Vec::new();
+    let n = spec.count.unwrap_or(0) as usize;
+    const TRIES: usize = 100_000;
+    for b in 0..n {
+        let mut ok = None;
+        for _ in 0..TRIES {
+            let c = Vector::<D>::from_fn(|k, _| rng.random::<f64>() * sim_box.l[k]);
+            let free = all.iter().all(|(o, r)| {
+                let d = spec.radius + r + gap;
+                sim_box.min_image(c - o).norm_squared() >= d * d
+            });
+            if free {
+                ok = Some(c);
+                break;
+            }
+        }
+        let Some(c) = ok else {
+            return Err(format!(
+                "found room for only {b} of {n} bodies of radius {} (gap {gap}) in {TRIES} random tries each; lower count or gap, or give centers",
+                spec.radius
+            ));
+        };
+        all.push((c, spec.radius));
+        out.push(c);
+    }
+    Ok(out)
+}
+
+/// Places the scene of a case (deterministic in its seed). An error names
+/// why the bodies cannot be placed.
+pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
+    let c = &rc.case;
+    let l = Vector::<D>::from_iterator(c.system.box_.iter().copied());
+    let sim_box = SimBox::new(l);
+    let vol: f64 = l.iter().product();
+    let mut rng_x = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::InitialPositions));
+    let mut rng_b = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::BodyPlacement));
+    // Every body's centre, and each entry's template.
+    let mut entry_centres = Vec::with_capacity(c.body.len());
+    let mut placed: Vec<(Vector<D>, f64)> = Vec::new();
+    let mut templates = Vec::with_capacity(c.body.len());
+    for spec in &c.body {
+        let cs = centres(spec, &sim_box, &placed, &mut rng_b)?;
+        placed.extend(cs.iter().map(|&x| (x, spec.radius)));
+        entry_centres.push(cs);
+        let sp = rc.species_index(&spec.species).and_then(|s| c.particles.get(s));
+        let lattice = sp.and_then(|p| p.lattice.map(|l| (l, p.spacing.unwrap_or(1.0))));
+        templates.push(template::<D>(spec, lattice, sp.and_then(|p| p.number_density).unwrap_or(0.0), &mut rng_b));
+    }
+    let carving: Vec<(Vector<D>, &BodySpec)> = c
+        .body
+        .iter()
+        .zip(&entry_centres)
+        .filter(|(s, _)| s.carve)
+        .flat_map(|(s, cs)| cs.iter().map(move |&x| (x, s)))
+        .collect();
+    let carved = |x: &Vector<D>| carving.iter().any(|(o, s)| s.contains(sim_box.min_image(x - o).norm_squared()));
+    let has_bodies = !c.body.is_empty();
+    let mut sc = Scene { templates, ..Default::default() };
+    for (s, spec) in c.particles.iter().enumerate() {
+        let push = |sc: &mut Scene<D>, x: Vector<D>, body: u32| {
+            sc.x.push(x);
+            sc.species.push(s as u16);
+            if has_bodies {
+                sc.body.push(body);
+            }
+        };
+        if let Some(e) = body_entry_of(rc, s) {
+            // A body species: its sites, body by body (every entry of this
+            // species, in case order).
+            for (e2, bspec) in c.body.iter().enumerate().skip(e) {
+                if bspec.species != spec.species {
+                    continue;
+                }
+                for &centre in &entry_centres[e2] {
+                    let b = sc.bodies.len();
+                    sc.bodies.push(PlacedBody { entry: e2, centre, first: sc.x.len() });
+                    for k in 0..sc.templates[e2].len() {
+                        let mut x = centre + sc.templates[e2][k];
+                        sim_box.wrap(&mut x, &mut [0; D]);
+                        push(&mut sc, x, b as u32);
+                    }
+                }
+            }
+            continue;
+        }
+        match spec.lattice {
+            Some(Lattice::Sc) => {
+                let a = spec.spacing.unwrap_or(1.0);
+                let cells = super::lattice_cells(&c.system.box_, a);
+                let n: [usize; D] = std::array::from_fn(|k| cells[k]);
+                let total: usize = n.iter().product();
+                for idx in 0..total {
+                    let mut rem = idx;
+                    let mut x = Vector::<D>::zeros();
+                    for k in 0..D {
+                        let ik = rem % n[k];
+                        rem /= n[k];
+                        x[k] = (ik as f64 + 0.5) * l[k] / n[k] as f64;
+                    }
+                    if !carved(&x) {
+                        push(&mut sc, x, NO_BODY);
+                    }
+                }
+            }
+            None => {
+                let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
+                for _ in 0..count {
+                    let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
+                    sim_box.wrap(&mut x, &mut [0; D]);
+                    if !carved(&x) {
+                        push(&mut sc, x, NO_BODY);
+                    }
+                }
+            }
+        }
+    }
+    Ok(sc)
+}
+
+/// The `[[body]]` entry of every body, in body (= tag) order: species in
+/// case order, each species' entries in case order.
+pub fn body_entries(rc: &ResolvedCase) -> Vec<usize> {
+    let c = &rc.case;
+    let mut out = Vec::new();
+    for p in &c.particles {
+        for (e, b) in c.body.iter().enumerate() {
+            if b.species == p.species {
+                out.extend(std::iter::repeat_n(e, b.bodies()));
+            }
+        }
+    }
+    out
+}
+
+/// Particles of each species (case order) the scene holds.
+pub fn census(rc: &ResolvedCase) -> Result<Vec<u64>, String> {
+    let species = match rc.case.system.dimension {
+        2 => place::<2>(rc)?.species,
+        _ => place::<3>(rc)?.species,
+    };
+    let mut n = vec![0u64; rc.case.particles.len()];
+    for s in species {
+        n[s as usize] += 1;
+    }
+    Ok(n)
+}

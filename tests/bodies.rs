@@ -1,0 +1,395 @@
+//! Rigid bodies: bookkeeping at kT = 0 (momentum and angular momentum of
+//! fluid + bodies + held bodies' impulse, site velocities V + Ω × r after
+//! every step), no spurious torque inside a body, determinism and restarts,
+//! refused set-ups.
+
+mod common;
+use common::*;
+
+use fluctus::body::{BodyDef, BodyReport, BodyState, Motion, NO_BODY};
+use fluctus::field::Pairwise;
+use fluctus::geom::Vector;
+use fluctus::integrate::Integrator;
+use fluctus::noise::NoiseKind;
+use fluctus::pair::PairTable;
+use fluctus::pair::Sum;
+use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
+use fluctus::sim::{Engine, Params, Simulation};
+use fluctus::system::{Particles, SimBox};
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+
+type V3 = Vector3<f64>;
+
+/// A cluster straddling the corner of a 20³ box: a body of `sites` sites
+/// (radius 1.5, mass 1.5 each) about (0.3, 19.8, 0.2) and 40 solvent
+/// particles of masses 1 and 2 in the shell out to 3.2, with random
+/// velocities; DPD a = 25, γ = 4.5 at kT = 0 (no noise). Nothing reaches
+/// its own periodic image within the run, so the angular momentum of the
+/// unwrapped cluster is conserved.
+fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+    let l = 20.0;
+    let sim_box = SimBox::new(Vector::<3>::repeat(l));
+    let centre = Vector::<3>::new(0.3, 19.8, 0.2);
+    let mut ball = |r0: f64, r1: f64| loop {
+        let d = Vector::<3>::from_fn(|_, _| (2.0 * rng.random::<f64>() - 1.0) * r1);
+        if (r0..r1).contains(&d.norm()) {
+            return centre + d;
+        }
+    };
+    let n_fluid = 40;
+    let mut unwrapped: Vec<Vector<3>> = (0..n_fluid).map(|_| ball(1.7, 3.2)).collect();
+    unwrapped.extend((0..sites).map(|_| ball(0.0, 1.5)));
+    let n = unwrapped.len();
+    let mut x = Vec::with_capacity(n);
+    let mut img = Vec::with_capacity(n);
+    for u in &unwrapped {
+        let mut xi = *u;
+        let mut im = [0; 3];
+        sim_box.wrap(&mut xi, &mut im);
+        x.push(xi);
+        img.push(im);
+    }
+    let mass: Vec<f64> = (0..n)
+        .map(|i| {
+            if i >= n_fluid {
+                1.5
+            } else if i % 2 == 0 {
+                1.0
+            } else {
+                2.0
+            }
+        })
+        .collect();
+    let v: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() - 0.5)).collect();
+    let p = Particles {
+        x,
+        v,
+        f: vec![Vector::<3>::zeros(); n],
+        img,
+        tag: (0..n as u32).collect(),
+        species: (0..n).map(|i| (i >= n_fluid) as u16).collect(),
+        inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+        mass: mass.clone(),
+        body: (0..n).map(|i| if i >= n_fluid { 0 } else { NO_BODY }).collect(),
+    };
+    let (def, mut state): (BodyDef, BodyState) =
+        BodyDef::from_sites::<3>(motion, n_fluid as u32, &unwrapped[n_fluid..], &mass[n_fluid..]);
+    if motion == Motion::Free {
+        state.v = V3::new(0.4, -0.1, 0.2);
+        state.pi = V3::new(0.5, -1.0, 2.0);
+    }
+    let soft = SoftRepulsion { table: PairTable::new(2, SoftParams::new(25.0, 1.0)) };
+    let tstat = DpdThermostat::new(
+        PairTable::new(2, ThermostatParams::new(4.5, 0.0, 1.0, 2.0)),
+        PairTable::new(2, NoiseKind::Gaussian),
+    );
+    let params =
+        Params { box_edges: vec![l; 3], dt: 0.005, integrator: Integrator::Vv, seed: 5, n_species: 2, skin: 0.0 };
+    Simulation::create(Pairwise::new(Sum(soft, tstat)), &params, p, vec![(def, state)])
+}
+
+/// Unwrapped positions and velocities in tag order.
+fn unwrapped(e: &dyn Engine) -> (Vec<V3>, Vec<V3>) {
+    let f = e.frame();
+    let l = e.box_edges();
+    let x = (0..f.positions.len() / 3)
+        .map(|i| V3::from_fn(|k, _| f.positions[3 * i + k] + f.images[3 * i + k] as f64 * l[k]))
+        .collect();
+    let v = f.velocities.chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])).collect();
+    (x, v)
+}
+
+/// (P, L) of the mobile particles plus the bodies' momentum, angular
+/// momentum and impulses (the held bodies' share), and Σ |m v| and
+/// Σ |m r × v| as the scales of the rounding.
+fn totals(e: &dyn Engine) -> (V3, V3, f64, f64) {
+    let (x, v) = unwrapped(e);
+    let m = e.masses_by_tag();
+    let bodies = e.bodies();
+    let sites: usize = bodies.iter().map(|b| b.sites).sum();
+    let n_mobile = x.len() - sites;
+    let (mut p, mut l, mut sp, mut sl) = (V3::zeros(), V3::zeros(), 0.0, 0.0);
+    for i in 0..n_mobile {
+        let mv = v[i] * m[i];
+        p += mv;
+        l += x[i].cross(&mv);
+        sp += mv.norm();
+        sl += x[i].cross(&mv).norm();
+    }
+    for b in &bodies {
+        let a = |x: [f64; 3]| V3::from(x);
+        let mv = a(b.velocity) * b.mass;
+        if b.motion == Motion::Free {
+            p += mv;
+            l += a(b.angular_momentum);
+            sl += a(b.angular_momentum).norm();
+        }
+        sp += mv.norm();
+        // The momentum and angular momentum (about the origin) held or
+        // moving bodies took from the fluid.
+        p += a(b.impulse);
+        l += a(b.angular_impulse);
+    }
+    (p, l, sp, sl)
+}
+
+/// Every site moves at V + Ω × (r_i − R) (unwrapped), to rounding.
+fn check_site_velocities(e: &dyn Engine, step: usize) {
+    let (x, v) = unwrapped(e);
+    let bodies = e.bodies();
+    let sites: usize = bodies.iter().map(|b| b.sites).sum();
+    let mut i = x.len() - sites;
+    for b in &bodies {
+        let (r, vb, w) = (V3::from(b.position), V3::from(b.velocity), V3::from(b.angular_velocity));
+        for _ in 0..b.sites {
+            let want = vb + w.cross(&(x[i] - r));
+            assert!((v[i] - want).norm() <= 1e-12 * (1.0 + want.norm()), "step {step}, site {i}: {} vs {want}", v[i]);
+            i += 1;
+        }
+    }
+}
+
+#[test]
+fn a_free_body_and_the_fluid_conserve_momentum_and_angular_momentum_at_kt_0() {
+    for sites in [2, 7, 50] {
+        let mut e = cluster(sites, Motion::Free, 11 + sites as u64);
+        let (p0, l0, sp, sl) = totals(&e);
+        let before = e.bodies()[0].clone();
+        let mut felt: f64 = 0.0;
+        for step in 1..=400 {
+            e.advance().expect("stable");
+            felt = felt.max(V3::from(e.bodies()[0].force).norm());
+            check_site_velocities(&e, step);
+            let (p, l, _, _) = totals(&e);
+            assert!((p - p0).norm() <= 1e-12 * sp, "{sites} sites, step {step}: ΔP = {}", (p - p0).norm());
+            // The angular momentum about the origin of the unwrapped frame
+            // of a cluster that crosses the box corner.
+            assert!((l - l0).norm() <= 1e-12 * sl, "{sites} sites, step {step}: ΔL = {}", (l - l0).norm());
+        }
+        // The body did move and turn, and felt the fluid.
+        let after: BodyReport = e.bodies()[0].clone();
+        assert!((V3::from(after.position) - V3::from(before.position)).norm() > 0.05);
+        assert!(after.orientation != before.orientation);
+        assert!(felt > 1.0, "the largest force on the body was {felt}");
+    }
+}
+
+#[test]
+fn held_and_moving_bodies_book_the_momentum_they_take() {
+    let moving = Motion::Moving { velocity: [0.3, 0.0, -0.2], angular_velocity: [0.0, 0.7, 0.2] };
+    for motion in [Motion::Fixed, moving] {
+        let mut e = cluster(30, motion, 3);
+        let (p0, l0, sp, sl) = totals(&e);
+        let r0 = V3::from(e.bodies()[0].position);
+        for step in 1..=400 {
+            e.advance().expect("stable");
+            check_site_velocities(&e, step);
+            let (p, _, _, _) = totals(&e);
+            assert!((p - p0).norm() <= 1e-12 * sp, "{motion:?}, step {step}: ΔP = {}", (p - p0).norm());
+        }
+        let b = e.bodies()[0].clone();
+        assert!(V3::from(b.impulse).norm() > 1e-3, "the fluid pushed on the body");
+        // Held: stays put; moving: where its velocity took it.
+        let want = match motion {
+            Motion::Moving { velocity, .. } => r0 + V3::from(velocity) * (400.0 * 0.005),
+            _ => r0,
+        };
+        assert!((V3::from(b.position) - want).norm() < 1e-12, "{motion:?}: {:?}", b.position);
+        // The angular impulse is the torque about R; the angular momentum
+        // about the origin also needs R × impulse — held at R fixed the
+        // total R × J + ∫T balances the fluid's L.
+        if motion == Motion::Fixed {
+            let (_, l, _, _) = totals(&e);
+            let l = l + r0.cross(&V3::from(b.impulse));
+            assert!((l - l0).norm() <= 1e-11 * sl, "ΔL = {}", (l - l0).norm());
+        }
+    }
+}
+
+#[test]
+fn an_isolated_spinning_body_keeps_its_angular_momentum() {
+    // Sites only, with DPD between them at kT = 1: the pairs inside the
+    // body are excluded, so nothing acts, and the rotor alone must keep L.
+    let dir = temp_dir("spin");
+    let text = r#"
+[system]
+dimension = 3
+box = [10.0, 10.0, 10.0]
+kT = 1.0
+seed = 3
+
+[[particles]]
+species = "colloid"
+number_density = 3.0
+
+[[body]]
+species = "colloid"
+shape = "sphere"
+radius = 2.0
+centers = [[5.0, 5.0, 5.0]]
+
+[[pair]]
+between = ["colloid", "colloid"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[integrator]
+kind = "vv"
+dt = 0.01
+steps = 10000
+
+[output]
+thermo_every = 0
+"#;
+    let case = case_from(&dir, text, &[]);
+    let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+    let b0 = e.bodies()[0].clone();
+    let l0 = V3::from(b0.angular_momentum) - V3::from(b0.position).cross(&(V3::from(b0.velocity) * b0.mass));
+    assert!(l0.norm() > 0.0, "the body starts with its sites' thermal spin");
+    for _ in 0..10000 {
+        e.advance().expect("stable");
+    }
+    let b = e.bodies()[0].clone();
+    let l = V3::from(b.angular_momentum) - V3::from(b.position).cross(&(V3::from(b.velocity) * b.mass));
+    assert!((l - l0).norm() < 1e-10 * l0.norm(), "|ΔL|/|L| = {}", (l - l0).norm() / l0.norm());
+    assert_eq!(b.force, [0.0; 3], "no pair inside the body acts");
+    assert_eq!(b.velocity, b0.velocity);
+    assert!(b.orientation != b0.orientation, "it turned");
+}
+
+/// A colloid of radius 2 in the standard fluid, L = 8.
+fn colloid_case(steps: u64, motion: &str) -> String {
+    format!(
+        r#"
+[system]
+dimension = 3
+box = [8.0, 8.0, 8.0]
+kT = 1.0
+seed = 17
+
+[[particles]]
+species = "fluid"
+number_density = 3.0
+
+[[particles]]
+species = "colloid"
+number_density = 3.0
+
+[[body]]
+species = "colloid"
+shape = "sphere"
+radius = 2.0
+count = 1
+motion = "{motion}"
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["fluid", "colloid"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[integrator]
+kind = "vv"
+dt = 0.02
+steps = {steps}
+
+[output]
+thermo_every = 0
+checkpoint_every = 0
+"#
+    )
+}
+
+#[test]
+fn bodies_are_deterministic_for_any_thread_count_and_restart_bit_for_bit() {
+    let dir = temp_dir("bodies-restart");
+    for motion in ["free", "fixed"] {
+        let case = case_from(&dir, &colloid_case(300, motion), &[]);
+        let (d1, _) = digest_after(&case, 1);
+        assert_eq!(d1, digest_after(&case, 2).0, "{motion}");
+        assert_eq!(d1, digest_after(&case, 3).0, "{motion}");
+        let full = run_on(&case, &dir.join(format!("full-{motion}")), 2, None).expect("full run");
+        assert_eq!(full.state_digest, d1);
+        let part = dir.join(format!("part-{motion}"));
+        let first = case_from(&dir, &colloid_case(300, motion), &["integrator.steps=130"]);
+        run_on(&first, &part, 1, None).expect("first leg");
+        let second = run_on(&case, &part, 3, Some(part.join("checkpoint.bin"))).expect("second leg");
+        assert_eq!(second.state_digest, d1, "{motion}: the restart continues bit for bit");
+        // A restart keeps the bodies' motion.
+        let other = if motion == "free" { "fixed" } else { "free" };
+        let changed = case_from(&dir, &colloid_case(300, other), &[]);
+        let e = run_on(&changed, &part, 1, Some(part.join("checkpoint.bin"))).expect_err("motion changed");
+        assert!(e.to_string().contains("motion"), "{e}");
+    }
+}
+
+#[test]
+fn the_fluid_is_carved_out_of_the_body_and_the_temperature_counts_no_site() {
+    let dir = temp_dir("bodies-carve");
+    let case = case_from(&dir, &colloid_case(1, "free"), &[]);
+    let e = fluctus::setup::build_engine(&case, None).expect("engine");
+    let b = e.bodies()[0].clone();
+    let (x, _) = unwrapped(e.as_ref());
+    let r = V3::from(b.position);
+    let n = x.len() - b.sites;
+    // Random sites are centred on the body's centre (mean offset 0).
+    let mean = x[n..].iter().map(|xi| (xi - r).map(|c| c - 8.0 * (c / 8.0).round())).sum::<V3>() / b.sites as f64;
+    assert!(mean.norm() < 1e-12, "{mean}");
+    let l = 8.0;
+    let inside = x[..n]
+        .iter()
+        .filter(|xi| {
+            let d = (*xi - r).map(|c| c - l * (c / l).round());
+            d.norm() < 2.0
+        })
+        .count();
+    assert_eq!(inside, 0, "solvent inside the body");
+    // ≈ ρ(L³ − 4πa³/3) solvent and ≈ ρ 4πa³/3 sites.
+    let vb = 4.0 / 3.0 * std::f64::consts::PI * 8.0;
+    assert_eq!(b.sites, (3.0 * vb).round() as usize);
+    assert!(((n as f64) - 3.0 * (512.0 - vb)).abs() < 4.0 * (3.0 * vb).sqrt(), "{n} solvent particles");
+    // The kinetic temperature at the start: the fluid's thermal draw plus
+    // the body's share, over 3 N_mobile + 6 − 3 degrees of freedom.
+    let t = e.thermo().temperature;
+    assert!((t - 1.0).abs() < 0.05, "kT = {t}");
+}
+
+#[test]
+fn impossible_or_unsupported_bodies_are_refused_by_name() {
+    let dir = temp_dir("bodies-refuse");
+    let base = colloid_case(10, "free");
+    let refuse = |sets: &[&str], key: &str, says: &str| {
+        let p = dir.join("case.toml");
+        std::fs::write(&p, &base).unwrap();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
+        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
+    };
+    refuse(&["integrator.kind=\"baoab\""], "integrator.kind", "rigid bodies");
+    refuse(&["body.0.radius=4.5"], "body.0.radius", "diameter");
+    refuse(&["body.0.radius=-1"], "body.0.radius", "> 0");
+    refuse(&["body.0.count=40"], "body", "found room for only");
+    refuse(&["body.0.species=\"glue\""], "body.0.species", "unknown species");
+    refuse(&["body.0.centers=[[1,1,1],[2,2,2]]"], "body.0.centers", "count");
+    refuse(&["body.0.velocity=[1,0,0]"], "body.0.velocity", "moving");
+    refuse(&["body.0.motion=\"moving\"", "body.0.angular_velocity=[1,0]"], "body.0.angular_velocity", "3 finite");
+    refuse(&["particles.1.number_density=0.001"], "particles.1.number_density", "no site");
+    refuse(&["body.0.shape=\"cube\""], "shape", "sphere");
+    // Two given bodies that overlap.
+    let p = dir.join("case.toml");
+    std::fs::write(&p, base.replace("count = 1", "centers = [[1.0, 1.0, 1.0], [7.5, 1.0, 1.0]]")).unwrap();
+    let e = fluctus::case::load(&p, &[]).expect_err("overlap").to_string();
+    assert!(e.contains("body.0.centers") && e.contains("overlaps"), "{e}");
+}
