@@ -11,7 +11,7 @@ use crate::driver::{ForceInput, ForceTally};
 use crate::error::{Error, Result};
 use crate::field::ForceField;
 use crate::geom::{Tensor, Vector, add_outer};
-use crate::integrate::{Core, Instability, Integrator, Trial};
+use crate::integrate::{Core, Instability, Integrator, Positions, Trial};
 use crate::neighbour::NeighbourList;
 use crate::pair::StepContext;
 use crate::reduce::{ordered_sum_by, ordered_tensor_sum};
@@ -102,6 +102,8 @@ pub struct Params {
     pub n_species: usize,
     /// The neighbour skin (a fresh start; a restart takes the checkpoint's).
     pub skin: f64,
+    /// Body forces ([`crate::body::external`]); empty: none.
+    pub external: crate::body::external::External,
 }
 
 pub struct Simulation<const D: usize, F: ForceField<D>> {
@@ -147,6 +149,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
                 schedule: Default::default(),
                 kinetic_after_thermostat: None,
                 bodies: None,
+                external: (!params.external.is_empty()).then(|| params.external.clone()),
             },
             integrator: params.integrator,
             step: 0,
@@ -196,6 +199,7 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let mut f = std::mem::take(&mut c.p.f);
         let inp = ForceInput::new(&c.sim_box, &c.p, &c.p.x, &c.p.v, c.n_species);
         s.tally = c.field.forces(&ctx, &inp, &c.p.mass, &mut c.nl, true, &mut f);
+        c.add_external(Positions::Start, &mut f);
         c.p.f = f;
         c.field.accept_state();
         if let Some(b) = c.bodies.as_mut() {
@@ -259,12 +263,13 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
 
     /// Degrees of freedom of the kinetic temperature: D per mobile
     /// particle plus each free body's, less D when the total momentum is
-    /// conserved ([`crate::body`]).
+    /// conserved (every body free, no body force; [`crate::body`]).
     fn dof(&self) -> f64 {
         match &self.core.bodies {
+            None if self.core.external.is_some() => (D * self.core.p.len()) as f64,
             None => self.core.p.dof(),
             Some(b) => {
-                let fixed = if b.momentum_conserved() { D as f64 } else { 0.0 };
+                let fixed = if b.momentum_conserved() && self.core.external.is_none() { D as f64 } else { 0.0 };
                 (D * self.core.p.mobile_count()) as f64 + b.dof() - fixed
             }
         }

@@ -85,8 +85,15 @@ fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3,
         PairTable::new(2, ThermostatParams::new(4.5, 0.0, 1.0, 2.0)),
         PairTable::new(2, NoiseKind::Gaussian),
     );
-    let params =
-        Params { box_edges: vec![l; 3], dt: 0.005, integrator: Integrator::Vv, seed: 5, n_species: 2, skin: 0.0 };
+    let params = Params {
+        box_edges: vec![l; 3],
+        dt: 0.005,
+        integrator: Integrator::Vv,
+        seed: 5,
+        n_species: 2,
+        skin: 0.0,
+        external: Default::default(),
+    };
     Simulation::create(Pairwise::new(Sum(soft, tstat)), &params, p, vec![(def, state)])
 }
 
@@ -392,4 +399,99 @@ fn impossible_or_unsupported_bodies_are_refused_by_name() {
     std::fs::write(&p, base.replace("count = 1", "centers = [[1.0, 1.0, 1.0], [7.5, 1.0, 1.0]]")).unwrap();
     let e = fluctus::case::load(&p, &[]).expect_err("overlap").to_string();
     assert!(e.contains("body.0.centers") && e.contains("overlaps"), "{e}");
+}
+
+#[test]
+fn a_constant_acceleration_adds_exactly_its_impulse() {
+    // Two species of masses 1 and 2, the acceleration on the heavier one
+    // only, at kT = 0: the pair forces cancel in the sum, so the momentum
+    // is N_b m_b g t to rounding.
+    let dir = temp_dir("accel");
+    let text = r#"
+[system]
+dimension = 3
+box = [6.0, 6.0, 6.0]
+kT = 0.0
+seed = 4
+
+[[particles]]
+species = "a"
+count = 300
+
+[[particles]]
+species = "b"
+mass = 2.0
+count = 200
+
+[[pair]]
+between = ["a", "a"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["a", "b"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["b", "b"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[acceleration]]
+species = ["b"]
+g = [0.01, -0.02, 0.005]
+
+[integrator]
+kind = "vv"
+dt = 0.01
+steps = 300
+
+[output]
+thermo_every = 0
+"#;
+    for scheme in ["vv", "gw-vv", "shardlow", "baoab"] {
+        let mut sets = vec![format!("integrator.kind=\"{scheme}\"")];
+        if scheme == "gw-vv" {
+            sets.push("integrator.lambda=0.65".into());
+        }
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let case = case_from(&dir, text, &sets);
+        let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+        let p0 = V3::from_column_slice(&e.momentum());
+        for _ in 0..300 {
+            e.advance().expect("stable");
+        }
+        let p = V3::from_column_slice(&e.momentum()) - p0;
+        let want = V3::new(0.01, -0.02, 0.005) * (200.0 * 2.0 * 300.0 * 0.01);
+        assert!((p - want).norm() < 1e-12 * want.norm() * 300.0, "{scheme}: {p} vs {want}");
+        // Without the total momentum fixed, kT counts 3N degrees of freedom.
+        let t = e.thermo();
+        assert!((t.temperature - 2.0 * t.kinetic_energy / 1500.0).abs() < 1e-12 * t.temperature.max(1e-300));
+    }
+}
+
+#[test]
+fn bad_accelerations_are_refused_by_name() {
+    let dir = temp_dir("accel-refuse");
+    let base = standard_fluid(6.0, 0.01, 10, 0, 1)
+        + "\n[[acceleration]]\nkind = \"reverse-poiseuille\"\ng = 0.01\nflow = \"x\"\nacross = \"z\"\n";
+    let refuse = |sets: &[&str], key: &str, says: &str| {
+        let p = dir.join("case.toml");
+        std::fs::write(&p, &base).unwrap();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
+        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
+    };
+    refuse(&["acceleration.0.across=\"x\""], "acceleration.0.across", "differ");
+    refuse(&["acceleration.0.g=[1.0, 2.0]"], "acceleration.0.g", "one finite number");
+    refuse(&["acceleration.0.kind=\"constant\""], "acceleration.0.g", "3 finite components");
+    refuse(&["acceleration.0.species=[\"water\"]"], "acceleration.0.species", "unknown species");
+    refuse(&["system.dimension=2", "system.box=[6.0, 6.0]"], "acceleration.0.across", "not an axis");
 }

@@ -44,6 +44,8 @@
 //! are excluded from the force sweep ([`crate::driver`]): with non-central
 //! pair forces they would exert a spurious torque, −c Σ r_ij × (Ω × r_ij).
 
+pub mod external;
+
 use crate::geom::Vector;
 use crate::system::{Particles, SimBox};
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
@@ -228,6 +230,8 @@ impl BodyDef {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct BodyReport {
     pub motion: Motion,
+    /// Its sites are the tags first_tag..first_tag + sites.
+    pub first_tag: u32,
     pub mass: f64,
     pub sites: usize,
     /// Principal moments of inertia.
@@ -541,6 +545,7 @@ impl<const D: usize> Bodies<D> {
             .zip(&self.state)
             .map(|(d, s)| BodyReport {
                 motion: d.motion,
+                first_tag: d.first_tag,
                 mass: d.mass,
                 sites: d.len(),
                 inertia: a(d.inertia),

@@ -24,6 +24,64 @@ pub struct Case {
     /// Rigid bodies of frozen sites (`[[body]]`); none by default.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub body: Vec<BodySpec>,
+    /// Body forces (`[[acceleration]]`); none by default.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub acceleration: Vec<AccelerationSpec>,
+}
+
+/// One `[[acceleration]]`: a body force m a on the particles of `species`
+/// (default: every species that is not the sites of a body).
+/// `kind = "constant"`: `g` a vector of D components. `kind =
+/// "reverse-poiseuille"`: `g` a number, +g along `flow` where the
+/// coordinate `across` is below half the box, −g above
+/// ([`crate::body::external`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AccelerationSpec {
+    #[serde(default)]
+    pub kind: AccelerationKind,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub species: Vec<String>,
+    pub g: Amount,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flow: Option<Axis>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub across: Option<Axis>,
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AccelerationKind {
+    #[default]
+    Constant,
+    ReversePoiseuille,
+}
+
+/// A number or a list of numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Amount {
+    Number(f64),
+    List(Vec<f64>),
+}
+
+/// A coordinate axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Axis {
+    X,
+    Y,
+    Z,
+}
+
+impl Axis {
+    pub fn index(self) -> usize {
+        match self {
+            Axis::X => 0,
+            Axis::Y => 1,
+            Axis::Z => 2,
+        }
+    }
 }
 
 /// One `[[body]]` entry: one or more rigid bodies of one shape, their sites
@@ -179,6 +237,27 @@ pub enum ObserveSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         every: Option<u64>,
     },
+    /// Number density, mass density and velocity in `bins` slabs along
+    /// `axis`, over segments; with a reverse-Poiseuille forcing across the
+    /// same axis, the viscosity from the flow profile.
+    Profile {
+        axis: Axis,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        bins: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+        /// The species counted (default: every species but bodies' sites).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        species: Vec<String>,
+    },
+    /// The rigid bodies: free bodies' translational and rotational kT, the
+    /// force and torque on held and moving ones (drag), with errors.
+    Body {
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+    },
 }
 
 impl ObserveSpec {
@@ -190,6 +269,8 @@ impl ObserveSpec {
             ObserveSpec::Rdf { .. } => "rdf",
             ObserveSpec::VelocityDistribution { .. } => "velocity-distribution",
             ObserveSpec::ConfigurationalTemperature { .. } => "configurational-temperature",
+            ObserveSpec::Body { .. } => "body",
+            ObserveSpec::Profile { .. } => "profile",
         }
     }
     /// Sampling interval in steps (its default per kind).
@@ -201,16 +282,20 @@ impl ObserveSpec {
             ObserveSpec::Rdf { every, .. } => every.unwrap_or(100),
             ObserveSpec::VelocityDistribution { every, .. } => every.unwrap_or(100),
             ObserveSpec::ConfigurationalTemperature { every, .. } => every.unwrap_or(10),
+            ObserveSpec::Body { every } => every.unwrap_or(1),
+            ObserveSpec::Profile { every, .. } => every.unwrap_or(10),
         }
     }
     pub fn segments(&self) -> u64 {
         match self {
             ObserveSpec::Viscosity { segments, .. }
             | ObserveSpec::Vacf { segments, .. }
-            | ObserveSpec::Msd { segments, .. } => segments.unwrap_or(8),
+            | ObserveSpec::Msd { segments, .. }
+            | ObserveSpec::Profile { segments, .. } => segments.unwrap_or(8),
             ObserveSpec::Rdf { .. }
             | ObserveSpec::VelocityDistribution { .. }
-            | ObserveSpec::ConfigurationalTemperature { .. } => 1,
+            | ObserveSpec::ConfigurationalTemperature { .. }
+            | ObserveSpec::Body { .. } => 1,
         }
     }
     pub fn window(&self) -> Option<f64> {
@@ -220,7 +305,9 @@ impl ObserveSpec {
             | ObserveSpec::Msd { window, .. } => Some(*window),
             ObserveSpec::Rdf { .. }
             | ObserveSpec::VelocityDistribution { .. }
-            | ObserveSpec::ConfigurationalTemperature { .. } => None,
+            | ObserveSpec::ConfigurationalTemperature { .. }
+            | ObserveSpec::Body { .. }
+            | ObserveSpec::Profile { .. } => None,
         }
     }
 }
@@ -276,6 +363,24 @@ impl ObserveSpec {
                         "configurational-temperature needs density = \"summation\" (with continuity the density, and so U, is not a function of the positions)".to_string(),
                     ));
                     }
+                }
+            }
+            ObserveSpec::Profile { axis, bins, species, .. } => {
+                if axis.index() >= c.system.dimension {
+                    return err("axis", format!("{axis:?} is not an axis of a {}-D box", c.system.dimension));
+                }
+                if *bins == Some(0) {
+                    return err("bins", "must be ≥ 1".into());
+                }
+                for sp in species {
+                    if rc.species_index(sp).is_none() {
+                        return err("species", format!("unknown species `{sp}`"));
+                    }
+                }
+            }
+            ObserveSpec::Body { .. } => {
+                if c.body.is_empty() {
+                    return err("kind", "\"body\" observes rigid bodies, and the case has no [[body]]".into());
                 }
             }
             ObserveSpec::Viscosity { .. } | ObserveSpec::Vacf { .. } => {}

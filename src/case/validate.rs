@@ -49,6 +49,7 @@ pub(crate) fn validate(rc: &ResolvedCase) -> Result<()> {
     system(rc)?;
     particles(rc)?;
     bodies(rc)?;
+    accelerations(rc)?;
     pairs(rc)?;
     warn_unpaired(rc)?;
     integrator(rc)?;
@@ -313,6 +314,67 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
     }
     if let Err(e) = scene::census(rc) {
         return err("body", e);
+    }
+    Ok(())
+}
+
+/// The body forces: species, components, axes.
+fn accelerations(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let d = c.system.dimension;
+    let err = |k: &str, m: String| Err(Error::input(f, k, m));
+    for (n, a) in c.acceleration.iter().enumerate() {
+        let k = |x: &str| format!("acceleration.{n}.{x}");
+        for sp in &a.species {
+            if rc.species_index(sp).is_none() {
+                let names: Vec<&str> = c.particles.iter().map(|p| p.species.as_str()).collect();
+                return err(&k("species"), format!("unknown species `{sp}`: defined are {}", names.join(", ")));
+            }
+        }
+        match a.kind {
+            AccelerationKind::Constant => {
+                match &a.g {
+                    Amount::List(g) if g.len() == d && g.iter().all(|x| x.is_finite()) => {}
+                    g => {
+                        return err(
+                            &k("g"),
+                            format!("a constant acceleration is a vector of {d} finite components (got {g:?})"),
+                        );
+                    }
+                }
+                if a.flow.is_some() || a.across.is_some() {
+                    return err(&k("flow"), "flow and across are for kind = \"reverse-poiseuille\"".into());
+                }
+            }
+            AccelerationKind::ReversePoiseuille => {
+                match &a.g {
+                    Amount::Number(g) if g.is_finite() => {}
+                    g => {
+                        return err(
+                            &k("g"),
+                            format!(
+                                "the reverse-Poiseuille g is one finite number, +g in one half of the box and −g in the other (got {g:?})"
+                            ),
+                        );
+                    }
+                }
+                let (Some(flow), Some(across)) = (a.flow, a.across) else {
+                    return err(&k("flow"), "kind = \"reverse-poiseuille\" needs flow (the direction of g) and across (the axis cut in halves): \"x\", \"y\" or \"z\"".into());
+                };
+                for (key, ax) in [("flow", flow), ("across", across)] {
+                    if ax.index() >= d {
+                        return err(&k(key), format!("{ax:?} is not an axis of a {d}-D box"));
+                    }
+                }
+                if flow == across {
+                    return err(
+                        &k("across"),
+                        "must differ from flow (the flow runs along one axis and varies across another)".into(),
+                    );
+                }
+            }
+        }
     }
     Ok(())
 }

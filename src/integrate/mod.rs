@@ -254,6 +254,8 @@ pub struct Core<const D: usize, F> {
     /// are moved by [`Core::drift_bodies`] and [`Core::kick_bodies`], not by
     /// the particle loops (which see them with 1/m = 0).
     pub bodies: Option<crate::body::Bodies<D>>,
+    /// Body forces, if the case names any, added after every force sweep.
+    pub external: Option<crate::body::external::External>,
 }
 
 /// Where a drift takes its velocities from: the state's (`Start`) or the
@@ -326,8 +328,19 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
         let inp = ForceInput::new(&self.sim_box, &self.p, &self.trial.x, &self.trial.v_force, self.n_species);
         let tally = self.field.forces(ctx, &inp, &self.p.mass, &mut self.nl, rebuild, &mut self.trial.f);
+        let mut f = std::mem::take(&mut self.trial.f);
+        self.add_external(Positions::Trial, &mut f);
+        self.trial.f = f;
         self.check_field()?;
         Ok(tally)
+    }
+
+    /// Adds the body forces (if any) at the positions `at` to `f`.
+    pub fn add_external(&self, at: Positions, f: &mut [Vector<D>]) {
+        if let Some(e) = &self.external {
+            let x = if at == Positions::Start { &self.p.x } else { &self.trial.x };
+            e.add(x, &self.p.species, &self.p.mass, &(self.sim_box.l * 0.5), f);
+        }
     }
 
     /// Refuses an unphysical field state.

@@ -168,25 +168,33 @@ pub(super) fn window_lags(spec: &ObserveSpec, dt: f64) -> u64 {
 /// Tag-order indices of each species.
 pub(super) fn species_members(e: &dyn Engine) -> Vec<Vec<usize>> {
     let sp = e.species_by_tag();
+    let mut site = vec![false; sp.len()];
+    for b in e.bodies() {
+        site[b.first_tag as usize..b.first_tag as usize + b.sites].fill(true);
+    }
     let n = sp.iter().map(|&s| s as usize + 1).max().unwrap_or(0);
     let mut m = vec![Vec::new(); n];
     for (i, &s) in sp.iter().enumerate() {
-        m[s as usize].push(i);
+        if !site[i] {
+            m[s as usize].push(i);
+        }
     }
     m
 }
 
-/// Per-component kinetic temperatures Σ_i m_i v_iα² / (N − 1) (the total
-/// momentum is conserved: N − 1 degrees of freedom per component).
-pub(super) fn component_temperatures(f: &Frame, mass: &[f64], dim: usize) -> Vec<f64> {
+/// Per-component kinetic temperatures Σ_i m_i v_iα² / (N − 1) over the
+/// mobile particles `members` (the total momentum is conserved: N − 1
+/// degrees of freedom per component).
+pub(super) fn component_temperatures(f: &Frame, mass: &[f64], members: &[Vec<usize>], dim: usize) -> Vec<f64> {
     let mut t = vec![0.0; dim];
-    for (i, m) in mass.iter().enumerate() {
+    for &i in members.iter().flatten() {
+        let m = mass[i];
         for a in 0..dim {
             let v = f.velocities[i * dim + a];
             t[a] += m * v * v;
         }
     }
-    let dof = crate::system::dof(1, mass.len());
+    let dof = crate::system::dof(1, members.iter().map(|m| m.len()).sum());
     t.iter().map(|x| x / dof).collect()
 }
 

@@ -49,20 +49,24 @@
 //!   the context lacks becomes a field of `ObserveContext`; a tally in the
 //!   force sweep, an argument of [`Engine::observe`].
 
+mod body;
 mod common;
 mod configurational;
 mod msd;
 mod plan;
+mod profile;
 mod rdf;
 pub mod samples;
 mod vacf;
 mod velocity_distribution;
 mod viscosity;
 
+pub use body::BodyResult;
 pub use common::{DiffusionResult, Estimate, Results, Series};
 pub(crate) use common::{plateau, seg_stats};
 pub use configurational::ConfigurationalResult;
 pub use plan::{buffer_bytes, plan};
+pub use profile::{ProfileResult, ReversePoiseuilleResult};
 pub use velocity_distribution::{KsResult, VelocityDistributionResult, ks_pvalue, ks_statistic_normal};
 pub(crate) use viscosity::PART_NAMES;
 pub use viscosity::ViscosityResult;
@@ -70,9 +74,11 @@ pub use viscosity::ViscosityResult;
 use crate::case::{ObserveSpec, ResolvedCase};
 use crate::sim::{Engine, Frame};
 use crate::stats::block_average;
+use body::BodyObserver;
 use common::{Segments, component_temperatures, species_members};
 use configurational::Configurational;
 use msd::Msd;
+use profile::Profile;
 use rdf::RadialDistribution;
 use serde::{Deserialize, Serialize};
 use vacf::Vacf;
@@ -97,7 +103,10 @@ struct ObserveContext {
     kt: f64,
     /// Whether every pair force is central ([`central_forces`]).
     central: bool,
-    /// Tag-order indices of each species.
+    /// The case's reverse-Poiseuille forcing, if any (the first).
+    forcing: Option<profile::Forcing>,
+    /// Tag-order indices of each species' mobile particles (body sites,
+    /// which move with their body, are left out: `body` observes them).
     members: Vec<Vec<usize>>,
 }
 
@@ -116,6 +125,15 @@ impl ObserveContext {
             kt: c.system.kt,
             central: central_forces(case),
             members: species_members(e),
+            forcing: c.acceleration.iter().find_map(|a| match (a.kind, &a.g, a.flow, a.across) {
+                (
+                    crate::case::AccelerationKind::ReversePoiseuille,
+                    crate::case::Amount::Number(g),
+                    Some(f),
+                    Some(x),
+                ) => Some(profile::Forcing { g: *g, flow: f.index(), across: x.index() }),
+                _ => None,
+            }),
         }
     }
 
@@ -141,6 +159,8 @@ fn plan_of(spec: &ObserveSpec, p: &plan::PlanInput) -> (String, f64) {
         ObserveSpec::Rdf { r_max, bins, .. } => rdf::plan(*r_max, *bins, p),
         ObserveSpec::VelocityDistribution { bins, .. } => velocity_distribution::plan(*bins, p),
         ObserveSpec::ConfigurationalTemperature { .. } => configurational::plan(p),
+        ObserveSpec::Body { .. } => body::plan(p),
+        ObserveSpec::Profile { bins, .. } => profile::plan(bins.unwrap_or(50) as usize, p),
     }
 }
 
@@ -152,6 +172,8 @@ enum Observer {
     Rdf(RadialDistribution),
     VelocityDistribution(VelocityDistribution),
     Configurational(Configurational),
+    Body(BodyObserver),
+    Profile(Profile),
 }
 
 impl Observer {
@@ -171,6 +193,19 @@ impl Observer {
             ObserveSpec::ConfigurationalTemperature { .. } => {
                 Observer::Configurational(Configurational::new(every, ctx))
             }
+            ObserveSpec::Body { .. } => Observer::Body(BodyObserver::new(every, ctx)),
+            ObserveSpec::Profile { axis, bins, species, .. } => {
+                let on = (0..ctx.names.len()).map(|s| species.is_empty() || species.contains(&ctx.names[s])).collect();
+                Observer::Profile(Profile::new(
+                    every,
+                    spec.segments(),
+                    axis.index(),
+                    bins.unwrap_or(50) as usize,
+                    on,
+                    ctx.forcing.clone(),
+                    ctx,
+                ))
+            }
         }
     }
 
@@ -185,6 +220,8 @@ impl Observer {
             Observer::Rdf(_) => 3,
             Observer::VelocityDistribution(_) => 4,
             Observer::Configurational(_) => 5,
+            Observer::Body(_) => 6,
+            Observer::Profile(_) => 7,
         }
     }
 
@@ -197,13 +234,15 @@ impl Observer {
             Observer::Rdf(r) => r.due(step),
             Observer::VelocityDistribution(v) => v.due(step),
             Observer::Configurational(c) => c.due(step),
+            Observer::Body(b) => b.due(step),
+            Observer::Profile(p) => p.due(step),
         }
     }
 
     /// Whether its samples need the frame (the configurational temperature's
     /// for the component temperatures it adds).
     fn needs_frame(&self) -> bool {
-        !matches!(self, Observer::Viscosity(_))
+        !matches!(self, Observer::Viscosity(_) | Observer::Body(_))
     }
 
     /// One sample at a due step, with the frame if [`Observer::needs_frame`].
@@ -232,6 +271,8 @@ impl Observer {
             (Observer::Configurational(c), _) => {
                 return c.sample(e).map(|()| true).map_err(|why| format!("configurational-temperature: {why}"));
             }
+            (Observer::Body(b), _) => b.sample(step, &e.bodies()),
+            (Observer::Profile(p), Some(f)) => p.sample(step, f, ctx),
             // Not reached: a frame is made for every observer that needs one.
             (_, None) => {}
         }
@@ -248,6 +289,8 @@ impl Observer {
             Observer::Rdf(r) => r.finish(ctx, res),
             Observer::VelocityDistribution(v) => v.finish(ctx, res),
             Observer::Configurational(c) => c.finish(res),
+            Observer::Body(b) => b.finish(ctx, res),
+            Observer::Profile(p) => p.finish(res),
         }
     }
 }
@@ -288,6 +331,8 @@ struct Saved {
     components: Vec<Vec<f64>>,
     error: Option<String>,
     layout: String,
+    body: Option<BodyObserver>,
+    profile: Option<Profile>,
 }
 
 /// [`Saved`] borrowed from the live state (no copy of its buffers): the
@@ -308,6 +353,8 @@ struct SavedRef<'a> {
     components: &'a [Vec<f64>],
     error: &'a Option<String>,
     layout: &'a str,
+    body: Option<&'a BodyObserver>,
+    profile: Option<&'a Profile>,
 }
 
 impl Observers {
@@ -354,6 +401,8 @@ impl Observers {
             components: &self.components,
             error: &self.error,
             layout: &self.layout,
+            body: None,
+            profile: None,
         };
         for o in &self.list {
             match o {
@@ -363,6 +412,8 @@ impl Observers {
                 Observer::Rdf(r) => s.rdf = Some(r),
                 Observer::VelocityDistribution(v) => s.veldist = Some(v),
                 Observer::Configurational(c) => s.conf = Some(c),
+                Observer::Body(b) => s.body = Some(b),
+                Observer::Profile(p) => s.profile = Some(p),
             }
         }
         postcard::to_allocvec(&s).unwrap_or_default()
@@ -390,6 +441,8 @@ impl Observers {
             s.rdf.map(Observer::Rdf),
             s.veldist.map(Observer::VelocityDistribution),
             s.conf.map(Observer::Configurational),
+            s.body.map(Observer::Body),
+            s.profile.map(Observer::Profile),
         ]
         .into_iter()
         .flatten()
@@ -428,7 +481,9 @@ impl Observers {
             self.list.remove(k);
         }
         if components && let Some(f) = &frame {
-            for (a, t) in component_temperatures(f, &self.ctx.mass, self.ctx.dim).into_iter().enumerate() {
+            for (a, t) in
+                component_temperatures(f, &self.ctx.mass, &self.ctx.members, self.ctx.dim).into_iter().enumerate()
+            {
                 self.components[a].push(t);
             }
         }

@@ -54,6 +54,7 @@ pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
         seed: case.case.system.seed,
         n_species: case.case.particles.len(),
         skin: 0.0,
+        external: external_of(case),
     };
     Ok(match restart {
         Some(ck) => Box::new(Simulation::<D, F>::restore(field, &params, ck)?),
@@ -63,6 +64,45 @@ pub fn engine_of<const D: usize, F: ForceField<D> + 'static>(
             Box::new(Simulation::<D, F>::create(field, &params, p, bodies))
         }
     })
+}
+
+/// The body forces of a case: each `[[acceleration]]` on its species
+/// (default: every species that is not a body's sites).
+pub fn external_of(case: &ResolvedCase) -> crate::body::external::External {
+    use crate::body::external::{External, Forcing};
+    use crate::case::{AccelerationKind, Amount};
+    let c = &case.case;
+    let fields = c
+        .acceleration
+        .iter()
+        .map(|a| {
+            let on: Vec<bool> = (0..c.particles.len())
+                .map(|s| {
+                    if a.species.is_empty() {
+                        crate::case::scene::body_entry_of(case, s).is_none()
+                    } else {
+                        a.species.iter().any(|n| case.species_index(n) == Some(s))
+                    }
+                })
+                .collect();
+            let forcing = match (a.kind, &a.g) {
+                (AccelerationKind::Constant, Amount::List(g)) => {
+                    Forcing::Constant { g: std::array::from_fn(|k| g.get(k).copied().unwrap_or(0.0)) }
+                }
+                (AccelerationKind::Constant, Amount::Number(g)) => Forcing::Constant { g: [*g, 0.0, 0.0] },
+                (AccelerationKind::ReversePoiseuille, g) => Forcing::ReversePoiseuille {
+                    g: match g {
+                        Amount::Number(g) => *g,
+                        Amount::List(l) => l.first().copied().unwrap_or(0.0),
+                    },
+                    flow: a.flow.map_or(0, |x| x.index()),
+                    across: a.across.map_or(2, |x| x.index()),
+                },
+            };
+            (forcing, on)
+        })
+        .collect();
+    External { fields }
 }
 
 /// Builds the engine of a case (fresh, or from a checkpoint), choosing the
