@@ -405,6 +405,7 @@ mod tests {
                 inertia: [0, 0, 1.5f64.to_bits()],
                 offsets: vec![0.0f64.to_bits(), (-0.0f64).to_bits(), 0],
                 state: (0..25).map(|k| (k as f64 * 0.1).to_bits()).collect(),
+                bounce_radius: Some(2.5f64.to_bits()),
             }],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();

@@ -28,6 +28,17 @@ type V3 = Vector3<f64>;
 /// its own periodic image within the run, so the angular momentum of the
 /// unwrapped cluster is conserved.
 fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
+    cluster_with(sites, motion, seed, None, 0.0)
+}
+
+/// [`cluster`], with the body's bounce-back radius.
+fn cluster_with(
+    sites: usize,
+    motion: Motion,
+    seed: u64,
+    bounce: Option<f64>,
+    inward: f64,
+) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
     let l = 20.0;
     let sim_box = SimBox::new(Vector::<3>::repeat(l));
@@ -62,7 +73,12 @@ fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3,
             }
         })
         .collect();
-    let v: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() - 0.5)).collect();
+    let v: Vec<Vector<3>> = (0..n)
+        .map(|i| {
+            let toward = if i < n_fluid { (centre - unwrapped[i]).normalize() * inward } else { Vector::<3>::zeros() };
+            Vector::<3>::from_fn(|_, _| rng.random::<f64>() - 0.5) + toward
+        })
+        .collect();
     let p = Particles {
         x,
         v,
@@ -74,8 +90,9 @@ fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3,
         mass: mass.clone(),
         body: (0..n).map(|i| if i >= n_fluid { 0 } else { NO_BODY }).collect(),
     };
-    let (def, mut state): (BodyDef, BodyState) =
+    let (mut def, mut state): (BodyDef, BodyState) =
         BodyDef::from_sites::<3>(motion, n_fluid as u32, &unwrapped[n_fluid..], &mass[n_fluid..]);
+    def.bounce_radius = bounce;
     if motion == Motion::Free {
         state.v = V3::new(0.4, -0.1, 0.2);
         state.pi = V3::new(0.5, -1.0, 2.0);
@@ -95,6 +112,18 @@ fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3,
         external: Default::default(),
     };
     Simulation::create(Pairwise::new(Sum(soft, tstat)), &params, p, vec![(def, state)])
+}
+
+/// [`cluster`] with bounce-back at the body's nominal radius 1.5 (or
+/// without, `bounce` false), the solvent started at 1.7–3.2 with an inward
+/// speed of 6 (more than the soft repulsion of the sites can stop).
+fn cluster_bouncing(
+    sites: usize,
+    motion: Motion,
+    seed: u64,
+    bounce: bool,
+) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
+    cluster_with(sites, motion, seed, bounce.then_some(1.5), 6.0)
 }
 
 /// Unwrapped positions and velocities in tag order.
@@ -180,6 +209,36 @@ fn a_free_body_and_the_fluid_conserve_momentum_and_angular_momentum_at_kt_0() {
         assert!((V3::from(after.position) - V3::from(before.position)).norm() > 0.05);
         assert!(after.orientation != before.orientation);
         assert!(felt > 1.0, "the largest force on the body was {felt}");
+    }
+}
+
+#[test]
+fn bounce_back_keeps_the_solvent_out_and_the_momentum() {
+    // Without bounce-back the solvent gets in.
+    let inside = |e: &dyn Engine| {
+        let (x, _) = unwrapped(e);
+        let r = V3::from(e.bodies()[0].position);
+        x[..40].iter().filter(|xi| (*xi - r).norm() < 1.5).count()
+    };
+    let mut e = cluster_bouncing(40, Motion::Free, 8, false);
+    let mut leaked = 0;
+    for _ in 0..400 {
+        e.advance().expect("stable");
+        leaked = leaked.max(inside(&e));
+    }
+    assert!(leaked >= 3, "the test needs solvent that would get in ({leaked})");
+    for motion in [Motion::Free, Motion::Fixed] {
+        let mut e = cluster_bouncing(40, motion, 8, true);
+        let (p0, _, sp, _) = totals(&e);
+        let mut inside_max = 0usize;
+        for step in 1..=400 {
+            e.advance().expect("stable");
+            check_site_velocities(&e, step);
+            let (p, _, _, _) = totals(&e);
+            assert!((p - p0).norm() <= 1e-12 * sp, "{motion:?}, step {step}: ΔP = {}", (p - p0).norm());
+            inside_max = inside_max.max(inside(&e));
+        }
+        assert_eq!(inside_max, 0, "{motion:?}: a solvent particle inside the body");
     }
 }
 
@@ -387,7 +446,9 @@ fn impossible_or_unsupported_bodies_are_refused_by_name() {
     refuse(&["integrator.kind=\"baoab\""], "integrator.kind", "rigid bodies");
     refuse(&["body.0.radius=4.5"], "body.0.radius", "diameter");
     refuse(&["body.0.radius=-1"], "body.0.radius", "> 0");
-    refuse(&["body.0.count=40"], "body", "found room for only");
+    refuse(&["body.0.count=40"], "body", "volume fraction");
+    refuse(&["body.0.count=2", "body.0.gap=5.0"], "body", "found room for only 1 of 2");
+    refuse(&["particles.1.number_density=1e12"], "particles", "at most 2^31");
     refuse(&["body.0.species=\"glue\""], "body.0.species", "unknown species");
     refuse(&["body.0.centers=[[1,1,1],[2,2,2]]"], "body.0.centers", "count");
     refuse(&["body.0.velocity=[1,0,0]"], "body.0.velocity", "moving");

@@ -78,6 +78,9 @@ pub struct BodyDef {
     pub first_tag: u32,
     /// Offsets d_i of the members in the body frame, in tag order.
     pub offsets: Vec<V3>,
+    /// Mobile particles that enter the sphere of this radius about R are
+    /// bounced back ([`Bodies::bounce`]); `None`: no reflection.
+    pub bounce_radius: Option<f64>,
 }
 
 /// The moving part of one body.
@@ -151,7 +154,7 @@ impl BodyDef {
             impulse: V3::zeros(),
             angular_impulse: V3::zeros(),
         };
-        (BodyDef { motion, mass, inertia, first_tag, offsets }, state)
+        (BodyDef { motion, mass, inertia, first_tag, offsets, bounce_radius: None }, state)
     }
 
     pub fn len(&self) -> usize {
@@ -260,6 +263,8 @@ pub struct BodyRecord {
     pub offsets: Vec<u64>,
     /// r, v, q (i, j, k, w), π, force, torque, impulse, angular impulse.
     pub state: Vec<u64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounce_radius: Option<u64>,
 }
 
 fn bits(v: &V3) -> [u64; 3] {
@@ -283,6 +288,7 @@ impl BodyRecord {
             inertia: bits(&d.inertia),
             offsets: d.offsets.iter().flat_map(bits).collect(),
             state,
+            bounce_radius: d.bounce_radius.map(f64::to_bits),
         }
     }
 
@@ -310,6 +316,7 @@ impl BodyRecord {
             inertia: V3::from(self.inertia.map(f64::from_bits)),
             first_tag: self.first_tag,
             offsets: off.chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])).collect(),
+            bounce_radius: self.bounce_radius.map(f64::from_bits),
         };
         if !(def.mass.is_finite() && def.mass > 0.0) {
             return Err(format!("body of first tag {} has mass {}", self.first_tag, def.mass));
@@ -326,6 +333,21 @@ impl BodyRecord {
         };
         Ok((def, state))
     }
+}
+
+/// The collision matrix of a point of mass m at `r` from R on body `d`:
+/// K = (1/m + 1/M) 1 + [r]×ᵀ I⁻¹ [r]× (I⁻¹ in the space frame; 2-D: the
+/// rotation about z only). A relative velocity w at the contact changes by
+/// K J under an impulse J on the point (−J on the body).
+fn collision_matrix(d: &BodyDef, s: &BodyState, r: &V3, m: f64, dim: usize) -> Matrix3<f64> {
+    let rot = s.q.to_rotation_matrix();
+    let imax = d.inertia.max();
+    let inv = Matrix3::from_fn(|a, b| {
+        if a != b || (dim == 2 && a < 2) || d.inertia[a] <= 1e-12 * imax { 0.0 } else { 1.0 / d.inertia[a] }
+    });
+    let i_inv = rot.matrix() * inv * rot.matrix().transpose();
+    let rx = r.cross_matrix();
+    Matrix3::identity() * (1.0 / m + 1.0 / d.mass) + rx.transpose() * i_inv * rx
 }
 
 /// Every body of a simulation, with the storage index of each site.
@@ -521,6 +543,120 @@ impl<const D: usize> Bodies<D> {
         self.site_velocities(&self.trial, v);
     }
 
+    /// Bounce-back at the bodies' spheres (`bounce_radius`), after the
+    /// drift of a step of length `dt`: a mobile particle whose trial
+    /// position lies inside a body's sphere is taken back to where its path
+    /// relative to the body (at the trial state) entered the sphere, x_c, its
+    /// velocity reflected about the surface's, u' = 2 u_s − u with
+    /// u_s = V + Ω × (x_c − R), and moved on with u' for the rest of the step
+    /// (kept outside the sphere). The momentum m(u − u') goes to the body
+    /// (free: its trial V and π at once; held or moving: its impulse), so
+    /// the total is conserved. `x0` are the start-of-step positions and `u`
+    /// the drift velocities (updated); returns (index, Δu) of every bounced
+    /// particle, in tag order, for schemes whose kick starts from the
+    /// velocity at the start of the step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn bounce(
+        &mut self,
+        dt: f64,
+        sim_box: &SimBox<D>,
+        p: &Particles<D>,
+        x: &mut [Vector<D>],
+        img: &mut [[i32; D]],
+        u: &mut [Vector<D>],
+    ) -> Vec<(usize, Vector<D>)> {
+        use rayon::prelude::*;
+        let mut out = Vec::new();
+        for b in 0..self.len() {
+            let Some(a) = self.defs[b].bounce_radius else { continue };
+            let d = &self.defs[b];
+            let mut s = self.trial[b];
+            let free = d.motion == Motion::Free;
+            let centre = cut::<D>(&s.r);
+            let mut c = centre;
+            sim_box.wrap(&mut c, &mut [0; D]);
+            let a2 = a * a;
+            let mut hits: Vec<usize> = (0..x.len())
+                .into_par_iter()
+                .with_min_len(4096)
+                .filter(|&i| p.mobile(i) && sim_box.min_image(x[i] - c).norm_squared() < a2)
+                .collect();
+            hits.sort_by_key(|&i| p.tag[i]);
+            for i in hits {
+                let w = d.omega(&s, D);
+                let d1 = pad(&sim_box.min_image(x[i] - c));
+                let d0 = d1 - (pad(&u[i]) - s.v) * dt;
+                // Entry: |d0 + t (d1 − d0)| = a, the root in [0, 1]; one
+                // that started inside goes out radially from where it is.
+                let e = d1 - d0;
+                let (qa, qb, qc) = (e.norm_squared(), 2.0 * d0.dot(&e), d0.norm_squared() - a2);
+                let (t, xc0) = if qc <= 0.0 || qa == 0.0 {
+                    (0.0, d1)
+                } else {
+                    let t = ((-qb - (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa)).clamp(0.0, 1.0);
+                    (t, d0 + e * t)
+                };
+                let n = if xc0.norm() > 0.0 { xc0 / xc0.norm() } else { V3::x() };
+                let xc = n * a;
+                // The relative velocity at the contact reversed by the
+                // impulse J = −2 K⁻¹ w (K the collision matrix: 1/m for a
+                // held body; 1/m + 1/M and the rotation's share for a free
+                // one), which keeps the kinetic energy of the pair.
+                let m = p.mass[i];
+                let u_old = pad(&u[i]);
+                let rel = u_old - (s.v + w.cross(&xc));
+                let jp = if free {
+                    -(collision_matrix(d, &s, &xc, m, D).try_inverse().unwrap_or_else(|| Matrix3::identity() * m) * rel)
+                        * 2.0
+                } else {
+                    rel * (-2.0 * m)
+                };
+                let mut u_new = u_old + jp / m;
+                if D == 2 {
+                    u_new.z = 0.0;
+                }
+                // The body takes −J at once (a later bounce sees it).
+                if free {
+                    s.v -= jp / d.mass;
+                    s.pi -= s.q.inverse_transform_vector(&xc.cross(&jp));
+                    if D == 2 {
+                        s.v.z = 0.0;
+                        s.pi.x = 0.0;
+                        s.pi.y = 0.0;
+                    }
+                } else {
+                    s.impulse -= jp;
+                    s.angular_impulse -= xc.cross(&jp);
+                }
+                let mut d_new = xc + (u_new - s.v) * ((1.0 - t) * dt);
+                if D == 2 {
+                    d_new.z = 0.0;
+                }
+                if d_new.norm_squared() < a2 {
+                    d_new = n * (a * (1.0 + 1e-12));
+                }
+                // Moved from the trial position by the change of offset.
+                let mut xi = x[i] + cut::<D>(&(d_new - d1));
+                let mut im = img[i];
+                sim_box.wrap(&mut xi, &mut im);
+                x[i] = xi;
+                img[i] = im;
+                let du = cut::<D>(&(u_new - u_old));
+                u[i] += du;
+                out.push((i, du));
+            }
+            self.trial[b] = s;
+        }
+        if !out.is_empty() {
+            // The free bodies' sites move at their new velocities.
+            let trial = std::mem::take(&mut self.trial);
+            self.site_velocities(&trial, u);
+            self.trial = trial;
+        }
+        out.sort_by_key(|&(i, _)| p.tag[i]);
+        out
+    }
+
     /// The step was good: the trial state becomes the state.
     pub fn commit(&mut self) {
         std::mem::swap(&mut self.state, &mut self.trial);
@@ -662,6 +798,56 @@ mod tests {
         }
         // The held body books the impulse ½Δt (F_old + F_new) with F_old = 0.
         assert!((b.trial[1].impulse - b.trial[1].force * 0.005).norm() < 1e-15);
+    }
+
+    /// One particle flies into a free, spinning body (no forces): after the
+    /// bounce it is outside the sphere, and momentum and kinetic energy of
+    /// the pair are what they were (the collision matrix makes it elastic).
+    #[test]
+    fn a_bounce_off_a_free_body_keeps_momentum_and_energy() {
+        let sim_box = SimBox::<3>::new(Vector::<3>::repeat(10.0));
+        let sites: Vec<Vector<3>> = [[5.0, 5.0, 5.0], [5.8, 5.0, 5.1], [5.0, 5.9, 4.8], [4.6, 4.5, 5.3]]
+            .iter()
+            .map(|a| Vector::<3>::from_row_slice(a))
+            .collect();
+        let m_sites = [2.0, 1.0, 1.5, 1.0];
+        let (mut d, mut st) = BodyDef::from_sites::<3>(Motion::Free, 1, &sites, &m_sites);
+        d.bounce_radius = Some(1.0);
+        st.v = V3::new(0.1, -0.2, 0.05);
+        st.pi = V3::new(0.3, 0.2, -0.4);
+        let mut x = vec![Vector::<3>::new(5.3, 4.6, 5.2)];
+        x.extend(sites.iter().copied());
+        let n = x.len();
+        let m_particle = 1.3;
+        let p = Particles::<3> {
+            x: x.clone(),
+            v: vec![Vector::<3>::zeros(); n],
+            f: vec![Vector::<3>::zeros(); n],
+            img: vec![[0; 3]; n],
+            tag: (0..n as u32).collect(),
+            species: vec![0; n],
+            mass: std::iter::once(m_particle).chain(m_sites.iter().copied()).collect(),
+            inv_mass: vec![1.0; n],
+            body: std::iter::once(NO_BODY).chain([0; 4]).collect(),
+        };
+        let mut b = Bodies::new(vec![d], vec![st], &p);
+        let mut u = vec![Vector::<3>::new(-1.5, 2.0, 0.7); n];
+        let (mut xs, mut img) = (x.clone(), vec![[0; 3]; n]);
+        let before = |b: &Bodies<3>, u: &Vector<3>| {
+            let s = &b.trial[0];
+            (pad(u) * m_particle + s.v * b.defs[0].mass, m_particle * u.norm_squared() + b.defs[0].mv2(s, 3))
+        };
+        let (p0, e0) = before(&b, &u[0]);
+        let hits = b.bounce(0.01, &sim_box, &p, &mut xs, &mut img, &mut u);
+        assert_eq!(hits.len(), 1);
+        let (p1, e1) = before(&b, &u[0]);
+        assert!((p1 - p0).norm() < 1e-14, "{p0} -> {p1}");
+        assert!((e1 - e0).abs() < 1e-13 * e0, "{e0} -> {e1}");
+        assert!(sim_box.min_image(xs[0] - cut::<3>(&b.trial[0].r)).norm() >= 1.0);
+        // The sites move with the body's new velocity.
+        let w = b.defs[0].omega(&b.trial[0], 3);
+        let r1 = b.trial[0].q.transform_vector(&b.defs[0].offsets[0]);
+        assert!((pad(&u[b.sites(0)[0] as usize]) - (b.trial[0].v + w.cross(&r1))).norm() < 1e-14);
     }
 
     #[test]

@@ -121,6 +121,11 @@ pub struct BodySpec {
     /// Remove the other species' particles from inside the bodies at set-up.
     #[serde(default = "yes")]
     pub carve: bool,
+    /// Bounce mobile particles back off the body's surface (its sphere)
+    /// when they cross it (default true): soft sites at the fluid's density
+    /// do not keep the solvent out on their own.
+    #[serde(default = "yes")]
+    pub bounce_back: bool,
 }
 
 fn yes() -> bool {

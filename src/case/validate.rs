@@ -268,6 +268,65 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
             }
         }
     }
+    // What placing would cost, before placing anything: the sites, the
+    // volume fraction random placement can reach, the number of bodies.
+    let vol: f64 = c.system.box_.iter().product();
+    let body_vol = |b: &BodySpec| {
+        if d == 2 {
+            std::f64::consts::PI * b.radius.powi(2)
+        } else {
+            4.0 / 3.0 * std::f64::consts::PI * b.radius.powi(3)
+        }
+    };
+    let mut sites = 0.0;
+    let mut phi_random = 0.0;
+    for (n, b) in c.body.iter().enumerate() {
+        let sp = rc.species_index(&b.species).map(|s| &c.particles[s]);
+        let per_body = match sp.and_then(|p| p.lattice.map(|_| p.spacing.unwrap_or(1.0))) {
+            Some(h) => body_vol(b) / h.powi(d as i32) + 1.0,
+            None => sp.and_then(|p| p.number_density).unwrap_or(0.0) * body_vol(b),
+        };
+        sites += per_body * b.bodies() as f64;
+        if b.count.is_some() {
+            phi_random += b.bodies() as f64 * body_vol(b) / vol;
+            if b.bodies() > 20_000 {
+                return err(
+                    &format!("body.{n}.count"),
+                    format!("{} random centres are more than 20000; give centers", b.bodies()),
+                );
+            }
+        }
+    }
+    // Random sequential addition jams at φ ≈ 0.38 (3-D), 0.55 (2-D).
+    let jam = if d == 2 { 0.5 } else { 0.35 };
+    if phi_random > jam {
+        return err(
+            "body",
+            format!(
+                "the randomly placed bodies would fill a volume fraction of {phi_random:.3}, beyond the {jam} random placement reaches; give centers (e.g. a lattice of them)"
+            ),
+        );
+    }
+    let others: f64 = c
+        .particles
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| scene::body_entry_of(rc, *s).is_none())
+        .map(|(_, p)| match (p.count, p.number_density) {
+            (Some(n), _) => n as f64,
+            (None, Some(rho)) => rho * vol,
+            (None, None) => lattice_cells(&c.system.box_, p.spacing.unwrap_or(1.0)).iter().map(|&x| x as f64).product(),
+        })
+        .sum();
+    if sites + others >= 0.5 * u32::MAX as f64 {
+        return err(
+            "particles",
+            format!(
+                "the case would place ≈ {:.3e} particles ({sites:.3e} of them body sites); at most 2^31 are supported with bodies",
+                sites + others
+            ),
+        );
+    }
     // Given centres must not overlap (random ones are placed apart).
     let centres: Vec<(usize, &Vec<f64>, f64)> =
         c.body.iter().enumerate().flat_map(|(n, b)| b.centers.iter().map(move |x| (n, x, b.radius))).collect();

@@ -400,6 +400,19 @@ impl<const D: usize, F: ForceField<D>> Core<D, F> {
         }
     }
 
+    /// Bounce-back of the mobile particles at the bodies' spheres after the
+    /// drift over `dt` ([`crate::body::Bodies::bounce`]): trial positions,
+    /// images and drift velocities; (index, Δu) of the bounced ones.
+    pub fn bounce_bodies(&mut self, dt: f64) -> Vec<(usize, Vector<D>)> {
+        match self.bodies.as_mut() {
+            Some(b) => {
+                let t = &mut self.trial;
+                b.bounce(dt, &self.sim_box, &self.p, &mut t.x, &mut t.img, &mut t.v_force)
+            }
+            None => Vec::new(),
+        }
+    }
+
     /// The bodies' second half step from the new forces
     /// ([`crate::body::Bodies::correct`]): their sites' trial velocities.
     pub fn kick_bodies(&mut self, dt: f64) {

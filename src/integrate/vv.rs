@@ -28,34 +28,44 @@ pub fn velocity_verlet<const D: usize, F: ForceField<D>>(core: &mut Core<D, F>, 
         let half = v + a * hdt;
         (half, half * dt)
     };
-    vv_step(core, ctx, predict, |k| k.v_force + k.f_new * (k.inv_mass * hdt))
+    vv_step(core, ctx, predict, |k| k.v_force + k.f_new * (k.inv_mass * hdt), false)
 }
 
 /// One `gw-vv` step with `lambda`.
 pub fn groot_warren<const D: usize, F: ForceField<D>>(core: &mut Core<D, F>, ctx: &StepContext, lambda: f64) -> Step {
     let (dt, hdt) = (ctx.dt, 0.5 * ctx.dt);
     let predict = |v: &Vector<D>, a: Vector<D>| (v + a * (lambda * dt), v * dt + a * (hdt * dt));
-    vv_step(core, ctx, predict, |k| k.v + (k.f + k.f_new) * (k.inv_mass * hdt))
+    vv_step(core, ctx, predict, |k| k.v + (k.f + k.f_new) * (k.inv_mass * hdt), true)
 }
 
 /// What a step returns: its force tally, or why it was refused.
 pub type Step = Result<ForceTally, Instability>;
 
 /// x' and the force velocity from `predict`, ½Δt of field drift, the forces,
-/// ½Δt of field drift at the new rate, v' from `kick`.
+/// ½Δt of field drift at the new rate, v' from `kick`. With bodies: their
+/// first half step and the bounce-back at their surfaces after the drift
+/// (whose velocity change `kick` sees through the force velocity, or, with
+/// `kick_from_start`, is added after it), their second half step after it.
 fn vv_step<const D: usize, F: ForceField<D>>(
     core: &mut Core<D, F>,
     ctx: &StepContext,
     predict: impl Fn(&Vector<D>, Vector<D>) -> (Vector<D>, Vector<D>) + Sync,
     kick: impl Fn(&Kick<'_, D>) -> Vector<D> + Sync,
+    kick_from_start: bool,
 ) -> Step {
     core.drift(predict)?;
     core.drift_bodies(ctx.dt);
+    let bounced = core.bounce_bodies(ctx.dt);
     let tally = core.evaluate(ctx, 0.5 * ctx.dt)?;
     if core.field.drift_state(0.5 * ctx.dt) {
         core.check_field()?;
     }
     core.kick(kick)?;
+    if kick_from_start {
+        for (i, du) in bounced {
+            core.trial.v[i] += du;
+        }
+    }
     core.kick_bodies(ctx.dt);
     core.commit();
     Ok(tally)

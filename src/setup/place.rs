@@ -96,7 +96,9 @@ fn bodies_of<const D: usize>(case: &ResolvedCase, scene: &Scene<D>, p: &Particle
             let x: Vec<Vector<D>> = (0..n).map(|k| scene.site(b, k)).collect();
             let m = &p.mass[pb.first..pb.first + n];
             let motion = c.body[pb.entry].motion(D);
-            let (def, mut s) = BodyDef::from_sites::<D>(motion, pb.first as u32, &x, m);
+            let (mut def, mut s) = BodyDef::from_sites::<D>(motion, pb.first as u32, &x, m);
+            let spec = &c.body[pb.entry];
+            def.bounce_radius = spec.bounce_back.then_some(spec.radius);
             match motion {
                 Motion::Free => {
                     let v = &p.v[pb.first..pb.first + n];
