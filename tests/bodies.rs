@@ -28,7 +28,7 @@ type V3 = Vector3<f64>;
 /// its own periodic image within the run, so the angular momentum of the
 /// unwrapped cluster is conserved.
 fn cluster(sites: usize, motion: Motion, seed: u64) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
-    cluster_with(sites, motion, seed, None, 0.0)
+    cluster_with(sites, motion, seed, None, 0.0, Integrator::Vv)
 }
 
 /// [`cluster`], with the body's bounce-back radius.
@@ -38,6 +38,7 @@ fn cluster_with(
     seed: u64,
     bounce: Option<f64>,
     inward: f64,
+    integrator: Integrator,
 ) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
     let l = 20.0;
@@ -105,7 +106,7 @@ fn cluster_with(
     let params = Params {
         box_edges: vec![l; 3],
         dt: 0.005,
-        integrator: Integrator::Vv,
+        integrator,
         seed: 5,
         n_species: 2,
         skin: 0.0,
@@ -122,8 +123,9 @@ fn cluster_bouncing(
     motion: Motion,
     seed: u64,
     bounce: bool,
+    integrator: Integrator,
 ) -> Simulation<3, Pairwise<3, Sum<SoftRepulsion, DpdThermostat>>> {
-    cluster_with(sites, motion, seed, bounce.then_some(1.5), 6.0)
+    cluster_with(sites, motion, seed, bounce.then_some(1.5), 6.0, integrator)
 }
 
 /// Unwrapped positions and velocities in tag order.
@@ -220,25 +222,32 @@ fn bounce_back_keeps_the_solvent_out_and_the_momentum() {
         let r = V3::from(e.bodies()[0].position);
         x[..40].iter().filter(|xi| (*xi - r).norm() < 1.5).count()
     };
-    let mut e = cluster_bouncing(40, Motion::Free, 8, false);
+    let mut e = cluster_bouncing(40, Motion::Free, 8, false, Integrator::Vv);
     let mut leaked = 0;
     for _ in 0..400 {
         e.advance().expect("stable");
         leaked = leaked.max(inside(&e));
     }
     assert!(leaked >= 3, "the test needs solvent that would get in ({leaked})");
-    for motion in [Motion::Free, Motion::Fixed] {
-        let mut e = cluster_bouncing(40, motion, 8, true);
+    // gw-vv adds the bounce's velocity change after its kick, by tag (the
+    // particles are re-sorted in between).
+    for (motion, scheme) in [
+        (Motion::Free, Integrator::Vv),
+        (Motion::Fixed, Integrator::Vv),
+        (Motion::Free, Integrator::GwVv { lambda: 0.65 }),
+        (Motion::Fixed, Integrator::GwVv { lambda: 0.65 }),
+    ] {
+        let mut e = cluster_bouncing(40, motion, 8, true, scheme);
         let (p0, _, sp, _) = totals(&e);
         let mut inside_max = 0usize;
         for step in 1..=400 {
             e.advance().expect("stable");
             check_site_velocities(&e, step);
             let (p, _, _, _) = totals(&e);
-            assert!((p - p0).norm() <= 1e-12 * sp, "{motion:?}, step {step}: ΔP = {}", (p - p0).norm());
+            assert!((p - p0).norm() <= 1e-12 * sp, "{motion:?} {scheme:?}, step {step}: ΔP = {}", (p - p0).norm());
             inside_max = inside_max.max(inside(&e));
         }
-        assert_eq!(inside_max, 0, "{motion:?}: a solvent particle inside the body");
+        assert_eq!(inside_max, 0, "{motion:?} {scheme:?}: a solvent particle inside the body");
     }
 }
 

@@ -109,7 +109,16 @@ fn centres<const D: usize>(
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<Vec<Vector<D>>, String> {
     if !spec.centers.is_empty() {
-        return Ok(spec.centers.iter().map(|c| Vector::<D>::from_fn(|k, _| c[k])).collect());
+        // Wrapped into the box (carving and the bounce use the minimum image).
+        return Ok(spec
+            .centers
+            .iter()
+            .map(|c| {
+                let mut x = Vector::<D>::from_fn(|k, _| c[k]);
+                sim_box.wrap(&mut x, &mut [0; D]);
+                x
+            })
+            .collect());
     }
     let gap = spec.gap.unwrap_or(0.0);
     let mut all: Vec<(Vector<D>, f64)> = placed.to_vec();
@@ -152,11 +161,24 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
     let mut rng_b = Xoshiro256PlusPlus::seed_from_u64(stream_seed(c.system.seed, Stream::BodyPlacement));
     // Every body's centre, and each entry's template.
     let mut entry_centres = Vec::with_capacity(c.body.len());
-    let mut placed: Vec<(Vector<D>, f64)> = Vec::new();
+    // Random centres keep clear of every given one, whichever entry comes first.
+    let mut placed: Vec<(Vector<D>, f64)> = c
+        .body
+        .iter()
+        .flat_map(|b| {
+            b.centers.iter().map(move |x| {
+                let mut x = Vector::<D>::from_fn(|k, _| x[k]);
+                sim_box.wrap(&mut x, &mut [0; D]);
+                (x, b.radius)
+            })
+        })
+        .collect();
     let mut templates = Vec::with_capacity(c.body.len());
     for spec in &c.body {
         let cs = centres(spec, &sim_box, &placed, &mut rng_b)?;
-        placed.extend(cs.iter().map(|&x| (x, spec.radius)));
+        if spec.centers.is_empty() {
+            placed.extend(cs.iter().map(|&x| (x, spec.radius)));
+        }
         entry_centres.push(cs);
         let sp = rc.species_index(&spec.species).and_then(|s| c.particles.get(s));
         let lattice = sp.and_then(|p| p.lattice.map(|l| (l, p.spacing.unwrap_or(1.0))));

@@ -55,15 +55,18 @@ fn vv_step<const D: usize, F: ForceField<D>>(
 ) -> Step {
     core.drift(predict)?;
     core.drift_bodies(ctx.dt);
-    let bounced = core.bounce_bodies(ctx.dt);
+    // By tag: the force evaluation may re-sort the particles.
+    let bounced: Vec<(u32, Vector<D>)> =
+        core.bounce_bodies(ctx.dt).into_iter().map(|(i, du)| (core.p.tag[i], du)).collect();
     let tally = core.evaluate(ctx, 0.5 * ctx.dt)?;
     if core.field.drift_state(0.5 * ctx.dt) {
         core.check_field()?;
     }
     core.kick(kick)?;
-    if kick_from_start {
-        for (i, du) in bounced {
-            core.trial.v[i] += du;
+    if kick_from_start && !bounced.is_empty() {
+        let index = core.p.index_of_tags();
+        for (t, du) in bounced {
+            core.trial.v[index[t as usize] as usize] += du;
         }
     }
     core.kick_bodies(ctx.dt);

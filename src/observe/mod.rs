@@ -43,7 +43,8 @@
 //! * `src/observe/mod.rs`: `mod <name>;`, a variant of `Observer` and its
 //!   arm in each of `Observer`'s `match`es (`new` is the registration; `rank`
 //!   fixes where it samples and reports), its arm in `plan_of`, and its
-//!   field in `Saved` and `SavedRef`, appended after `layout` (a checkpoint
+//!   field in `SavedMore` and `SavedMoreRef` (written after `Saved`'s
+//!   layout only when such an observable is present; a checkpoint
 //!   written before has no such field and then restarts its observables
 //!   empty, with a warning). What it needs from the case or the engine that
 //!   the context lacks becomes a field of `ObserveContext`; a tally in the
@@ -331,8 +332,21 @@ struct Saved {
     components: Vec<Vec<f64>>,
     error: Option<String>,
     layout: String,
+}
+
+/// The states of observables newer than [`Saved`]'s layout, written after
+/// it only when one is present (so a checkpoint without them keeps the
+/// earlier bytes exactly).
+#[derive(Deserialize)]
+struct SavedMore {
     body: Option<BodyObserver>,
     profile: Option<Profile>,
+}
+
+#[derive(Serialize)]
+struct SavedMoreRef<'a> {
+    body: Option<&'a BodyObserver>,
+    profile: Option<&'a Profile>,
 }
 
 /// [`Saved`] borrowed from the live state (no copy of its buffers): the
@@ -353,8 +367,6 @@ struct SavedRef<'a> {
     components: &'a [Vec<f64>],
     error: &'a Option<String>,
     layout: &'a str,
-    body: Option<&'a BodyObserver>,
-    profile: Option<&'a Profile>,
 }
 
 impl Observers {
@@ -401,9 +413,8 @@ impl Observers {
             components: &self.components,
             error: &self.error,
             layout: &self.layout,
-            body: None,
-            profile: None,
         };
+        let mut more = SavedMoreRef { body: None, profile: None };
         for o in &self.list {
             match o {
                 Observer::Viscosity(v) => s.viscosity = Some(v),
@@ -412,11 +423,15 @@ impl Observers {
                 Observer::Rdf(r) => s.rdf = Some(r),
                 Observer::VelocityDistribution(v) => s.veldist = Some(v),
                 Observer::Configurational(c) => s.conf = Some(c),
-                Observer::Body(b) => s.body = Some(b),
-                Observer::Profile(p) => s.profile = Some(p),
+                Observer::Body(b) => more.body = Some(b),
+                Observer::Profile(p) => more.profile = Some(p),
             }
         }
-        postcard::to_allocvec(&s).unwrap_or_default()
+        let mut bytes = postcard::to_allocvec(&s).unwrap_or_default();
+        if more.body.is_some() || more.profile.is_some() {
+            bytes.extend(postcard::to_allocvec(&more).unwrap_or_default());
+        }
+        bytes
     }
 
     /// Continues from a checkpoint's [`Observers::save`], so that a run
@@ -425,7 +440,13 @@ impl Observers {
     /// state is unreadable or was laid out for other `[[observe]]` entries,
     /// Δt, equilibration or steps.
     pub fn restore(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
-        let s: Saved = postcard::from_bytes(bytes).map_err(|e| format!("unreadable observables state: {e}"))?;
+        let (s, rest): (Saved, &[u8]) =
+            postcard::take_from_bytes(bytes).map_err(|e| format!("unreadable observables state: {e}"))?;
+        let more: SavedMore = if rest.is_empty() {
+            SavedMore { body: None, profile: None }
+        } else {
+            postcard::from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
+        };
         if s.layout != self.layout {
             return Err("the checkpoint's observables were laid out for other [[observe]] entries, dt, \
                         equilibration or steps"
@@ -441,8 +462,8 @@ impl Observers {
             s.rdf.map(Observer::Rdf),
             s.veldist.map(Observer::VelocityDistribution),
             s.conf.map(Observer::Configurational),
-            s.body.map(Observer::Body),
-            s.profile.map(Observer::Profile),
+            more.body.map(Observer::Body),
+            more.profile.map(Observer::Profile),
         ]
         .into_iter()
         .flatten()
