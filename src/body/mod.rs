@@ -335,6 +335,23 @@ impl BodyRecord {
     }
 }
 
+/// A free body's kick over `h` by a force and a torque (space frame):
+/// V += h F/M, π += h qᵀT, kept in the plane in 2-D.
+fn half_kick<const D: usize>(d: &BodyDef, s: &mut BodyState, force: &V3, torque: &V3, h: f64) {
+    s.v += force * (h / d.mass);
+    s.pi += s.q.inverse_transform_vector(torque) * h;
+    in_plane::<D>(s);
+}
+
+/// In 2-D, a body moves in the plane and spins about z only.
+fn in_plane<const D: usize>(s: &mut BodyState) {
+    if D == 2 {
+        s.v.z = 0.0;
+        s.pi.x = 0.0;
+        s.pi.y = 0.0;
+    }
+}
+
 /// The collision matrix of a point of mass m at `r` from R on body `d`:
 /// K = (1/m + 1/M) 1 + [r]×ᵀ I⁻¹ [r]× (I⁻¹ in the space frame; 2-D: the
 /// rotation about z only). A relative velocity w at the contact changes by
@@ -489,13 +506,8 @@ impl<const D: usize> Bodies<D> {
             let mut s = self.state[b];
             match d.motion {
                 Motion::Free => {
-                    s.v += s.force * (h / d.mass);
-                    s.pi += s.q.inverse_transform_vector(&s.torque) * h;
-                    if D == 2 {
-                        s.v.z = 0.0;
-                        s.pi.x = 0.0;
-                        s.pi.y = 0.0;
-                    }
+                    let (f, t) = (s.force, s.torque);
+                    half_kick::<D>(d, &mut s, &f, &t, h);
                     s.r += s.v * dt;
                     d.rotate_free(&mut s, dt, D);
                 }
@@ -523,13 +535,7 @@ impl<const D: usize> Bodies<D> {
             let d = &self.defs[b];
             match d.motion {
                 Motion::Free => {
-                    s.v += force * (h / d.mass);
-                    s.pi += s.q.inverse_transform_vector(&torque) * h;
-                    if D == 2 {
-                        s.v.z = 0.0;
-                        s.pi.x = 0.0;
-                        s.pi.y = 0.0;
-                    }
+                    half_kick::<D>(d, &mut s, &force, &torque, h);
                 }
                 Motion::Fixed | Motion::Moving { .. } => {
                     s.impulse += (self.state[b].force + force) * h;
@@ -619,11 +625,7 @@ impl<const D: usize> Bodies<D> {
                 if free {
                     s.v -= jp / d.mass;
                     s.pi -= s.q.inverse_transform_vector(&xc.cross(&jp));
-                    if D == 2 {
-                        s.v.z = 0.0;
-                        s.pi.x = 0.0;
-                        s.pi.y = 0.0;
-                    }
+                    in_plane::<D>(&mut s);
                 } else {
                     s.impulse -= jp;
                     s.angular_impulse -= xc.cross(&jp);
