@@ -406,6 +406,7 @@ mod tests {
                 offsets: vec![0.0f64.to_bits(), (-0.0f64).to_bits(), 0],
                 state: (0..25).map(|k| (k as f64 * 0.1).to_bits()).collect(),
                 bounce_radius: Some(2.5f64.to_bits()),
+                bounce_slab: None,
             }],
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();

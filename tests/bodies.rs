@@ -6,7 +6,7 @@
 mod common;
 use common::*;
 
-use fluctus::body::{BodyDef, BodyReport, BodyState, Motion, NO_BODY};
+use fluctus::body::{BodyDef, BodyReport, BodyState, Motion, NO_BODY, Surface};
 use fluctus::field::Pairwise;
 use fluctus::geom::Vector;
 use fluctus::integrate::Integrator;
@@ -93,7 +93,7 @@ fn cluster_with(
     };
     let (mut def, mut state): (BodyDef, BodyState) =
         BodyDef::from_sites::<3>(motion, n_fluid as u32, &unwrapped[n_fluid..], &mass[n_fluid..]);
-    def.bounce_radius = bounce;
+    def.surface = bounce.map(Surface::Sphere);
     if motion == Motion::Free {
         state.v = V3::new(0.4, -0.1, 0.2);
         state.pi = V3::new(0.5, -1.0, 2.0);
@@ -564,4 +564,176 @@ fn bad_accelerations_are_refused_by_name() {
     refuse(&["acceleration.0.kind=\"constant\""], "acceleration.0.g", "3 finite components");
     refuse(&["acceleration.0.species=[\"water\"]"], "acceleration.0.species", "unknown species");
     refuse(&["system.dimension=2", "system.box=[6.0, 6.0]"], "acceleration.0.across", "not an axis");
+}
+
+/// A channel of the standard fluid beside one frozen wall (a slab of sites
+/// at the fluid's density, faces at z = 1 and z = L_z − 1, periodic).
+fn wall_case(extra: &str, steps: u64) -> String {
+    format!(
+        r#"
+[system]
+dimension = 3
+box = [6.0, 6.0, 10.0]
+kT = 1.0
+seed = 23
+
+[[particles]]
+species = "fluid"
+number_density = 3.0
+
+[[particles]]
+species = "wall"
+number_density = 3.0
+
+[[body]]
+species = "wall"
+shape = "slab"
+axis = "z"
+thickness = 2.0
+centers = [[0.0, 0.0, 0.0]]
+{extra}
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["fluid", "wall"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[integrator]
+kind = "vv"
+dt = 0.02
+steps = {steps}
+
+[output]
+thermo_every = 0
+checkpoint_every = 0
+"#
+    )
+}
+
+#[test]
+fn a_wall_keeps_the_fluid_out_and_books_the_momentum() {
+    let dir = temp_dir("walls");
+    let inside = |e: &dyn Engine| {
+        let f = e.frame();
+        let lz = e.box_edges()[2];
+        let sites: usize = e.bodies().iter().map(|b| b.sites).sum();
+        let n = f.positions.len() / 3 - sites;
+        (0..n)
+            .filter(|&i| {
+                let z = f.positions[3 * i + 2];
+                z < 1.0 || z > lz - 1.0
+            })
+            .count()
+    };
+    // Without the bounce-back the fluid gets into the wall.
+    let case = case_from(&dir, &wall_case("motion = \"fixed\"\nbounce_back = false", 200), &[]);
+    let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+    assert_eq!(inside(e.as_ref()), 0, "the wall is carved out of the fluid");
+    let mut leaked = 0;
+    for _ in 0..200 {
+        e.advance().expect("stable");
+        leaked = leaked.max(inside(e.as_ref()));
+    }
+    assert!(leaked >= 5, "the test needs fluid that would get in ({leaked})");
+    for (motion, scheme) in [
+        ("motion = \"fixed\"", "vv"),
+        ("motion = \"moving\"\nvelocity = [0.5, -0.25, 0.0]", "vv"),
+        ("motion = \"fixed\"", "gw-vv"),
+        ("motion = \"moving\"\nvelocity = [0.5, -0.25, 0.0]", "gw-vv"),
+    ] {
+        let mut sets = vec![format!("integrator.kind=\"{scheme}\"")];
+        if scheme == "gw-vv" {
+            sets.push("integrator.lambda=0.65".into());
+        }
+        let sets: Vec<&str> = sets.iter().map(|s| s.as_str()).collect();
+        let case = case_from(&dir, &wall_case(motion, 300), &sets);
+        let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+        let (p0, _, sp, _) = totals(e.as_ref());
+        let z_wall = e.bodies()[0].position[2];
+        for step in 1..=300 {
+            e.advance().expect("stable");
+            check_site_velocities(e.as_ref(), step);
+            let (p, _, _, _) = totals(e.as_ref());
+            // Fluid momentum + the wall's impulse: conserved to rounding.
+            assert!((p - p0).norm() <= 1e-12 * sp, "{motion} {scheme}, step {step}: ΔP = {}", (p - p0).norm());
+            assert_eq!(inside(e.as_ref()), 0, "{motion} {scheme}, step {step}: a fluid particle inside the wall");
+        }
+        let b = &e.bodies()[0];
+        assert_eq!(b.intrusions, 0);
+        assert!(V3::from(b.impulse).norm() > 0.0, "the wall took momentum");
+        // The wall stays where it is across the box (it moves in its plane only).
+        assert_eq!(b.position[2], z_wall, "{motion}");
+    }
+    // Walls that cannot be: refused by key.
+    let base = wall_case("motion = \"fixed\"", 10);
+    let refuse = |sets: &[&str], key: &str, says: &str| {
+        let p = dir.join("case.toml");
+        std::fs::write(&p, &base).unwrap();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
+        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
+    };
+    refuse(&["body.0.thickness=10.0"], "body.0.thickness", "below the box edge");
+    refuse(&["body.0.thickness=-1"], "body.0.thickness", "> 0");
+    refuse(&["body.0.radius=1.0"], "body.0.radius", "no radius");
+    refuse(&["body.0.motion=\"free\""], "body.0.motion", "cannot move freely");
+    refuse(&["body.0.motion=\"moving\"", "body.0.velocity=[0,0,1]"], "body.0.velocity", "in its plane");
+    refuse(&["body.0.motion=\"moving\"", "body.0.angular_velocity=[0,0,1]"], "body.0.angular_velocity", "rotate");
+    refuse(&["body.0.centers=[[0,0,0],[0,0,1.5]]"], "body.0.centers", "overlaps");
+    std::fs::write(dir.join("case.toml"), base.replace("centers = [[0.0, 0.0, 0.0]]", "count = 2")).unwrap();
+    let e = fluctus::case::load(&dir.join("case.toml"), &[]).expect_err("random walls").to_string();
+    assert!(e.contains("body.0.count") && e.contains("give centers"), "{e}");
+}
+
+#[test]
+fn poiseuille_flow_between_walls_sticks_at_the_wall_faces() {
+    // Statistical, short: a constant acceleration between the faces of a
+    // held wall (channel width 8), the parabola fitted over the whole
+    // channel (wall_layer = 0: a fit beyond a cutoff from the walls
+    // extrapolates its roots over the cutoff and is 3x noisier here). The
+    // fitted flow must vanish within
+    // 0.1 r_c (the bias bound the validation asks for) + 3σ of the nominal
+    // faces (a slipping wall, e.g. specular reflection, puts the plane
+    // ≈ 1 r_c or more into the wall), the density stays within 10 % of the
+    // bulk beyond 0.5 r_c from the walls, and the wall takes the whole body
+    // force: ⟨F⟩ = N m g − ΔP/T with the fluid's momentum change ΔP of
+    // thermal size √(2 N m kT) (4σ).
+    let dir = temp_dir("walls-flow");
+    let extra = "motion = \"fixed\"\n\n[[acceleration]]\nkind = \"constant\"\nspecies = [\"fluid\"]\ng = [0.01, 0.0, 0.0]\n\n[[observe]]\nkind = \"profile\"\naxis = \"z\"\nbins = 40\nevery = 5\nsegments = 8\nwall_layer = 0.0\n\n[[observe]]\nkind = \"body\"\nevery = 5";
+    let mut text = wall_case(extra, 24000);
+    text = text.replace("steps = 24000", "steps = 24000\nequilibration = 4000");
+    let case = case_from(&dir, &text, &[]);
+    let s = run_on(&case, &dir.join("run"), 2, None).expect("run");
+    let o = serde_json::to_value(&s.observables).unwrap();
+    let ch = &o["profile"]["channel"];
+    let v = |x: &serde_json::Value| x.as_f64().unwrap();
+    assert_eq!(v(&ch["width"]), 8.0);
+    for side in ["no_slip_lower", "no_slip_upper"] {
+        let (d, se) = (v(&ch[side]["value"]), v(&ch[side]["stderr"]));
+        assert!(se > 0.0 && se < 0.1, "{side}: {d} ± {se}");
+        assert!(d.abs() < 0.1 + 3.0 * se, "{side}: the flow vanishes {d} ± {se} from the wall face");
+    }
+    assert!(v(&ch["largest_density_deviation"]) < 0.1, "{ch}");
+    let b = &o["body"];
+    assert_eq!(b["intrusions"], 0);
+    // The fluid's tags come first: the wall's first tag is their number.
+    let n = v(&b["held_bodies"][0]["first_tag"]);
+    // The impulse between the first sample (step 4005) and the last.
+    let t = (24000.0 - 4005.0) * 0.02;
+    let want = n * 0.01;
+    let sigma = (2.0 * n).sqrt() / t;
+    let f = v(&b["total_held_force"][0]);
+    assert!((f - want).abs() < 4.0 * sigma, "wall force {f} against N m g = {want} (σ {sigma})");
+    for k in [1, 2] {
+        assert!(v(&b["total_held_force"][k]).abs() < 4.0 * sigma, "{}", b["total_held_force"]);
+    }
 }

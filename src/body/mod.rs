@@ -78,9 +78,79 @@ pub struct BodyDef {
     pub first_tag: u32,
     /// Offsets d_i of the members in the body frame, in tag order.
     pub offsets: Vec<V3>,
-    /// Mobile particles that enter the sphere of this radius about R are
-    /// bounced back ([`Bodies::bounce`]); `None`: no reflection.
-    pub bounce_radius: Option<f64>,
+    /// Mobile particles that enter this surface are bounced back
+    /// ([`Bodies::bounce`]); `None`: no reflection.
+    pub surface: Option<Surface>,
+}
+
+/// The surface mobile particles bounce off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Surface {
+    /// The sphere (disc in 2-D) of this radius about R.
+    Sphere(f64),
+    /// The slab |(x − R)·e_axis| < half (a wall spanning the box).
+    Slab { axis: usize, half: f64 },
+}
+
+impl Surface {
+    /// The offset `d` from the body's centre lies inside.
+    #[inline]
+    pub fn inside(&self, d: &V3) -> bool {
+        match *self {
+            Surface::Sphere(a) => d.norm_squared() < a * a,
+            Surface::Slab { axis, half } => d[axis].abs() < half,
+        }
+    }
+
+    /// Where the path d₀ → d₁ (offsets from the centre, d₁ inside) enters:
+    /// the fraction τ of the step, the contact point on the surface and the
+    /// outward normal there.
+    fn entry(&self, d0: &V3, d1: &V3) -> (f64, V3, V3) {
+        let e = d1 - d0;
+        match *self {
+            Surface::Sphere(a) => {
+                let (qa, qb, qc) = (e.norm_squared(), 2.0 * d0.dot(&e), d0.norm_squared() - a * a);
+                // One that started inside goes out radially from where it is.
+                let (t, p) = if qc <= 0.0 || qa == 0.0 {
+                    (0.0, *d1)
+                } else {
+                    let t = ((-qb - (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa)).clamp(0.0, 1.0);
+                    (t, d0 + e * t)
+                };
+                let n = if p.norm() > 0.0 { p / p.norm() } else { V3::x() };
+                (t, n * a, n)
+            }
+            Surface::Slab { axis, half } => {
+                let (s0, s1) = (d0[axis], d1[axis]);
+                if s0.abs() >= half && s0 != s1 {
+                    // Entered through the face on its starting side.
+                    let face = half.copysign(s0);
+                    let t = ((face - s0) / (s1 - s0)).clamp(0.0, 1.0);
+                    let mut p = d0 + e * t;
+                    p[axis] = face;
+                    (t, p, V3::ith(axis, 1.0_f64.copysign(s0)))
+                } else {
+                    // Started inside: out through the nearer face.
+                    let side = if s1 == 0.0 { 1.0 } else { 1.0_f64.copysign(s1) };
+                    let mut p = *d1;
+                    p[axis] = half * side;
+                    (0.0, p, V3::ith(axis, side))
+                }
+            }
+        }
+    }
+
+    /// Puts an offset that ended inside back just outside, along the
+    /// outward normal `n` of the contact.
+    fn put_out(&self, d: &mut V3, n: &V3) {
+        if !self.inside(d) {
+            return;
+        }
+        match *self {
+            Surface::Sphere(a) => *d = n * (a * (1.0 + 1e-12)),
+            Surface::Slab { axis, half } => d[axis] = (half * (1.0 + 1e-12)).copysign(n[axis]),
+        }
+    }
 }
 
 /// The moving part of one body.
@@ -154,7 +224,7 @@ impl BodyDef {
             impulse: V3::zeros(),
             angular_impulse: V3::zeros(),
         };
-        (BodyDef { motion, mass, inertia, first_tag, offsets, bounce_radius: None }, state)
+        (BodyDef { motion, mass, inertia, first_tag, offsets, surface: None }, state)
     }
 
     pub fn len(&self) -> usize {
@@ -250,6 +320,8 @@ pub struct BodyReport {
     pub torque: [f64; 3],
     pub impulse: [f64; 3],
     pub angular_impulse: [f64; 3],
+    /// [`Bodies::intrusions`] (all bodies: the same in every report).
+    pub intrusions: u64,
 }
 
 /// One body in a checkpoint: its make-up and state as exact bit patterns.
@@ -265,6 +337,9 @@ pub struct BodyRecord {
     pub state: Vec<u64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bounce_radius: Option<u64>,
+    /// A slab's bounce surface: its normal axis and half-thickness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounce_slab: Option<(usize, u64)>,
 }
 
 fn bits(v: &V3) -> [u64; 3] {
@@ -288,7 +363,14 @@ impl BodyRecord {
             inertia: bits(&d.inertia),
             offsets: d.offsets.iter().flat_map(bits).collect(),
             state,
-            bounce_radius: d.bounce_radius.map(f64::to_bits),
+            bounce_radius: match d.surface {
+                Some(Surface::Sphere(a)) => Some(a.to_bits()),
+                _ => None,
+            },
+            bounce_slab: match d.surface {
+                Some(Surface::Slab { axis, half }) => Some((axis, half.to_bits())),
+                _ => None,
+            },
         }
     }
 
@@ -316,7 +398,12 @@ impl BodyRecord {
             inertia: V3::from(self.inertia.map(f64::from_bits)),
             first_tag: self.first_tag,
             offsets: off.chunks_exact(3).map(|c| V3::new(c[0], c[1], c[2])).collect(),
-            bounce_radius: self.bounce_radius.map(f64::from_bits),
+            surface: match (self.bounce_radius, self.bounce_slab) {
+                (Some(a), None) => Some(Surface::Sphere(f64::from_bits(a))),
+                (None, Some((axis, h))) if axis < 3 => Some(Surface::Slab { axis, half: f64::from_bits(h) }),
+                (None, None) => None,
+                _ => return Err(format!("body of first tag {} has two bounce surfaces or a bad axis", self.first_tag)),
+            },
         };
         if !(def.mass.is_finite() && def.mass > 0.0) {
             return Err(format!("body of first tag {} has mass {}", self.first_tag, def.mass));
@@ -379,6 +466,9 @@ pub struct Bodies<const D: usize> {
     start: Vec<usize>,
     /// Storage index of every site, bodies in order, each in tag order.
     store: Vec<u32>,
+    /// Mobile particles found inside a body's surface after a bounce, summed
+    /// over the steps of this process (zero when the bounce-back holds).
+    pub intrusions: u64,
 }
 
 impl<const D: usize> Bodies<D> {
@@ -388,7 +478,7 @@ impl<const D: usize> Bodies<D> {
             start.push(start.last().copied().unwrap_or(0) + d.len());
         }
         let n = *start.last().unwrap_or(&0);
-        let mut b = Bodies { defs, trial: state.clone(), state, start, store: vec![0; n] };
+        let mut b = Bodies { defs, trial: state.clone(), state, start, store: vec![0; n], intrusions: 0 };
         b.reindex(p);
         b
     }
@@ -549,18 +639,22 @@ impl<const D: usize> Bodies<D> {
         self.site_velocities(&self.trial, v);
     }
 
-    /// Bounce-back at the bodies' spheres (`bounce_radius`), after the
-    /// drift of a step of length `dt`: a mobile particle whose trial
-    /// position lies inside a body's sphere is taken back to where its path
-    /// relative to the body (at the trial state) entered the sphere, x_c, its
-    /// velocity reflected about the surface's, u' = 2 u_s − u with
-    /// u_s = V + Ω × (x_c − R), and moved on with u' for the rest of the step
-    /// (kept outside the sphere). The momentum m(u − u') goes to the body
-    /// (free: its trial V and π at once; held or moving: its impulse), so
-    /// the total is conserved. `x0` are the start-of-step positions and `u`
-    /// the drift velocities (updated); returns (index, Δu) of every bounced
-    /// particle, in tag order, for schemes whose kick starts from the
-    /// velocity at the start of the step.
+    /// Bounce-back at the bodies' surfaces ([`Surface`]), after the drift of
+    /// a step of length `dt`: a mobile particle whose trial position lies
+    /// inside a body's surface is taken back to where its path relative to
+    /// the body (at the trial state) entered it, x_c, its velocity relative
+    /// to the surface's, u_s = V + Ω × (x_c − R), reversed (for a held or
+    /// moving body u' = 2 u_s − u; for a free one by the impulse that keeps
+    /// the pair's energy, below), and moved on with u' for the rest of the
+    /// step (kept outside). The sphere's entry point is the root in [0, 1]
+    /// of |d₀ + τ(d₁ − d₀)| = a; a slab's, the crossing of the face on the
+    /// side the particle came from (a particle that started inside leaves by
+    /// the nearer face). The momentum m(u − u') goes to the body (free: its
+    /// trial V and π at once; held or moving: its impulse), so the total is
+    /// conserved. `u` are the drift velocities (updated); returns (index, Δu)
+    /// of every bounced particle, in tag order, for schemes whose kick starts
+    /// from the velocity at the start of the step. Bounced particles left
+    /// inside any body (two touching bodies) are counted in `intrusions`.
     #[allow(clippy::too_many_arguments)]
     pub fn bounce(
         &mut self,
@@ -574,36 +668,23 @@ impl<const D: usize> Bodies<D> {
         use rayon::prelude::*;
         let mut out = Vec::new();
         for b in 0..self.len() {
-            let Some(a) = self.defs[b].bounce_radius else { continue };
+            let Some(surface) = self.defs[b].surface else { continue };
             let d = &self.defs[b];
             let mut s = self.trial[b];
             let free = d.motion == Motion::Free;
-            let centre = cut::<D>(&s.r);
-            let mut c = centre;
+            let mut c = cut::<D>(&s.r);
             sim_box.wrap(&mut c, &mut [0; D]);
-            let a2 = a * a;
             let mut hits: Vec<usize> = (0..x.len())
                 .into_par_iter()
                 .with_min_len(4096)
-                .filter(|&i| p.mobile(i) && sim_box.min_image(x[i] - c).norm_squared() < a2)
+                .filter(|&i| p.mobile(i) && surface.inside(&pad(&sim_box.min_image(x[i] - c))))
                 .collect();
             hits.sort_by_key(|&i| p.tag[i]);
             for i in hits {
                 let w = d.omega(&s, D);
                 let d1 = pad(&sim_box.min_image(x[i] - c));
                 let d0 = d1 - (pad(&u[i]) - s.v) * dt;
-                // Entry: |d0 + t (d1 − d0)| = a, the root in [0, 1]; one
-                // that started inside goes out radially from where it is.
-                let e = d1 - d0;
-                let (qa, qb, qc) = (e.norm_squared(), 2.0 * d0.dot(&e), d0.norm_squared() - a2);
-                let (t, xc0) = if qc <= 0.0 || qa == 0.0 {
-                    (0.0, d1)
-                } else {
-                    let t = ((-qb - (qb * qb - 4.0 * qa * qc).max(0.0).sqrt()) / (2.0 * qa)).clamp(0.0, 1.0);
-                    (t, d0 + e * t)
-                };
-                let n = if xc0.norm() > 0.0 { xc0 / xc0.norm() } else { V3::x() };
-                let xc = n * a;
+                let (t, xc, n) = surface.entry(&d0, &d1);
                 // The relative velocity at the contact reversed by the
                 // impulse J = −2 K⁻¹ w (K the collision matrix: 1/m for a
                 // held body; 1/m + 1/M and the rotation's share for a free
@@ -634,9 +715,7 @@ impl<const D: usize> Bodies<D> {
                 if D == 2 {
                     d_new.z = 0.0;
                 }
-                if d_new.norm_squared() < a2 {
-                    d_new = n * (a * (1.0 + 1e-12));
-                }
+                surface.put_out(&mut d_new, &n);
                 // Moved from the trial position by the change of offset.
                 let mut xi = x[i] + cut::<D>(&(d_new - d1));
                 let mut im = img[i];
@@ -654,6 +733,21 @@ impl<const D: usize> Bodies<D> {
             let trial = std::mem::take(&mut self.trial);
             self.site_velocities(&trial, u);
             self.trial = trial;
+            // Only bounced particles moved: the rest were outside every surface.
+            let centres: Vec<(Surface, Vector<D>)> = self
+                .defs
+                .iter()
+                .zip(&self.trial)
+                .filter_map(|(d, s)| {
+                    let mut c = cut::<D>(&s.r);
+                    sim_box.wrap(&mut c, &mut [0; D]);
+                    d.surface.map(|f| (f, c))
+                })
+                .collect();
+            self.intrusions += out
+                .iter()
+                .filter(|(i, _)| centres.iter().any(|(f, c)| f.inside(&pad(&sim_box.min_image(x[*i] - c)))))
+                .count() as u64;
         }
         out.sort_by_key(|&(i, _)| p.tag[i]);
         out
@@ -696,6 +790,7 @@ impl<const D: usize> Bodies<D> {
                 torque: a(s.torque),
                 impulse: a(s.impulse),
                 angular_impulse: a(s.angular_impulse),
+                intrusions: self.intrusions,
             })
             .collect()
     }
@@ -814,7 +909,7 @@ mod tests {
             .collect();
         let m_sites = [2.0, 1.0, 1.5, 1.0];
         let (mut d, mut st) = BodyDef::from_sites::<3>(Motion::Free, 1, &sites, &m_sites);
-        d.bounce_radius = Some(1.0);
+        d.surface = Some(Surface::Sphere(1.0));
         st.v = V3::new(0.1, -0.2, 0.05);
         st.pi = V3::new(0.3, 0.2, -0.4);
         let mut x = vec![Vector::<3>::new(5.3, 4.6, 5.2)];

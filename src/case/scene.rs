@@ -1,12 +1,13 @@
 //! The scene of a case: where every particle starts. Species in case order
 //! (tags 0..N in that order), each placed on its lattice or uniformly at
-//! random, except inside rigid bodies (`[[body]]`, carved out); a body
+//! random (at `number_density` of the volume the carved bodies leave, or
+//! exactly `count`), except inside rigid bodies (`[[body]]`, carved out); a body
 //! species placed only inside its bodies, every body of an entry from one
 //! template of site offsets. Positions only: velocities and masses are
 //! [`crate::setup::place`]'s. The case's particle counts come from here
 //! when it has bodies ([`super::ResolvedCase::species_count`]).
 
-use super::{BodySpec, Lattice, ResolvedCase};
+use super::{BodyShape, BodySpec, Lattice, ResolvedCase};
 use crate::body::NO_BODY;
 use crate::geom::Vector;
 use crate::noise::{Stream, stream_seed};
@@ -51,20 +52,43 @@ pub fn body_entry_of(rc: &ResolvedCase, species: usize) -> Option<usize> {
     rc.case.body.iter().position(|b| &b.species == name)
 }
 
-/// The site offsets of one body of `spec`: the sites of the species'
-/// lattice (centred on the body) inside the shape, or round(ρ V_body)
-/// uniform random points in it (V_body = 4πa³/3, or πa² in 2-D), shifted
-/// so that their mean is the centre (by ≈ a/√n: a site may then stick out
-/// of the nominal shape by as much).
+/// The site offsets of one body of `spec` centred at `centre`: the sites of
+/// the species' lattice inside the shape (sphere: a lattice centred on the
+/// body; slab: the box's lattice, (i + ½) L/n), or round(ρ V_body) uniform
+/// random points in it (V_body = 4πa³/3, πa² in 2-D, or the slab's t·A),
+/// shifted so that their mean is the centre (a slab: along its normal only),
+/// by ≈ a/√n: a site may then stick out of the nominal shape by as much.
 fn template<const D: usize>(
     spec: &BodySpec,
     lattice: Option<(Lattice, f64)>,
     density: f64,
+    sim_box: &SimBox<D>,
+    centre: &Vector<D>,
     rng: &mut Xoshiro256PlusPlus,
 ) -> Vec<Vector<D>> {
-    let a = spec.radius;
+    let l = sim_box.l;
+    let slab = spec.shape == BodyShape::Slab;
+    let normal = spec.normal(D);
+    let a = spec.half_width();
+    let inside = |p: &Vector<D>| spec.contains(p.as_slice());
     let mut out = Vec::new();
     match lattice {
+        Some((Lattice::Sc, h)) if slab => {
+            let cells = super::lattice_cells(&l.iter().copied().collect::<Vec<_>>(), h);
+            let total: usize = cells.iter().take(D).product();
+            for idx in 0..total {
+                let mut rem = idx;
+                let x = Vector::<D>::from_fn(|k, _| {
+                    let i = rem % cells[k];
+                    rem /= cells[k];
+                    (i as f64 + 0.5) * l[k] / cells[k] as f64
+                });
+                let p = sim_box.min_image(x - centre);
+                if inside(&p) {
+                    out.push(p);
+                }
+            }
+        }
         Some((Lattice::Sc, h)) => {
             let m = (a / h).floor() as i64;
             let side = (2 * m + 1) as usize;
@@ -75,23 +99,31 @@ fn template<const D: usize>(
                     rem /= side;
                     i as f64 * h
                 });
-                if spec.contains(p.norm_squared()) {
+                if inside(&p) {
                     out.push(p);
                 }
             }
         }
         None => {
-            let vol = if D == 2 { std::f64::consts::PI * a * a } else { 4.0 / 3.0 * std::f64::consts::PI * a.powi(3) };
-            let n = (density * vol).round() as usize;
+            let n = (density * spec.volume(l.as_slice())).round() as usize;
             while out.len() < n {
-                let p = Vector::<D>::from_fn(|_, _| (2.0 * rng.random::<f64>() - 1.0) * a);
-                if spec.contains(p.norm_squared()) {
+                let p = Vector::<D>::from_fn(|k, _| {
+                    if slab && k != normal {
+                        (rng.random::<f64>() - 0.5) * l[k]
+                    } else {
+                        (2.0 * rng.random::<f64>() - 1.0) * a
+                    }
+                });
+                if inside(&p) {
                     out.push(p);
                 }
             }
             // Centred: the body's centre of mass (its sites have one mass)
-            // is the centre it was given.
-            let mean = out.iter().sum::<Vector<D>>() / n.max(1) as f64;
+            // is the centre it was given (a slab's, along its normal).
+            let mut mean = out.iter().sum::<Vector<D>>() / n.max(1) as f64;
+            if slab {
+                mean = Vector::<D>::from_fn(|k, _| if k == normal { mean[k] } else { 0.0 });
+            }
             for p in &mut out {
                 *p -= mean;
             }
@@ -105,7 +137,7 @@ fn template<const D: usize>(
 fn centres<const D: usize>(
     spec: &BodySpec,
     sim_box: &SimBox<D>,
-    placed: &[(Vector<D>, f64)],
+    placed: &[(Vector<D>, &BodySpec)],
     rng: &mut Xoshiro256PlusPlus,
 ) -> Result<Vec<Vector<D>>, String> {
     if !spec.centers.is_empty() {
@@ -121,7 +153,7 @@ fn centres<const D: usize>(
             .collect());
     }
     let gap = spec.gap.unwrap_or(0.0);
-    let mut all: Vec<(Vector<D>, f64)> = placed.to_vec();
+    let mut all: Vec<(Vector<D>, &BodySpec)> = placed.to_vec();
     let mut out = Vec::new();
     let n = spec.count.unwrap_or(0) as usize;
     const TRIES: usize = 100_000;
@@ -129,10 +161,7 @@ fn centres<const D: usize>(
         let mut ok = None;
         for _ in 0..TRIES {
             let c = Vector::<D>::from_fn(|k, _| rng.random::<f64>() * sim_box.l[k]);
-            let free = all.iter().all(|(o, r)| {
-                let d = spec.radius + r + gap;
-                sim_box.min_image(c - o).norm_squared() >= d * d
-            });
+            let free = all.iter().all(|(o, other)| spec.clear_of(other, sim_box.min_image(c - o).as_slice(), gap));
             if free {
                 ok = Some(c);
                 break;
@@ -144,7 +173,7 @@ fn centres<const D: usize>(
                 spec.radius
             ));
         };
-        all.push((c, spec.radius));
+        all.push((c, spec));
         out.push(c);
     }
     Ok(out)
@@ -162,14 +191,14 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
     // Every body's centre, and each entry's template.
     let mut entry_centres = Vec::with_capacity(c.body.len());
     // Random centres keep clear of every given one, whichever entry comes first.
-    let mut placed: Vec<(Vector<D>, f64)> = c
+    let mut placed: Vec<(Vector<D>, &BodySpec)> = c
         .body
         .iter()
         .flat_map(|b| {
             b.centers.iter().map(move |x| {
                 let mut x = Vector::<D>::from_fn(|k, _| x[k]);
                 sim_box.wrap(&mut x, &mut [0; D]);
-                (x, b.radius)
+                (x, b)
             })
         })
         .collect();
@@ -177,12 +206,14 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
     for spec in &c.body {
         let cs = centres(spec, &sim_box, &placed, &mut rng_b)?;
         if spec.centers.is_empty() {
-            placed.extend(cs.iter().map(|&x| (x, spec.radius)));
+            placed.extend(cs.iter().map(|&x| (x, spec)));
         }
-        entry_centres.push(cs);
         let sp = rc.species_index(&spec.species).and_then(|s| c.particles.get(s));
         let lattice = sp.and_then(|p| p.lattice.map(|l| (l, p.spacing.unwrap_or(1.0))));
-        templates.push(template::<D>(spec, lattice, sp.and_then(|p| p.number_density).unwrap_or(0.0), &mut rng_b));
+        let density = sp.and_then(|p| p.number_density).unwrap_or(0.0);
+        let first = cs.first().copied().unwrap_or_else(Vector::<D>::zeros);
+        templates.push(template::<D>(spec, lattice, density, &sim_box, &first, &mut rng_b));
+        entry_centres.push(cs);
     }
     let carving: Vec<(Vector<D>, &BodySpec)> = c
         .body
@@ -191,8 +222,10 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
         .filter(|(s, _)| s.carve)
         .flat_map(|(s, cs)| cs.iter().map(move |&x| (x, s)))
         .collect();
-    let carved = |x: &Vector<D>| carving.iter().any(|(o, s)| s.contains(sim_box.min_image(x - o).norm_squared()));
+    let carved = |x: &Vector<D>| carving.iter().any(|(o, s)| s.contains(sim_box.min_image(x - o).as_slice()));
     let has_bodies = !c.body.is_empty();
+    let free_vol =
+        vol - c.body.iter().filter(|b| b.carve).map(|b| b.volume(&c.system.box_) * b.bodies() as f64).sum::<f64>();
     let mut sc = Scene { templates, ..Default::default() };
     for (s, spec) in c.particles.iter().enumerate() {
         let push = |sc: &mut Scene<D>, x: Vector<D>, body: u32| {
@@ -241,12 +274,27 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
                 }
             }
             None => {
-                let count = spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * vol).round() as u64);
-                for _ in 0..count {
+                // Exactly `count`, or round(ρ V_free) with V_free the box less
+                // the carved bodies (no two overlap), uniform in what is left
+                // (without bodies the draws are those of a plain fill).
+                let count =
+                    spec.count.unwrap_or_else(|| (spec.number_density.unwrap_or(0.0) * free_vol).round() as u64);
+                let mut placed = 0u64;
+                let mut tries = 0u64;
+                while placed < count {
+                    tries += 1;
+                    if tries > 1000 + 100 * count {
+                        return Err(format!(
+                            "placed only {placed} of {count} particles of `{}` outside the bodies in {} random tries: the bodies leave too little room",
+                            spec.species,
+                            tries - 1
+                        ));
+                    }
                     let mut x = Vector::<D>::from_fn(|k, _| rng_x.random::<f64>() * l[k]);
                     sim_box.wrap(&mut x, &mut [0; D]);
                     if !carved(&x) {
                         push(&mut sc, x, NO_BODY);
+                        placed += 1;
                     }
                 }
             }

@@ -97,8 +97,16 @@ pub struct BodySpec {
     /// The species of its sites.
     pub species: String,
     pub shape: BodyShape,
-    /// Sphere (disc in 2-D) radius.
+    /// Sphere (disc in 2-D) radius (`shape = "sphere"` only).
+    #[serde(default, skip_serializing_if = "is_zero")]
     pub radius: f64,
+    /// `shape = "slab"` (a wall): the axis normal to it (default z in 3-D,
+    /// y in 2-D) and its full thickness; it spans the box across the other
+    /// axes, centred on the axis component of each of `centers`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis: Option<Axis>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thickness: Option<f64>,
     /// Centres of the bodies, one per body.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub centers: Vec<Vec<f64>>,
@@ -132,11 +140,18 @@ fn yes() -> bool {
     true
 }
 
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BodyShape {
     /// A sphere (a disc in 2-D) of `radius`.
     Sphere,
+    /// A wall: a slab of `thickness` normal to `axis`, spanning the box
+    /// across the other axes (held fixed or moving in its plane).
+    Slab,
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -156,10 +171,49 @@ impl BodySpec {
     pub fn bodies(&self) -> usize {
         if self.centers.is_empty() { self.count.unwrap_or(0) as usize } else { self.centers.len() }
     }
-    /// The body's shape contains the point at `d` from its centre.
-    pub fn contains(&self, d2: f64) -> bool {
+    /// The slab's normal axis (its default in `dim` dimensions).
+    pub fn normal(&self, dim: usize) -> usize {
+        self.axis.map_or(dim - 1, |a| a.index())
+    }
+    /// Half the extent of the body along the normal (slab) or its radius.
+    pub fn half_width(&self) -> f64 {
         match self.shape {
-            BodyShape::Sphere => d2 < self.radius * self.radius,
+            BodyShape::Sphere => self.radius,
+            BodyShape::Slab => 0.5 * self.thickness.unwrap_or(0.0),
+        }
+    }
+    /// The body's shape contains the point at (minimum-image) offset `d`
+    /// from its centre.
+    pub fn contains(&self, d: &[f64]) -> bool {
+        match self.shape {
+            BodyShape::Sphere => d.iter().map(|x| x * x).sum::<f64>() < self.radius * self.radius,
+            BodyShape::Slab => d[self.normal(d.len())].abs() < self.half_width(),
+        }
+    }
+    /// The volume of one body in a box of edges `l` (area in 2-D).
+    pub fn volume(&self, l: &[f64]) -> f64 {
+        let d = l.len();
+        match self.shape {
+            BodyShape::Sphere if d == 2 => std::f64::consts::PI * self.radius.powi(2),
+            BodyShape::Sphere => 4.0 / 3.0 * std::f64::consts::PI * self.radius.powi(3),
+            BodyShape::Slab => {
+                let n = self.normal(d);
+                self.thickness.unwrap_or(0.0)
+                    * l.iter().enumerate().filter(|(k, _)| *k != n).map(|(_, x)| x).product::<f64>()
+            }
+        }
+    }
+    /// Two bodies (this one at `a`, `other` at `b`, periodic offset
+    /// `d = a − b` by the minimum image) are at least `gap` apart.
+    pub fn clear_of(&self, other: &BodySpec, d: &[f64], gap: f64) -> bool {
+        let dim = d.len();
+        match (self.shape, other.shape) {
+            (BodyShape::Sphere, BodyShape::Sphere) => {
+                d.iter().map(|x| x * x).sum::<f64>() >= (self.radius + other.radius + gap).powi(2)
+            }
+            (BodyShape::Slab, BodyShape::Slab) if self.normal(dim) != other.normal(dim) => false,
+            (BodyShape::Slab, _) => d[self.normal(dim)].abs() >= self.half_width() + other.half_width() + gap,
+            (_, BodyShape::Slab) => d[other.normal(dim)].abs() >= self.half_width() + other.half_width() + gap,
         }
     }
     /// The motion, with imposed velocities padded to three components.
@@ -244,11 +298,17 @@ pub enum ObserveSpec {
     },
     /// Number density, mass density and velocity in `bins` slabs along
     /// `axis`, over segments; with a reverse-Poiseuille forcing across the
-    /// same axis, the viscosity from the flow profile.
+    /// same axis, or a constant one between walls normal to it, the
+    /// viscosity from the flow profile.
     Profile {
         axis: Axis,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         bins: Option<u64>,
+        /// Channel flow: the layer next to each wall face left out of the
+        /// parabola fit (default: the longest pair cutoff, where the fluid
+        /// feels the wall's sites).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        wall_layer: Option<f64>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         every: Option<u64>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -370,12 +430,25 @@ impl ObserveSpec {
                     }
                 }
             }
-            ObserveSpec::Profile { axis, bins, species, .. } => {
+            ObserveSpec::Profile { axis, bins, species, wall_layer, .. } => {
                 if axis.index() >= c.system.dimension {
                     return err("axis", format!("{axis:?} is not an axis of a {}-D box", c.system.dimension));
                 }
-                if *bins == Some(0) {
-                    return err("bins", "must be ≥ 1".into());
+                match *bins {
+                    Some(0) => return err("bins", "must be ≥ 1".into()),
+                    Some(b) if b > 100_000 => {
+                        return err("bins", format!("at most 100000 (got {b}): every bin is kept per segment"));
+                    }
+                    _ => {}
+                }
+                if let Some(w) = wall_layer {
+                    let l = c.system.box_.get(axis.index()).copied().unwrap_or(0.0);
+                    if !(w.is_finite() && *w >= 0.0 && 2.0 * w < l) {
+                        return err(
+                            "wall_layer",
+                            format!("must be ≥ 0 and below half the box edge, {} (got {w})", 0.5 * l),
+                        );
+                    }
                 }
                 for sp in species {
                     if rc.species_index(sp).is_none() {

@@ -208,11 +208,74 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
                 format!("species `{}` is the sites of body.{n}, which move with the body", b.species),
             );
         }
-        if !(b.radius.is_finite() && b.radius > 0.0 && 2.0 * b.radius < shortest) {
-            return err(
-                &k("radius"),
-                format!("must be > 0 and the diameter below the shortest box edge, {shortest} (got {})", b.radius),
-            );
+        match b.shape {
+            BodyShape::Sphere => {
+                if !(b.radius.is_finite() && b.radius > 0.0 && 2.0 * b.radius < shortest) {
+                    return err(
+                        &k("radius"),
+                        format!(
+                            "shape = \"sphere\" needs a radius > 0 with the diameter below the shortest box edge, {shortest} (got {})",
+                            b.radius
+                        ),
+                    );
+                }
+                for (key, given) in [("axis", b.axis.is_some()), ("thickness", b.thickness.is_some())] {
+                    if given {
+                        return err(&k(key), "only for shape = \"slab\" (a wall)".into());
+                    }
+                }
+            }
+            BodyShape::Slab => {
+                if b.radius != 0.0 {
+                    return err(&k("radius"), "a slab has no radius: give its thickness (and axis)".into());
+                }
+                let axis = b.normal(d);
+                if axis >= d {
+                    return err(
+                        &k("axis"),
+                        format!("must be one of the {d} axes of a {d}-D box (x, y{})", if d == 3 { ", z" } else { "" }),
+                    );
+                }
+                let l = c.system.box_[axis];
+                match b.thickness {
+                    Some(t) if t.is_finite() && t > 0.0 && t < l => {}
+                    t => {
+                        return err(
+                            &k("thickness"),
+                            format!(
+                                "a slab needs a thickness > 0 and below the box edge along its axis, {l} (got {})",
+                                t.map_or_else(|| "none".to_string(), |t| t.to_string())
+                            ),
+                        );
+                    }
+                }
+                if b.count.is_some() {
+                    return err(
+                        &k("count"),
+                        "walls are not placed at random: give centers (the axis component places the wall)".into(),
+                    );
+                }
+                match b.motion {
+                    BodyMotion::Free => {
+                        return err(
+                            &k("motion"),
+                            "a wall spans the periodic box and cannot move freely: use \"fixed\", or \"moving\" with a velocity in its plane".into(),
+                        );
+                    }
+                    BodyMotion::Moving => {
+                        if b.velocity.as_ref().is_some_and(|v| v.get(axis).is_some_and(|x| *x != 0.0)) {
+                            return err(
+                                &k("velocity"),
+                                "a wall moves in its plane: the component along its axis must be 0".into(),
+                            );
+                        }
+                        if b.angular_velocity.as_ref().is_some_and(|w| w.iter().any(|x| *x != 0.0)) {
+                            return err(&k("angular_velocity"), "a wall does not rotate (it spans the box)".into());
+                        }
+                    }
+                    BodyMotion::Fixed => {}
+                }
+            }
         }
         match (b.centers.is_empty(), b.count) {
             (false, None) => {}
@@ -252,18 +315,11 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
         }
         if sp.lattice.is_none() {
             let rho = sp.number_density.unwrap_or(0.0);
-            let vol = if d == 2 {
-                std::f64::consts::PI * b.radius.powi(2)
-            } else {
-                4.0 / 3.0 * std::f64::consts::PI * b.radius.powi(3)
-            };
+            let vol = b.volume(&c.system.box_);
             if (rho * vol).round() < 1.0 {
                 return err(
                     &ps("number_density"),
-                    format!(
-                        "{rho} sites per unit volume put no site in a body of radius {} (volume {vol:.4})",
-                        b.radius
-                    ),
+                    format!("{rho} sites per unit volume put no site in a body of volume {vol:.4}"),
                 );
             }
         }
@@ -271,13 +327,7 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
     // What placing would cost, before placing anything: the sites, the
     // volume fraction random placement can reach, the number of bodies.
     let vol: f64 = c.system.box_.iter().product();
-    let body_vol = |b: &BodySpec| {
-        if d == 2 {
-            std::f64::consts::PI * b.radius.powi(2)
-        } else {
-            4.0 / 3.0 * std::f64::consts::PI * b.radius.powi(3)
-        }
-    };
+    let body_vol = |b: &BodySpec| b.volume(&c.system.box_);
     let mut sites = 0.0;
     let mut phi_random = 0.0;
     for (n, b) in c.body.iter().enumerate() {
@@ -328,11 +378,11 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
         );
     }
     // Given centres must not overlap (random ones are placed apart).
-    let centres: Vec<(usize, &Vec<f64>, f64)> =
-        c.body.iter().enumerate().flat_map(|(n, b)| b.centers.iter().map(move |x| (n, x, b.radius))).collect();
-    for (a, (na, xa, ra)) in centres.iter().enumerate() {
-        for (nb, xb, rb) in &centres[..a] {
-            let d2: f64 = xa
+    let centres: Vec<(usize, &Vec<f64>, &BodySpec)> =
+        c.body.iter().enumerate().flat_map(|(n, b)| b.centers.iter().map(move |x| (n, x, b))).collect();
+    for (a, (na, xa, ba)) in centres.iter().enumerate() {
+        for (nb, xb, bb) in &centres[..a] {
+            let off: Vec<f64> = xa
                 .iter()
                 .zip(xb.iter())
                 .zip(&c.system.box_)
@@ -341,15 +391,21 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
                     if x > 0.5 * l {
                         x -= l;
                     }
-                    x * x
+                    x
                 })
-                .sum();
-            if d2 < (ra + rb).powi(2) {
+                .collect();
+            if !ba.clear_of(bb, &off, 0.0) {
                 return err(
                     &format!("body.{na}.centers"),
                     format!(
-                        "a body at {xa:?} overlaps the body of body.{nb} at {xb:?} (centres {:.4} apart, radii {ra} + {rb})",
-                        d2.sqrt()
+                        "a body at {xa:?} overlaps the body of body.{nb} at {xb:?} (offset {off:?}; half-widths {} + {}{})",
+                        ba.half_width(),
+                        bb.half_width(),
+                        if ba.shape == BodyShape::Slab && bb.shape == BodyShape::Slab && ba.normal(d) != bb.normal(d) {
+                            "; walls of different axes always cross"
+                        } else {
+                            ""
+                        }
                     ),
                 );
             }

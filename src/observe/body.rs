@@ -36,7 +36,38 @@ pub struct BodyResult {
     pub force: Vec<MeanEstimate>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub torque: Vec<MeanEstimate>,
+    /// Held and moving bodies one by one: the mean force over the
+    /// production window from the impulse they took (ΔI/Δt between the first
+    /// and last sample: every step counts, so it is far less noisy than the
+    /// sampled force), and their sum. This is the drag: it includes the
+    /// momentum of the bounce-back, which the sampled `force` and `torque`
+    /// (the pair forces on the sites) leave out.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held_bodies: Vec<HeldForce>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub total_held_force: Option<Vec<f64>>,
+    /// Mobile particles found inside a body after a bounce-back, summed over
+    /// the steps run by this process (0 unless bodies touch).
+    pub intrusions: u64,
 }
+
+#[derive(Clone, Debug, Serialize)]
+pub struct HeldForce {
+    pub first_tag: u32,
+    /// ΔI/Δt, D components, and its standard error from the same quotient
+    /// over 16 consecutive blocks of the window.
+    pub force_from_impulse: Vec<f64>,
+    pub force_from_impulse_stderr: Vec<f64>,
+    /// ΔI_angular/Δt (3 in 3-D, z in 2-D), and its error.
+    pub torque_from_impulse: Vec<f64>,
+    pub torque_from_impulse_stderr: Vec<f64>,
+}
+
+/// Blocks of the production window for the impulse-based force's error.
+const IMPULSE_BLOCKS: u64 = 16;
+
+/// A held body's (step, first tag, impulse, angular impulse) at a sample.
+type Mark = (u64, u32, [f64; 3], [f64; 3]);
 
 /// One sample per due step: the free bodies' temperatures and the held
 /// bodies' mean force and torque.
@@ -52,6 +83,13 @@ pub(super) struct BodyObserver {
     dim: usize,
     total_mass: f64,
     counts: (usize, usize, usize),
+    /// Held bodies: (step, tag, impulse, angular impulse) at the first
+    /// sample of each block of the window, and at the latest sample.
+    marks: Vec<Vec<Mark>>,
+    last_impulse: Vec<Mark>,
+    blocks: Segments,
+    last_block: Option<u64>,
+    intrusions: u64,
 }
 
 impl BodyObserver {
@@ -66,6 +104,11 @@ impl BodyObserver {
             dim: ctx.dim,
             total_mass: ctx.mass.iter().sum(),
             counts: (0, 0, 0),
+            marks: Vec::new(),
+            last_impulse: Vec::new(),
+            blocks: ctx.segments(IMPULSE_BLOCKS.min(ctx.production).max(1)),
+            last_block: None,
+            intrusions: 0,
         }
     }
 
@@ -84,6 +127,14 @@ impl BodyObserver {
         let held: Vec<&BodyReport> = bodies.iter().filter(|b| b.motion != Motion::Free).collect();
         self.counts = (bodies.len(), free.len(), held.len());
         self.steps.push(step);
+        self.intrusions = bodies.first().map_or(0, |b| b.intrusions);
+        let impulses: Vec<_> = held.iter().map(|b| (step, b.first_tag, b.impulse, b.angular_impulse)).collect();
+        let block = if self.blocks.len > 0 { self.blocks.locate(step).map(|(k, _)| k) } else { None };
+        if block.is_some() && block != self.last_block {
+            self.marks.push(impulses.clone());
+            self.last_block = block;
+        }
+        self.last_impulse = impulses;
         if !free.is_empty() {
             let conserved = held.is_empty();
             let (mut t, mut w) = (0.0, 0.0);
@@ -125,7 +176,21 @@ impl BodyObserver {
             rotational_temperature: (!self.kt_r.is_empty()).then(|| block_average(&self.kt_r)),
             force: if self.drag.is_empty() { Vec::new() } else { (0..d).map(|k| block_average(&comp(k))).collect() },
             torque: if self.drag.is_empty() { Vec::new() } else { (d..w).map(|k| block_average(&comp(k))).collect() },
+            held_bodies: self.held_forces(ctx.dt),
+            total_held_force: None,
+            intrusions: self.intrusions,
         };
+        let mut result = result;
+        if !result.held_bodies.is_empty() {
+            result.total_held_force =
+                Some((0..d).map(|k| result.held_bodies.iter().map(|h| h.force_from_impulse[k]).sum()).collect());
+        }
+        if self.intrusions > 0 {
+            res.warnings.push(format!(
+                "body: {} times a mobile particle was left inside a body after the bounce-back (bodies touching?)",
+                self.intrusions
+            ));
+        }
         if let Some(t) = &result.translational_temperature
             && t.samples > 1
             && ctx.kt > 0.0
@@ -159,6 +224,54 @@ impl BodyObserver {
             }
         }
         res.series.push(Series { name: "body".into(), columns });
+    }
+}
+
+impl BodyObserver {
+    /// ΔI/Δt of each held body between the first and the latest sample,
+    /// and the standard error of the blocks' quotients.
+    fn held_forces(&self, dt: f64) -> Vec<HeldForce> {
+        let d = self.dim;
+        let mut ends = self.marks.clone();
+        if ends.last().is_some_and(|m| m.first().map(|x| x.0) != self.last_impulse.first().map(|x| x.0)) {
+            ends.push(self.last_impulse.clone());
+        }
+        let Some(first) = ends.first() else { return Vec::new() };
+        let ks: Vec<usize> = if d == 2 { vec![2] } else { vec![0, 1, 2] };
+        let quotient = |a: &Mark, b: &Mark| {
+            let t = (b.0 - a.0) as f64 * dt;
+            let f: Vec<f64> = (0..d).map(|k| (b.2[k] - a.2[k]) / t).collect();
+            let tq: Vec<f64> = ks.iter().map(|&k| (b.3[k] - a.3[k]) / t).collect();
+            (f, tq)
+        };
+        let stderr = |rows: &[Vec<f64>], k: usize| -> f64 {
+            let n = rows.len();
+            if n < 2 {
+                return f64::NAN;
+            }
+            let m = rows.iter().map(|r| r[k]).sum::<f64>() / n as f64;
+            (rows.iter().map(|r| (r[k] - m).powi(2)).sum::<f64>() / ((n - 1) * n) as f64).sqrt()
+        };
+        (0..first.len())
+            .filter_map(|b| {
+                let path: Vec<_> = ends.iter().filter_map(|m| m.get(b)).collect();
+                let (a, z) = (path.first()?, path.last()?);
+                if z.0 <= a.0 || path.iter().any(|x| x.1 != a.1) {
+                    return None;
+                }
+                let (force, torque) = quotient(a, z);
+                let blocks: Vec<_> = path.windows(2).map(|w| quotient(w[0], w[1])).collect();
+                let fs: Vec<Vec<f64>> = blocks.iter().map(|x| x.0.clone()).collect();
+                let ts: Vec<Vec<f64>> = blocks.iter().map(|x| x.1.clone()).collect();
+                Some(HeldForce {
+                    first_tag: a.1,
+                    force_from_impulse_stderr: (0..force.len()).map(|k| stderr(&fs, k)).collect(),
+                    torque_from_impulse_stderr: (0..torque.len()).map(|k| stderr(&ts, k)).collect(),
+                    force_from_impulse: force,
+                    torque_from_impulse: torque,
+                })
+            })
+            .collect()
     }
 }
 

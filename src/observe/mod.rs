@@ -104,8 +104,10 @@ struct ObserveContext {
     kt: f64,
     /// Whether every pair force is central ([`central_forces`]).
     central: bool,
-    /// The case's reverse-Poiseuille forcing, if any (the first).
+    /// The case's reverse-Poiseuille forcing or walled channel flow, if any.
     forcing: Option<profile::Forcing>,
+    /// The longest pair cutoff.
+    cutoff: f64,
     /// Tag-order indices of each species' mobile particles (body sites,
     /// which move with their body, are left out: `body` observes them).
     members: Vec<Vec<usize>>,
@@ -126,15 +128,8 @@ impl ObserveContext {
             kt: c.system.kt,
             central: central_forces(case),
             members: species_members(e),
-            forcing: c.acceleration.iter().find_map(|a| match (a.kind, &a.g, a.flow, a.across) {
-                (
-                    crate::case::AccelerationKind::ReversePoiseuille,
-                    crate::case::Amount::Number(g),
-                    Some(f),
-                    Some(x),
-                ) => Some(profile::Forcing { g: *g, flow: f.index(), across: x.index() }),
-                _ => None,
-            }),
+            forcing: profile::forcing_of(case),
+            cutoff: case.pairs.iter().map(|p| p.physics.cutoff()).fold(0.0, f64::max),
         }
     }
 
@@ -161,7 +156,9 @@ fn plan_of(spec: &ObserveSpec, p: &plan::PlanInput) -> (String, f64) {
         ObserveSpec::VelocityDistribution { bins, .. } => velocity_distribution::plan(*bins, p),
         ObserveSpec::ConfigurationalTemperature { .. } => configurational::plan(p),
         ObserveSpec::Body { .. } => body::plan(p),
-        ObserveSpec::Profile { bins, .. } => profile::plan(bins.unwrap_or(50) as usize, p),
+        ObserveSpec::Profile { bins, segments, .. } => {
+            profile::plan(bins.unwrap_or(50) as usize, segments.unwrap_or(8) as usize, p)
+        }
     }
 }
 
@@ -195,15 +192,19 @@ impl Observer {
                 Observer::Configurational(Configurational::new(every, ctx))
             }
             ObserveSpec::Body { .. } => Observer::Body(BodyObserver::new(every, ctx)),
-            ObserveSpec::Profile { axis, bins, species, .. } => {
+            ObserveSpec::Profile { axis, bins, species, wall_layer, .. } => {
                 let on = (0..ctx.names.len()).map(|s| species.is_empty() || species.contains(&ctx.names[s])).collect();
+                let mut forcing = ctx.forcing.clone();
+                if let Some(f) = forcing.as_mut() {
+                    f.layer = wall_layer.unwrap_or(ctx.cutoff);
+                }
                 Observer::Profile(Profile::new(
                     every,
                     spec.segments(),
                     axis.index(),
                     bins.unwrap_or(50) as usize,
                     on,
-                    ctx.forcing.clone(),
+                    forcing,
                     ctx,
                 ))
             }

@@ -17,14 +17,73 @@ use super::plan::PlanInput;
 use crate::sim::Frame;
 use serde::{Deserialize, Serialize};
 
-/// A reverse-Poiseuille forcing as the profile needs it: g, the flow
-/// component, the axis cut in halves. The viscosity takes the mass density
-/// of the profile's particles: count the species the forcing drives.
+/// A driven flow as the profile needs it: g, the flow component and the
+/// axis across the flow; for a reverse-Poiseuille forcing that axis is cut
+/// in halves, for a channel the fluid lies between the wall surfaces at
+/// `lo` and `hi` (`hi` may exceed the box edge: the channel wraps). The
+/// viscosity takes the mass density of the profile's particles: count the
+/// species the forcing drives.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct Forcing {
     pub(super) g: f64,
     pub(super) flow: usize,
     pub(super) across: usize,
+    pub(super) channel: Option<(f64, f64)>,
+    /// Channel: the layer next to each wall face left out of the fit.
+    pub(super) layer: f64,
+}
+
+/// The case's driven flow the profile can fit: the first reverse-Poiseuille
+/// forcing; or else a constant acceleration along one axis with walls
+/// (`shape = "slab"`) across another, the channel the widest gap between
+/// wall surfaces.
+pub(super) fn forcing_of(case: &crate::case::ResolvedCase) -> Option<Forcing> {
+    use crate::case::{AccelerationKind, Amount, BodyShape};
+    let c = &case.case;
+    let d = c.system.dimension;
+    let rp = c.acceleration.iter().find_map(|a| match (a.kind, &a.g, a.flow, a.across) {
+        (AccelerationKind::ReversePoiseuille, Amount::Number(g), Some(f), Some(x)) => {
+            Some(Forcing { g: *g, flow: f.index(), across: x.index(), channel: None, layer: 0.0 })
+        }
+        _ => None,
+    });
+    if rp.is_some() {
+        return rp;
+    }
+    let walls: Vec<(usize, f64, f64)> = c
+        .body
+        .iter()
+        .filter(|b| b.shape == BodyShape::Slab)
+        .flat_map(|b| {
+            let n = b.normal(d);
+            b.centers.iter().filter_map(move |x| x.get(n).map(|&z| (n, z, b.half_width())))
+        })
+        .collect();
+    let across = walls.first()?.0;
+    if walls.iter().any(|w| w.0 != across) {
+        return None;
+    }
+    let (g, flow) = c.acceleration.iter().find_map(|a| match (a.kind, &a.g) {
+        (AccelerationKind::Constant, Amount::List(g)) => {
+            let nz: Vec<usize> = (0..g.len()).filter(|&k| g[k] != 0.0).collect();
+            (nz.len() == 1 && nz[0] != across).then(|| (g[nz[0]], nz[0]))
+        }
+        _ => None,
+    })?;
+    let l = c.system.box_[across];
+    let mut w: Vec<(f64, f64)> = walls.iter().map(|&(_, z, h)| (z.rem_euclid(l), h)).collect();
+    w.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // The gap after each wall up to the next one (the last: to the first + L).
+    let (mut lo, mut hi) = (0.0, f64::NEG_INFINITY);
+    for k in 0..w.len() {
+        let (z, h) = w[k];
+        let (z2, h2) = if k + 1 < w.len() { w[k + 1] } else { (w[0].0 + l, w[0].1) };
+        let (a, b) = (z + h, z2 - h2);
+        if b - a > hi - lo {
+            (lo, hi) = (a, b);
+        }
+    }
+    (hi > lo).then_some(Forcing { g, flow, across, channel: Some((lo, hi)), layer: 0.0 })
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -42,6 +101,44 @@ pub struct ReversePoiseuilleResult {
     pub fit_residual: f64,
 }
 
+/// Flow between walls under a constant acceleration g: per segment, the
+/// least-squares parabola u(ζ) = c₀ + c₁ζ + c₂ζ² over the bins wholly in
+/// the channel and at least `wall_layer` from both wall faces (ζ from the
+/// lower face; each bin's model value the parabola's bin average,
+/// ζ_m² + w²/12 for ζ²), whose curvature gives η = −ρ g / (2 c₂), ρ the
+/// mass density of the driven particles in the fitted bins, and whose
+/// roots (the bulk flow extrapolated to the walls) the no-slip planes.
+/// Within about a cutoff of the faces the fluid feels the wall's sites and
+/// runs slower than the bulk parabola: fitting those bins too biases η low
+/// (by 5 % for the standard fluid with `wall_layer = 0`).
+#[derive(Clone, Debug, Serialize)]
+pub struct ChannelResult {
+    pub viscosity: Estimate,
+    /// Where the fitted flow vanishes, as distances from the nominal wall
+    /// surfaces into the fluid (negative: inside the wall).
+    pub no_slip_lower: Estimate,
+    pub no_slip_upper: Estimate,
+    /// The nominal wall surfaces (lower, upper; the upper wrapped into the
+    /// box) and the channel width between them.
+    pub walls: [f64; 2],
+    pub width: f64,
+    pub peak_velocity: f64,
+    /// The mean mass density of the driven particles in the channel.
+    pub mass_density: f64,
+    pub g: f64,
+    /// Root-mean-square residual of the fit against the mean profile's
+    /// error (≈ 1 when the profile is parabolic within its noise).
+    pub fit_residual: f64,
+    pub fit_bins: usize,
+    pub wall_layer: f64,
+    /// The number density over the channel's middle half, and the largest
+    /// relative deviation from it of a bin at least half a unit length from
+    /// both walls (where and how much).
+    pub bulk_number_density: f64,
+    pub largest_density_deviation: f64,
+    pub largest_density_deviation_at: f64,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct ProfileResult {
     pub axis: String,
@@ -49,6 +146,8 @@ pub struct ProfileResult {
     pub segments: usize,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reverse_poiseuille: Option<ReversePoiseuilleResult>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub channel: Option<ChannelResult>,
 }
 
 /// One segment's profiles: number and mass density, velocity components.
@@ -177,9 +276,23 @@ impl Profile {
             columns.push((format!("velocity_{}", axes[a]), u));
             columns.push((format!("velocity_{}_stderr", axes[a]), u_se));
         }
-        let mut result =
-            ProfileResult { axis: axes[self.axis].into(), bins: nb, segments: used.len(), reverse_poiseuille: None };
-        if let (Some(fc), Some((u, u_se))) = (&self.forcing, flow_profile) {
+        let mut result = ProfileResult {
+            axis: axes[self.axis].into(),
+            bins: nb,
+            segments: used.len(),
+            reverse_poiseuille: None,
+            channel: None,
+        };
+        if let (Some(fc), Some((lo, hi)), Some((u, u_se))) =
+            (&self.forcing, self.forcing.as_ref().and_then(|f| f.channel), &flow_profile)
+        {
+            let (ch, fit) = self.channel_fit(fc, (lo, hi), &used, &segs, u, u_se, &columns[1].1);
+            columns.push(("channel_fit".into(), fit));
+            if used.len() < 2 {
+                res.warnings.push("profile: one segment, so the channel viscosity has no error".into());
+            }
+            result.channel = ch;
+        } else if let (Some(fc), Some((u, u_se))) = (&self.forcing, flow_profile) {
             let model = parabola_bins(self.length, nb);
             let amp_of = |u: &[f64]| -> f64 {
                 let (num, den) = u
@@ -233,6 +346,127 @@ impl Profile {
     }
 }
 
+impl Profile {
+    /// The channel fit ([`ChannelResult`]) and its bin-averaged curve from
+    /// the mean coefficients (NaN outside the channel).
+    #[allow(clippy::too_many_arguments)]
+    fn channel_fit(
+        &self,
+        fc: &Forcing,
+        (lo, hi): (f64, f64),
+        used: &[usize],
+        segs: &[SegProfile],
+        u: &[f64],
+        u_se: &[f64],
+        number: &[f64],
+    ) -> (Option<ChannelResult>, Vec<f64>) {
+        let nb = self.bins;
+        let l = self.length;
+        let w = l / nb as f64;
+        let width = hi - lo;
+        // ζ of each bin's lower edge from the lower wall surface.
+        let zeta0: Vec<f64> = (0..nb).map(|b| (b as f64 * w - lo).rem_euclid(l)).collect();
+        let inside: Vec<usize> = (0..nb).filter(|&b| zeta0[b] + w <= width * (1.0 + 1e-12)).collect();
+        let tol = 1e-12 * width;
+        let layer = fc.layer;
+        let fitted: Vec<usize> = inside
+            .iter()
+            .copied()
+            .filter(|&b| zeta0[b] >= layer - tol && zeta0[b] + w <= width - layer + tol)
+            .collect();
+        let mid = |b: usize| zeta0[b] + 0.5 * w;
+        let basis = |b: usize| [1.0, mid(b), mid(b).powi(2) + w * w / 12.0];
+        let fit = |u: &[f64]| -> Option<[f64; 3]> {
+            let mut a = nalgebra::Matrix3::<f64>::zeros();
+            let mut r = nalgebra::Vector3::<f64>::zeros();
+            for &b in fitted.iter().filter(|&&b| u[b].is_finite()) {
+                let f = basis(b);
+                for i in 0..3 {
+                    r[i] += f[i] * u[b];
+                    for j in 0..3 {
+                        a[(i, j)] += f[i] * f[j];
+                    }
+                }
+            }
+            let c = a.lu().solve(&r)?;
+            Some([c[0], c[1], c[2]])
+        };
+        let nan = vec![f64::NAN; nb];
+        if fitted.len() < 4 {
+            return (None, nan);
+        }
+        let roots = |c: &[f64; 3]| -> (f64, f64) {
+            let disc = (c[1] * c[1] - 4.0 * c[0] * c[2]).max(0.0).sqrt();
+            let (r1, r2) = ((-c[1] - disc) / (2.0 * c[2]), (-c[1] + disc) / (2.0 * c[2]));
+            (r1.min(r2), r1.max(r2))
+        };
+        let mut etas = Vec::new();
+        let mut lower = Vec::new();
+        let mut upper = Vec::new();
+        let mut coef = Vec::new();
+        let mut rhos = Vec::new();
+        for (s, &k) in segs.iter().zip(used) {
+            let Some(c) = fit(&s.u[fc.flow]) else { continue };
+            let m: f64 = fitted.iter().map(|&b| self.mass[k][b]).sum();
+            let rho = m / (self.samples[k] as f64 * self.bin_volume * fitted.len() as f64);
+            etas.push(-rho * fc.g / (2.0 * c[2]));
+            let (a, b) = roots(&c);
+            lower.push(a);
+            upper.push(width - b);
+            coef.push(c);
+            rhos.push(rho);
+        }
+        if coef.is_empty() {
+            return (None, nan);
+        }
+        let est = |v: &[f64]| -> Estimate {
+            let (m, se) = super::seg_stats(&v.iter().map(|x| vec![*x]).collect::<Vec<_>>());
+            Estimate { value: m[0], stderr: se[0] }
+        };
+        let cm: [f64; 3] = std::array::from_fn(|i| coef.iter().map(|c| c[i]).sum::<f64>() / coef.len() as f64);
+        let mut curve = nan;
+        for &b in &inside {
+            let f = basis(b);
+            curve[b] = cm[0] * f[0] + cm[1] * f[1] + cm[2] * f[2];
+        }
+        let terms: Vec<f64> = fitted
+            .iter()
+            .filter(|&&b| u[b].is_finite() && u_se[b].is_finite() && u_se[b] > 0.0)
+            .map(|&b| ((u[b] - curve[b]) / u_se[b]).powi(2))
+            .collect();
+        let resid = (terms.iter().sum::<f64>() / terms.len().max(1) as f64).sqrt();
+        // Density: the middle half as the bulk, every bin ≥ ½ from both walls.
+        let central: Vec<f64> =
+            inside.iter().filter(|&&b| mid(b) >= 0.25 * width && mid(b) <= 0.75 * width).map(|&b| number[b]).collect();
+        let bulk = central.iter().sum::<f64>() / central.len().max(1) as f64;
+        let (mut dev, mut at) = (0.0, f64::NAN);
+        for &b in inside.iter().filter(|&&b| zeta0[b] >= 0.5 && zeta0[b] + w <= width - 0.5) {
+            let x = (number[b] / bulk - 1.0).abs();
+            if x > dev || at.is_nan() {
+                (dev, at) = (x, (b as f64 + 0.5) * w);
+            }
+        }
+        let peak = cm[0] - cm[1] * cm[1] / (4.0 * cm[2]);
+        let ch = ChannelResult {
+            viscosity: est(&etas),
+            no_slip_lower: est(&lower),
+            no_slip_upper: est(&upper),
+            walls: [lo.rem_euclid(l), hi.rem_euclid(l)],
+            width,
+            peak_velocity: peak,
+            mass_density: rhos.iter().sum::<f64>() / rhos.len() as f64,
+            g: fc.g,
+            fit_residual: resid,
+            fit_bins: fitted.len(),
+            wall_layer: layer,
+            bulk_number_density: bulk,
+            largest_density_deviation: dev,
+            largest_density_deviation_at: at,
+        };
+        (Some(ch), curve)
+    }
+}
+
 /// The reverse-Poiseuille shape s(z) ζ(h − ζ) averaged over each of `nb`
 /// bins of a length `l` (h = l/2): bins that straddle z = h average the
 /// two halves' branches.
@@ -253,8 +487,8 @@ fn parabola_bins(l: f64, nb: usize) -> Vec<f64> {
 }
 
 /// Its `fluctus check` line and the numbers it holds.
-pub(super) fn plan(bins: usize, p: &PlanInput) -> (String, f64) {
-    (format!("; {bins} bins, {} samples per segment", p.samples), (bins * (2 + p.d)) as f64 * 8.0)
+pub(super) fn plan(bins: usize, segments: usize, p: &PlanInput) -> (String, f64) {
+    (format!("; {bins} bins, {} samples per segment", p.samples), (segments * bins * (2 + p.d)) as f64 * 8.0)
 }
 
 #[cfg(test)]
@@ -283,9 +517,10 @@ mod tests {
             central: true,
             members: vec![(0..n).collect()],
             forcing: None,
+            cutoff: 1.0,
         };
         let g = 0.02;
-        let forcing = Forcing { g, flow: 0, across: 2 };
+        let forcing = Forcing { g, flow: 0, across: 2, channel: None, layer: 0.0 };
         let mut p = Profile::new(1, 4, 2, 16, vec![true], Some(forcing), &ctx);
         let h = 0.5 * lz;
         let amp = |k: u64| 0.05 * (1.0 + 0.02 * (k as f64 - 1.5));
@@ -312,6 +547,68 @@ mod tests {
         let eta = &out["viscosity"];
         assert!((eta["value"].as_f64().unwrap() / mean - 1.0).abs() < 1e-5, "{eta} vs {mean}");
         assert!((eta["stderr"].as_f64().unwrap() / (sd / 2.0) - 1.0).abs() < 1e-3, "{eta} vs {}", sd / 2.0);
+    }
+
+    /// Poiseuille flow u = A ζ(h − ζ) in a channel between wall faces at
+    /// z = 1 and 11 (no particle outside): the channel fit gives back
+    /// η = ρ g / (2A), the no-slip planes at the faces and a flat density,
+    /// with the wall layer left out of the fit.
+    #[test]
+    fn a_channel_flow_gives_back_its_viscosity_and_walls() {
+        let (lx, lz) = (4.0, 12.0);
+        let (nx, nz) = (4usize, 2000usize);
+        let n = nx * nx * nz;
+        let ctx = ObserveContext {
+            dim: 3,
+            dt: 0.01,
+            start: 0,
+            production: 40,
+            names: vec!["fluid".into()],
+            mass: vec![1.0; n],
+            edges: vec![lx, lx, lz],
+            kt: 1.0,
+            central: true,
+            members: vec![(0..n).collect()],
+            forcing: None,
+            cutoff: 1.0,
+        };
+        let g = 0.005;
+        let forcing = Forcing { g, flow: 0, across: 2, channel: Some((1.0, 11.0)), layer: 1.0 };
+        let mut p = Profile::new(1, 4, 2, 48, vec![true], Some(forcing), &ctx);
+        let h = 10.0;
+        let amp = |k: u64| 0.01 * (1.0 + 0.03 * (k as f64 - 1.5));
+        for step in 1..=40u64 {
+            let a = amp((step - 1) / 10);
+            let mut f = crate::sim::Frame { step, time: 0.0, positions: vec![], velocities: vec![], images: vec![] };
+            for i in 0..n {
+                let (ix, iy, iz) = (i % nx, (i / nx) % nx, i / (nx * nx));
+                let zeta = (iz as f64 + 0.5) * h / nz as f64;
+                f.positions.extend([
+                    (ix as f64 + 0.5) * lx / nx as f64,
+                    (iy as f64 + 0.5) * lx / nx as f64,
+                    1.0 + zeta,
+                ]);
+                f.velocities.extend([a * zeta * (h - zeta), 0.0, 0.0]);
+            }
+            p.sample(step, &f, &ctx);
+        }
+        let mut res = Results::default();
+        p.finish(&mut res);
+        let out = &res.extra["profile"]["channel"];
+        let v = |x: &serde_json::Value| x.as_f64().unwrap();
+        let rho = n as f64 / (lx * lx * h);
+        assert!((v(&out["mass_density"]) / rho - 1.0).abs() < 1e-9, "{out}");
+        assert_eq!(out["fit_bins"], 32, "{out}");
+        let etas: Vec<f64> = (0..4).map(|k| rho * g / (2.0 * amp(k))).collect();
+        let mean = etas.iter().sum::<f64>() / 4.0;
+        // Bin averages of points on a grid are the parabola's to O((h/nz)²).
+        assert!((v(&out["viscosity"]["value"]) / mean - 1.0).abs() < 1e-5, "{out} vs {mean}");
+        for side in ["no_slip_lower", "no_slip_upper"] {
+            assert!(v(&out[side]["value"]).abs() < 1e-4, "{side}: {out}");
+        }
+        assert!(v(&out["largest_density_deviation"]) < 1e-9, "{out}");
+        assert_eq!(out["walls"][0], 1.0);
+        assert_eq!(out["walls"][1], 11.0);
     }
 
     #[test]

@@ -3,9 +3,9 @@
 //! Maxwell–Boltzmann velocities. Every source of particles (later: LAMMPS
 //! data files) ends here.
 
-use crate::body::{BodyDef, BodyState, Motion, V3, pad};
+use crate::body::{BodyDef, BodyState, Motion, Surface, V3, pad};
 use crate::case::scene::Scene;
-use crate::case::{InitialFlow, ResolvedCase};
+use crate::case::{BodyShape, InitialFlow, ResolvedCase};
 use crate::error::{Error, Result};
 use crate::geom::Vector;
 use crate::noise::{Stream, stream_seed};
@@ -98,7 +98,10 @@ fn bodies_of<const D: usize>(case: &ResolvedCase, scene: &Scene<D>, p: &Particle
             let motion = c.body[pb.entry].motion(D);
             let (mut def, mut s) = BodyDef::from_sites::<D>(motion, pb.first as u32, &x, m);
             let spec = &c.body[pb.entry];
-            def.bounce_radius = spec.bounce_back.then_some(spec.radius);
+            def.surface = spec.bounce_back.then_some(match spec.shape {
+                BodyShape::Sphere => Surface::Sphere(spec.radius),
+                BodyShape::Slab => Surface::Slab { axis: spec.normal(D), half: spec.half_width() },
+            });
             match motion {
                 Motion::Free => {
                     let v = &p.v[pb.first..pb.first + n];
