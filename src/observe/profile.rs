@@ -496,16 +496,10 @@ mod tests {
     use super::super::ObserveContext;
     use super::*;
 
-    /// A fluid moving exactly as the reverse-Poiseuille solution with a
-    /// known amplitude A_k in each segment: the observable gives back
-    /// η = ρ g / (2A) per segment, their mean and error, and the density.
-    #[test]
-    fn a_parabolic_flow_gives_back_its_viscosity() {
-        let (lx, lz) = (4.0, 8.0);
-        let (nx, nz) = (4usize, 1600usize);
-        let n = nx * nx * nz;
-        let m = 1.5;
-        let ctx = ObserveContext {
+    /// 40 steps of `n` particles of mass `m`, one species, in a box
+    /// lx × lx × lz.
+    fn context(n: usize, m: f64, lx: f64, lz: f64) -> ObserveContext {
+        ObserveContext {
             dim: 3,
             dt: 0.01,
             start: 0,
@@ -518,7 +512,19 @@ mod tests {
             members: vec![(0..n).collect()],
             forcing: None,
             cutoff: 1.0,
-        };
+        }
+    }
+
+    /// A fluid moving exactly as the reverse-Poiseuille solution with a
+    /// known amplitude A_k in each segment: the observable gives back
+    /// η = ρ g / (2A) per segment, their mean and error, and the density.
+    #[test]
+    fn a_parabolic_flow_gives_back_its_viscosity() {
+        let (lx, lz) = (4.0, 8.0);
+        let (nx, nz) = (4usize, 1600usize);
+        let n = nx * nx * nz;
+        let m = 1.5;
+        let ctx = context(n, m, lx, lz);
         let g = 0.02;
         let forcing = Forcing { g, flow: 0, across: 2, channel: None, layer: 0.0 };
         let mut p = Profile::new(1, 4, 2, 16, vec![true], Some(forcing), &ctx);
@@ -558,20 +564,7 @@ mod tests {
         let (lx, lz) = (4.0, 12.0);
         let (nx, nz) = (4usize, 2000usize);
         let n = nx * nx * nz;
-        let ctx = ObserveContext {
-            dim: 3,
-            dt: 0.01,
-            start: 0,
-            production: 40,
-            names: vec!["fluid".into()],
-            mass: vec![1.0; n],
-            edges: vec![lx, lx, lz],
-            kt: 1.0,
-            central: true,
-            members: vec![(0..n).collect()],
-            forcing: None,
-            cutoff: 1.0,
-        };
+        let ctx = context(n, 1.0, lx, lz);
         let g = 0.005;
         let forcing = Forcing { g, flow: 0, across: 2, channel: Some((1.0, 11.0)), layer: 1.0 };
         let mut p = Profile::new(1, 4, 2, 48, vec![true], Some(forcing), &ctx);
