@@ -673,6 +673,15 @@ fn a_wall_keeps_the_fluid_out_and_books_the_momentum() {
         // The wall stays where it is across the box (it moves in its plane only).
         assert_eq!(b.position[2], z_wall, "{motion}");
     }
+    // A wall of lattice sites is centred on its nominal centre along its
+    // normal, where its bounce surface is (the lattice need not fit it).
+    let lattice = wall_case("motion = \"fixed\"", 1)
+        .replace("centers = [[0.0, 0.0, 0.0]]", "centers = [[0.0, 0.0, 0.3]]")
+        .replace("species = \"wall\"\nnumber_density = 3.0", "species = \"wall\"\nlattice = \"sc\"\nspacing = 0.75");
+    assert!(lattice.contains("spacing = 0.75"));
+    let e = fluctus::setup::build_engine(&case_from(&dir, &lattice, &[]), None).expect("engine");
+    let z = e.bodies()[0].position[2];
+    assert!((z - 0.3).abs() < 1e-12, "lattice wall centred at {z}");
     // Walls that cannot be: refused by key.
     let base = wall_case("motion = \"fixed\"", 10);
     let refuse = |sets: &[&str], key: &str, says: &str| {

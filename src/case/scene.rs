@@ -88,6 +88,12 @@ fn template<const D: usize>(
                     out.push(p);
                 }
             }
+            // Centred along the normal like the random sites, so that the
+            // body's centre (the bounce surface's) is the nominal one.
+            let mean = out.iter().map(|p| p[normal]).sum::<f64>() / out.len().max(1) as f64;
+            for p in &mut out {
+                p[normal] -= mean;
+            }
         }
         Some((Lattice::Sc, h)) => {
             let m = (a / h).floor() as i64;

@@ -288,6 +288,13 @@ impl Profile {
         {
             let (ch, fit) = self.channel_fit(fc, (lo, hi), &used, &segs, u, u_se, &columns[1].1);
             columns.push(("channel_fit".into(), fit));
+            if ch.is_none() {
+                res.warnings.push(format!(
+                    "profile: no channel fit: fewer than 4 bins lie wholly in the channel of width {:.4} at least wall_layer = {} from both walls (more bins, or a thinner wall_layer)",
+                    hi - lo,
+                    fc.layer
+                ));
+            }
             if used.len() < 2 {
                 res.warnings.push("profile: one segment, so the channel viscosity has no error".into());
             }
@@ -365,7 +372,13 @@ impl Profile {
         let w = l / nb as f64;
         let width = hi - lo;
         // ζ of each bin's lower edge from the lower wall surface.
-        let zeta0: Vec<f64> = (0..nb).map(|b| (b as f64 * w - lo).rem_euclid(l)).collect();
+        let zeta0: Vec<f64> = (0..nb)
+            .map(|b| {
+                let z = (b as f64 * w - lo).rem_euclid(l);
+                // A bin edge on the lower face by rounding is on it.
+                if z > l - 1e-9 * l { 0.0 } else { z }
+            })
+            .collect();
         let inside: Vec<usize> = (0..nb).filter(|&b| zeta0[b] + w <= width * (1.0 + 1e-12)).collect();
         let tol = 1e-12 * width;
         let layer = fc.layer;
