@@ -445,13 +445,7 @@ fn the_fluid_is_carved_out_of_the_body_and_the_temperature_counts_no_site() {
 fn impossible_or_unsupported_bodies_are_refused_by_name() {
     let dir = temp_dir("bodies-refuse");
     let base = colloid_case(10, "free");
-    let refuse = |sets: &[&str], key: &str, says: &str| {
-        let p = dir.join("case.toml");
-        std::fs::write(&p, &base).unwrap();
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
-        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
-    };
+    let refuse = |sets: &[&str], key: &str, says: &str| refused(&dir, &base, sets, key, says);
     refuse(&["integrator.kind=\"baoab\""], "integrator.kind", "rigid bodies");
     refuse(&["body.0.radius=4.5"], "body.0.radius", "diameter");
     refuse(&["body.0.radius=-1"], "body.0.radius", "> 0");
@@ -552,18 +546,22 @@ fn bad_accelerations_are_refused_by_name() {
     let dir = temp_dir("accel-refuse");
     let base = standard_fluid(6.0, 0.01, 10, 0, 1)
         + "\n[[acceleration]]\nkind = \"reverse-poiseuille\"\ng = 0.01\nflow = \"x\"\nacross = \"z\"\n";
-    let refuse = |sets: &[&str], key: &str, says: &str| {
-        let p = dir.join("case.toml");
-        std::fs::write(&p, &base).unwrap();
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
-        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
-    };
+    let refuse = |sets: &[&str], key: &str, says: &str| refused(&dir, &base, sets, key, says);
     refuse(&["acceleration.0.across=\"x\""], "acceleration.0.across", "differ");
     refuse(&["acceleration.0.g=[1.0, 2.0]"], "acceleration.0.g", "one finite number");
     refuse(&["acceleration.0.kind=\"constant\""], "acceleration.0.g", "3 finite components");
     refuse(&["acceleration.0.species=[\"water\"]"], "acceleration.0.species", "unknown species");
     refuse(&["system.dimension=2", "system.box=[6.0, 6.0]"], "acceleration.0.across", "not an axis");
+}
+
+/// Loading the case `base` with `sets` fails with a message naming `key`
+/// and saying `says`.
+fn refused(dir: &std::path::Path, base: &str, sets: &[&str], key: &str, says: &str) {
+    let p = dir.join("case.toml");
+    std::fs::write(&p, base).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
+    assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
 }
 
 /// A channel of the standard fluid beside one frozen wall (a slab of sites
@@ -684,13 +682,7 @@ fn a_wall_keeps_the_fluid_out_and_books_the_momentum() {
     assert!((z - 0.3).abs() < 1e-12, "lattice wall centred at {z}");
     // Walls that cannot be: refused by key.
     let base = wall_case("motion = \"fixed\"", 10);
-    let refuse = |sets: &[&str], key: &str, says: &str| {
-        let p = dir.join("case.toml");
-        std::fs::write(&p, &base).unwrap();
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let e = fluctus::case::load(&p, &sets).expect_err("refused").to_string();
-        assert!(e.contains(key) && e.contains(says), "{sets:?}: {e}");
-    };
+    let refuse = |sets: &[&str], key: &str, says: &str| refused(&dir, &base, sets, key, says);
     refuse(&["body.0.thickness=10.0"], "body.0.thickness", "below the box edge");
     refuse(&["body.0.thickness=-1"], "body.0.thickness", "> 0");
     refuse(&["body.0.radius=1.0"], "body.0.radius", "no radius");
