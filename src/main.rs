@@ -432,13 +432,17 @@ fn derived(rc: &ResolvedCase) -> String {
     let dt = c.integrator.dt;
     let m_min = c.particles.iter().map(|q| q.mass).fold(f64::INFINITY, f64::min);
     s += &format!("# time-step advice (dt = {dt})\n");
+    // Each piece of advice once: several pairs of one model give the same.
+    let mut seen: Vec<String> = Vec::new();
+    let mut accel: Option<Option<f64>> = None;
     for p in &rc.pairs {
+        let mut a = String::new();
         let kind = p.physics.kind();
         let split = c.integrator.integrator().sweeps_pairs();
         if let PairPhysics::Dpd(x) = &p.physics
             && !split
         {
-            s += &format!(
+            a += &format!(
                 "dpd (a = {}, gamma = {}): Groot & Warren (1997) use dt = 0.04–0.06 for a = 25, rho = 3; the kinetic temperature \
                  then runs high by O(dt^2) (LAMMPS and fluctus, lambda = 1/2: +0.43 % at dt = 0.01, +2.8 % at dt = 0.04).\n",
                 x.a, x.gamma
@@ -447,7 +451,7 @@ fn derived(rc: &ResolvedCase) -> String {
         if let PairPhysics::Dpd(x) = &p.physics {
             let v = x.a.abs() * dt * dt / m_min;
             let held = fluctus::case::validate::A_DT2_HELD;
-            s += &format!(
+            a += &format!(
                 "dpd (a = {}): a * dt^2 / m = {v:.4}; every integrator held up to {held} in the measured stability map \
                  (README, \"Stability map\"); at 0.64 vv and gw-vv always blew up, and all by 2.56{}\n",
                 x.a,
@@ -456,13 +460,13 @@ fn derived(rc: &ResolvedCase) -> String {
         }
         match p.physics.thermostat_gamma() {
             Some(g) if split => {
-                s += &format!(
+                a += &format!(
                     "{kind}: the thermostat is applied in pair sweeps, stable for any gamma * dt (here {:.3}); the conservative force still limits dt\n",
                     g * dt
                 )
             }
             Some(g) => {
-                s += &format!(
+                a += &format!(
                     "{kind}: keep gamma * dt / m well below 1 (here {:.3}); measured: vv blew up from gamma * dt = 1.8–2.25, gw-vv (lambda = 0.65) from 1.1–1.8{}\n",
                     g * dt / m_min,
                     if g * dt / m_min >= 1.0 { "  <- exceeded" } else { "" }
@@ -471,8 +475,10 @@ fn derived(rc: &ResolvedCase) -> String {
             None => {}
         }
         if let Some((spec, noisy)) = p.physics.sph() {
-            let accel = fluctus::setup::build_engine(rc, None).ok().map(|e| e.max_acceleration());
-            s += &format!(
+            // One engine (the placement) for all the SPH pairs.
+            let accel =
+                *accel.get_or_insert_with(|| fluctus::setup::build_engine(rc, None).ok().map(|e| e.max_acceleration()));
+            a += &format!(
                 "{kind} ({} kernel, h = {}, {} viscous form, {} density{}): time-step limits (Morris, Fox & Zhu 1997, h_s = h/2; run refuses dt > {}× the smallest):\n",
                 spec.kernel,
                 spec.h,
@@ -483,14 +489,18 @@ fn derived(rc: &ResolvedCase) -> String {
             );
             for l in spec.time_step_limits(accel) {
                 let flag = if dt > l.value { "  <- exceeded" } else { "" };
-                s += &format!("  {}: {} = {:.4e}{flag}\n", l.name, l.formula, l.value);
+                a += &format!("  {}: {} = {:.4e}{flag}\n", l.name, l.formula, l.value);
             }
         }
         if let Some((eps, sigma)) = p.physics.lj_scales() {
-            s += &format!(
+            a += &format!(
                 "{kind}: dt ≤ 0.005 sigma sqrt(m/epsilon) ≈ {:.4} for m = 1\n",
                 0.005 * sigma / eps.max(1e-300).sqrt()
             );
+        }
+        if !seen.contains(&a) {
+            s += &a;
+            seen.push(a);
         }
     }
     s

@@ -285,10 +285,25 @@ fn held_and_moving_bodies_book_the_momentum_they_take() {
 
 #[test]
 fn an_isolated_spinning_body_keeps_its_angular_momentum() {
-    // Sites only, with DPD between them at kT = 1: the pairs inside the
-    // body are excluded, so nothing acts, and the rotor alone must keep L.
+    // Sites only at kT = 1, under central DPD and the three SDPD viscous
+    // forms: the pairs inside the body are excluded, so nothing acts, and
+    // the rotor alone must keep L. With the pairs included, the `general`
+    // and `morris` forces (not central) would brake the spin.
     let dir = temp_dir("spin");
-    let text = r#"
+    let dpd = "model = \"dpd\"\na = 25.0\ngamma = 4.5\ncutoff = 1.0";
+    let sdpd = |form: &str| {
+        format!(
+            "model = \"sdpd\"\nh = 2.0\neta = 1.0\nc0 = 10.0\nrho0 = 3.0\nviscous_form = \"{form}\"\ndensity = \"summation\""
+        )
+    };
+    for (name, pair) in [
+        ("dpd", dpd.to_string()),
+        ("general", sdpd("general")),
+        ("morris", sdpd("morris")),
+        ("central", sdpd("central")),
+    ] {
+        let text = format!(
+            r#"
 [system]
 dimension = 3
 box = [10.0, 10.0, 10.0]
@@ -307,10 +322,7 @@ centers = [[5.0, 5.0, 5.0]]
 
 [[pair]]
 between = ["colloid", "colloid"]
-model = "dpd"
-a = 25.0
-gamma = 4.5
-cutoff = 1.0
+{pair}
 
 [integrator]
 kind = "vv"
@@ -319,21 +331,115 @@ steps = 10000
 
 [output]
 thermo_every = 0
-"#;
-    let case = case_from(&dir, text, &[]);
-    let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
-    let b0 = e.bodies()[0].clone();
-    let l0 = V3::from(b0.angular_momentum) - V3::from(b0.position).cross(&(V3::from(b0.velocity) * b0.mass));
-    assert!(l0.norm() > 0.0, "the body starts with its sites' thermal spin");
-    for _ in 0..10000 {
-        e.advance().expect("stable");
+"#
+        );
+        let case = case_from(&dir, &text, &[]);
+        let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+        let b0 = e.bodies()[0].clone();
+        let l0 = V3::from(b0.angular_momentum) - V3::from(b0.position).cross(&(V3::from(b0.velocity) * b0.mass));
+        assert!(l0.norm() > 0.0, "{name}: the body starts with its sites' thermal spin");
+        for _ in 0..10000 {
+            e.advance().expect("stable");
+        }
+        let b = e.bodies()[0].clone();
+        let l = V3::from(b.angular_momentum) - V3::from(b.position).cross(&(V3::from(b.velocity) * b.mass));
+        assert!((l - l0).norm() < 1e-10 * l0.norm(), "{name}: |ΔL|/|L| = {}", (l - l0).norm() / l0.norm());
+        assert_eq!(b.force, [0.0; 3], "{name}: no pair inside the body acts");
+        assert_eq!(b.torque, [0.0; 3], "{name}: no pair inside the body acts");
+        assert_eq!(b.velocity, b0.velocity, "{name}");
+        assert!(b.orientation != b0.orientation, "{name}: it turned");
     }
-    let b = e.bodies()[0].clone();
-    let l = V3::from(b.angular_momentum) - V3::from(b.position).cross(&(V3::from(b.velocity) * b.mass));
-    assert!((l - l0).norm() < 1e-10 * l0.norm(), "|ΔL|/|L| = {}", (l - l0).norm() / l0.norm());
-    assert_eq!(b.force, [0.0; 3], "no pair inside the body acts");
-    assert_eq!(b.velocity, b0.velocity);
-    assert!(b.orientation != b0.orientation, "it turned");
+}
+
+/// A colloid of radius 2 (sites on a unit lattice) in an SPH/SDPD fluid
+/// of unit density on the lattice, L = 10: `model` "sph" (deterministic,
+/// the thermal start only) or "sdpd", with the viscous `form`.
+fn sph_colloid_case(steps: u64, motion: &str, model: &str, form: &str) -> String {
+    let pair = |a: &str, b: &str| {
+        format!(
+            "[[pair]]\nbetween = [\"{a}\", \"{b}\"]\nmodel = \"{model}\"\nh = 2.5\neta = 1.0\nc0 = 10.0\nrho0 = 1.0\nviscous_form = \"{form}\"\ndensity = \"summation\"\n"
+        )
+    };
+    format!(
+        r#"
+[system]
+dimension = 3
+box = [10.0, 10.0, 10.0]
+kT = 1.0
+seed = 23
+
+[[particles]]
+species = "fluid"
+lattice = "sc"
+spacing = 1.0
+
+[[particles]]
+species = "colloid"
+lattice = "sc"
+spacing = 1.0
+
+[[body]]
+species = "colloid"
+shape = "sphere"
+radius = 2.0
+centers = [[4.3, 5.1, 5.6]]
+motion = "{motion}"
+
+{}
+{}
+{}
+[integrator]
+kind = "vv"
+dt = 0.005
+steps = {steps}
+
+[output]
+thermo_every = 0
+checkpoint_every = 0
+"#,
+        pair("fluid", "fluid"),
+        pair("fluid", "colloid"),
+        pair("colloid", "colloid")
+    )
+}
+
+#[test]
+fn a_colloid_in_an_sph_fluid_conserves_momentum_and_its_sites_follow_it() {
+    // Deterministic SPH (the thermal start only), a free body of lattice
+    // sites: fluid + body momentum is conserved to rounding under every
+    // viscous form (the angular momentum of a fluid that fills a periodic
+    // box is not: the isolated-body test checks L); the sites move at
+    // V + Ω × r; the body feels the fluid.
+    let dir = temp_dir("sph-colloid");
+    for form in ["general", "morris", "central"] {
+        let case = case_from(&dir, &sph_colloid_case(300, "free", "sph", form), &[]);
+        let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+        let (p0, _, sp, _) = totals(e.as_ref());
+        let mut felt: f64 = 0.0;
+        for step in 1..=300 {
+            e.advance().expect("stable");
+            felt = felt.max(V3::from(e.bodies()[0].force).norm());
+            check_site_velocities(e.as_ref(), step);
+            let (p, _, _, _) = totals(e.as_ref());
+            assert!((p - p0).norm() <= 1e-12 * sp, "{form}, step {step}: ΔP = {}", (p - p0).norm());
+        }
+        assert!(felt > 1.0, "{form}: the largest force on the body was {felt}");
+    }
+}
+
+#[test]
+fn sdpd_bodies_are_deterministic_for_any_thread_count_and_restart_bit_for_bit() {
+    let dir = temp_dir("sdpd-bodies-restart");
+    let text = |steps: u64| sph_colloid_case(steps, "free", "sdpd", "general");
+    let case = case_from(&dir, &text(200), &[]);
+    let (d1, _) = digest_after(&case, 1);
+    assert_eq!(d1, digest_after(&case, 2).0);
+    assert_eq!(d1, digest_after(&case, 3).0);
+    let part = dir.join("part");
+    let first = case_from(&dir, &text(200), &["integrator.steps=90"]);
+    run_on(&first, &part, 2, None).expect("first leg");
+    let second = run_on(&case, &part, 1, Some(part.join("checkpoint.bin"))).expect("second leg");
+    assert_eq!(second.state_digest, d1, "the restart continues bit for bit");
 }
 
 /// A colloid of radius 2 in the standard fluid, L = 8.
@@ -458,6 +564,17 @@ fn impossible_or_unsupported_bodies_are_refused_by_name() {
     refuse(&["body.0.motion=\"moving\"", "body.0.angular_velocity=[1,0]"], "body.0.angular_velocity", "3 finite");
     refuse(&["particles.1.number_density=0.001"], "particles.1.number_density", "no site");
     refuse(&["body.0.shape=\"cube\""], "shape", "sphere");
+    // An SDPD colloid: one kernel for the case, one density mode.
+    let sdpd = sph_colloid_case(10, "free", "sdpd", "general");
+    refused(&dir, &sdpd, &["pair.1.kernel=\"cubic\""], "pair.1.kernel", "share one kernel");
+    refused(&dir, &sdpd, &["pair.2.density=\"continuity\""], "pair.2.density", "one density mode");
+    refused(
+        &dir,
+        &sdpd,
+        &["pair.2.between=[\"fluid\", \"colloid\"]"],
+        "pair",
+        "`colloid` has no SPH/SDPD pair with itself",
+    );
     // Two given bodies that overlap.
     let p = dir.join("case.toml");
     std::fs::write(&p, base.replace("count = 1", "centers = [[1.0, 1.0, 1.0], [7.5, 1.0, 1.0]]")).unwrap();

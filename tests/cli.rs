@@ -401,8 +401,21 @@ fn bad_sph_input_exits_2_naming_the_key() {
         sdpd_fluid(3, 6, "", 20).replace("[[pair]]", "[[particles]]\nspecies = \"b\"\ncount = 3\n\n[[pair]]"),
     )
     .unwrap();
+    // A mixture needs summation density, and each species its pair with itself.
     let (code, _, err) = fluctus(&["check", "two.toml"], &dir);
-    assert!(code == 2 && err.contains("pair.0.model") && err.contains("no SPH mixtures"), "{err}");
+    assert!(code == 2 && err.contains("pair.0.density") && err.contains("mixture"), "{err}");
+    let (code, _, err) = fluctus(&["check", "two.toml", "--set", "pair.0.density=\"summation\""], &dir);
+    assert!(code == 2 && err.contains("species `b` has no SPH/SDPD pair with itself"), "{err}");
+    // SPH/SDPD is one force field: no DPD pair beside it.
+    let dpd_too =
+        "[[pair]]\nbetween = [\"b\", \"b\"]\nmodel = \"dpd\"\na = 25.0\ngamma = 4.5\ncutoff = 1.0\n\n[integrator]";
+    std::fs::write(
+        dir.join("three.toml"),
+        std::fs::read_to_string(dir.join("two.toml")).unwrap().replace("[integrator]", dpd_too),
+    )
+    .unwrap();
+    let (code, _, err) = fluctus(&["check", "three.toml", "--set", "pair.0.density=\"summation\""], &dir);
+    assert!(code == 2 && err.contains("pair.1.model") && err.contains("cannot be combined"), "{err}");
 }
 
 /// `check` lists the time-step limits; `run` above them only warns, and far

@@ -421,12 +421,6 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
             ),
         );
     }
-    if let Some(n) = rc.pairs.iter().position(|p| p.physics.sph().is_some()) {
-        return err(
-            &format!("pair.{n}.model"),
-            "rigid bodies in an SPH/SDPD fluid are not supported yet (DPD, dpd-tstat, LJ and WCA pairs are)".into(),
-        );
-    }
     if let Err(e) = scene::census(rc) {
         return err("body", e);
     }
@@ -503,6 +497,7 @@ fn pairs(rc: &ResolvedCase) -> Result<()> {
     if rc.pairs.is_empty() {
         return err("pair", "at least one [[pair]] is required".into());
     }
+    sph_pairs(rc)?;
     for (n, p) in rc.pairs.iter().enumerate() {
         let k = |x: &str| format!("pair.{n}.{x}");
         for sp in &p.between {
@@ -512,15 +507,6 @@ fn pairs(rc: &ResolvedCase) -> Result<()> {
             }
         }
         p.physics.validate(f, format!("pair.{n}"), s.dimension)?;
-        if p.physics.sph().is_some() && (rc.pairs.len() != 1 || c.particles.len() != 1) {
-            return err(
-                &k("model"),
-                format!(
-                    "a `{}` pair must be the only [[pair]] and act on the only species (one fluid); this version has no SPH mixtures",
-                    p.physics.kind()
-                ),
-            );
-        }
         // The same species pair may combine physics (e.g. wca + dpd-tstat) but
         // not hold the same part twice.
         for (m, q) in rc.pairs[..n].iter().enumerate() {
@@ -629,6 +615,68 @@ fn flows(rc: &ResolvedCase) -> Result<()> {
                     _ => return err(&k("flow_amplitude"), "required with initial_flow: a finite U".into()),
                 }
             }
+        }
+    }
+    Ok(())
+}
+
+/// SPH/SDPD pairs are one force field over the whole case: every pair is
+/// SPH/SDPD, all with one kernel and one density mode; a mixture (several
+/// species or pairs; rigid bodies' sites are a species) uses summation
+/// density, and every species has a pair with itself (its density's self
+/// term and its equation of state).
+fn sph_pairs(rc: &ResolvedCase) -> Result<()> {
+    let f = rc.file.as_str();
+    let c = &rc.case;
+    let err = |k: String, m: String| Err(Error::input(f, k, m));
+    let sph: Vec<(usize, &SphSpec)> =
+        rc.pairs.iter().enumerate().filter_map(|(n, p)| p.physics.sph().map(|(s, _)| (n, s))).collect();
+    let Some(&(n0, s0)) = sph.first() else { return Ok(()) };
+    if let Some(n) = rc.pairs.iter().position(|p| p.physics.sph().is_none()) {
+        return err(
+            format!("pair.{n}.model"),
+            format!(
+                "`{}` cannot be combined with the SPH/SDPD pair.{n0} in this version (SPH/SDPD is one force field over all species): make every [[pair]] `sdpd` or `sph`",
+                rc.pairs[n].physics.kind()
+            ),
+        );
+    }
+    for &(n, s) in &sph[1..] {
+        if s.kernel != s0.kernel {
+            return err(
+                format!("pair.{n}.kernel"),
+                format!(
+                    "`{}`, but pair.{n0} uses `{}`: the SPH/SDPD pairs of a case share one kernel",
+                    s.kernel, s0.kernel
+                ),
+            );
+        }
+        if s.density != s0.density {
+            return err(
+                format!("pair.{n}.density"),
+                format!("`{}`, but pair.{n0} uses `{}`: one density mode for the case", s.density, s0.density),
+            );
+        }
+    }
+    if rc.pairs.len() == 1 && c.particles.len() == 1 {
+        return Ok(());
+    }
+    if s0.density != crate::sph::DensityMode::Summation {
+        return err(
+            format!("pair.{n0}.density"),
+            "an SPH/SDPD mixture (several species or pairs; rigid bodies' sites are a species of their own) needs density = \"summation\": the continuity density has no initial value per species".into(),
+        );
+    }
+    for sp in &c.particles {
+        let own = rc.pairs.iter().any(|p| p.between[0] == sp.species && p.between[1] == sp.species);
+        if !own {
+            return err(
+                "pair".into(),
+                format!(
+                    "species `{0}` has no SPH/SDPD pair with itself: its density and pressure come from the ({0}, {0}) pair's kernel and equation of state; add a [[pair]] with between = [\"{0}\", \"{0}\"]",
+                    sp.species
+                ),
+            );
         }
     }
     Ok(())

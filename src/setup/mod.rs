@@ -122,7 +122,11 @@ fn with_dim<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -
 }
 
 /// The SPH/SDPD engine of a case: the kernel is a type parameter (one
-/// monomorphised force loop per kernel); `noisy` is false for `sph`.
+/// monomorphised force loop per kernel; validation makes every SPH pair of
+/// a case use the same one); `noisy` is false for `sph`. One pair on one
+/// species and no bodies is the one-fluid field; otherwise each pair fills its species
+/// pair of a mixture table, and each species takes the equation of state of
+/// its pair with itself.
 fn sph_engine<const D: usize>(
     spec: &SphSpec,
     noisy: bool,
@@ -131,14 +135,42 @@ fn sph_engine<const D: usize>(
 ) -> Result<Box<dyn Engine>> {
     fn go<K: Kernel, const D: usize>(
         spec: &SphSpec,
-        kt: f64,
+        noisy: bool,
         case: &ResolvedCase,
         restart: Option<&Checkpoint>,
     ) -> Result<Box<dyn Engine>> {
-        let pair = Sdpd::<K, D>::new(spec.h, spec.viscous_form, spec.eta, spec.zeta, kt).with_noise(spec.noise);
+        let kt = |noisy: bool| if noisy { case.case.system.kt } else { 0.0 };
+        let pair_of = |s: &SphSpec, noisy: bool| {
+            Sdpd::<K, D>::new(s.h, s.viscous_form, s.eta, s.zeta, kt(noisy)).with_noise(s.noise)
+        };
         let n = case.particle_count() as usize;
-        engine_of(SphField::new(pair, spec.eos(), spec.density, n, spec.rho0), case, restart)
+        let ns = case.case.particles.len();
+        // With bodies the mixture path (which leaves out pairs inside a
+        // body) even for one species.
+        if case.pairs.len() == 1 && ns == 1 && case.case.body.is_empty() {
+            return engine_of(
+                SphField::new(pair_of(spec, noisy), spec.eos(), spec.density, n, spec.rho0),
+                case,
+                restart,
+            );
+        }
+        let mut table = vec![None; ns * ns];
+        let mut eos = vec![spec.eos(); ns];
+        for p in &case.pairs {
+            let Some((s, noisy)) = p.physics.sph() else { continue };
+            let (a, b) = match (case.species_index(&p.between[0]), case.species_index(&p.between[1])) {
+                (Some(a), Some(b)) => (a, b),
+                _ => continue,
+            };
+            table[a * ns + b] = Some(pair_of(s, noisy));
+            table[b * ns + a] = Some(pair_of(s, noisy));
+            if a == b {
+                eos[a] = s.eos();
+            }
+        }
+        let field = SphField::mixture(table, eos, spec.density, n)
+            .map_err(|e| crate::error::Error::input(&case.file, "pair", e))?;
+        engine_of(field, case, restart)
     }
-    let kt = if noisy { case.case.system.kt } else { 0.0 };
-    crate::with_kernel!(spec.kernel, go::<_, D>(spec, kt, case, restart))
+    crate::with_kernel!(spec.kernel, go::<_, D>(spec, noisy, case, restart))
 }

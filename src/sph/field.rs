@@ -41,13 +41,43 @@ impl<const D: usize> Accum for SphAcc<D> {
     }
 }
 
-struct DensityVisitor<'a, K: Kernel, const D: usize> {
-    pair: &'a Sdpd<K, D>,
+/// The pair of particles i and j: the one fluid's (`MIX` false), or the
+/// entry of their species pair (`None`: the species do not interact).
+struct Pairs<'a, K: Kernel, const D: usize, const MIX: bool> {
+    one: &'a Sdpd<K, D>,
+    table: &'a [Option<Sdpd<K, D>>],
+    species: &'a [u16],
+    n_species: usize,
+}
+
+impl<K: Kernel, const D: usize, const MIX: bool> Clone for Pairs<'_, K, D, MIX> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<K: Kernel, const D: usize, const MIX: bool> Copy for Pairs<'_, K, D, MIX> {}
+
+impl<'a, K: Kernel, const D: usize, const MIX: bool> Pairs<'a, K, D, MIX> {
+    #[inline(always)]
+    fn of(&self, i: usize, j: usize) -> Option<&'a Sdpd<K, D>> {
+        if MIX {
+            self.table[self.species[i] as usize * self.n_species + self.species[j] as usize].as_ref()
+        } else {
+            Some(self.one)
+        }
+    }
+}
+
+/// Density summation: every pair counts, two sites of one rigid body too
+/// (a site's density is that of the fluid it stands in for; no force acts
+/// between them).
+struct DensityVisitor<'a, K: Kernel, const D: usize, const MIX: bool> {
+    pairs: Pairs<'a, K, D, MIX>,
     mass: &'a [f64],
     range2: f64,
 }
 
-impl<K: Kernel, const D: usize> PairVisitor<D> for DensityVisitor<'_, K, D> {
+impl<K: Kernel, const D: usize, const MIX: bool> PairVisitor<D> for DensityVisitor<'_, K, D, MIX> {
     type Acc = f64;
     #[inline(always)]
     fn range2(&self) -> f64 {
@@ -55,20 +85,25 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for DensityVisitor<'_, K, D> {
     }
     #[inline(always)]
     fn visit(&self, i: usize, j: usize, _rij: Vector<D>, r2: f64, _tally: &mut ForceTally) -> Option<(f64, f64)> {
-        let w = self.pair.kernel.w(r2.sqrt());
+        let w = self.pairs.of(i, j)?.kernel.w(r2.sqrt());
         Some((self.mass[j] * w, self.mass[i] * w))
     }
 }
 
-struct ForceVisitor<'a, K: Kernel, const D: usize> {
-    pair: &'a Sdpd<K, D>,
+/// The force sweep; with `MIX`, pairs of two sites of one rigid body are
+/// left out (the `general` and `morris` forces are not central: between
+/// sites they would give the body a spurious torque).
+struct ForceVisitor<'a, K: Kernel, const D: usize, const MIX: bool> {
+    pairs: Pairs<'a, K, D, MIX>,
     inp: &'a ForceInput<'a, D>,
     pts: &'a [SphPoint],
     ctx: &'a StepContext,
     range2: f64,
+    /// Whether there are rigid bodies (`inp.body` is not empty).
+    bodies: bool,
 }
 
-impl<K: Kernel, const D: usize> PairVisitor<D> for ForceVisitor<'_, K, D> {
+impl<K: Kernel, const D: usize, const MIX: bool> PairVisitor<D> for ForceVisitor<'_, K, D, MIX> {
     type Acc = SphAcc<D>;
     #[inline(always)]
     fn range2(&self) -> f64 {
@@ -86,8 +121,12 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for ForceVisitor<'_, K, D> {
         r2: f64,
         tally: &mut ForceTally,
     ) -> Option<(SphAcc<D>, SphAcc<D>)> {
+        if MIX && self.bodies && self.inp.same_body::<true>(i, j) {
+            return None;
+        }
+        let pair = self.pairs.of(i, j)?;
         let g = self.inp.geom(i, j, rij, r2);
-        let out = self.pair.eval(&g, &self.pts[i], &self.pts[j], self.ctx);
+        let out = pair.eval(&g, &self.pts[i], &self.pts[j], self.ctx);
         let ft = out.force.total();
         tally.add_pair(&rij, &out.force);
         Some((SphAcc { f: ft, drho: out.drho_i }, SphAcc { f: -ft, drho: out.drho_j }))
@@ -151,11 +190,34 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for CurvVisitor<'_, K, D> {
     }
 }
 
-/// SPH/SDPD on one fluid.
+/// SPH/SDPD on one fluid, or on a mixture of species (rigid bodies' sites
+/// among them).
+///
+/// # Mixtures (Bian, Litvinov, Qian, Ellero & Adams, Phys. Fluids 24, 012002 (2012))
+/// Each species pair (s, t) has its own [`Sdpd`] (kernel support, η, ζ,
+/// viscous form, noise), or none (no force and no share of each other's
+/// density). The density of i sums over every species it pairs with,
+/// ρ_i = m_i W_{s_i s_i}(0) + Σ_j m_j W_{s_i s_j}(r_ij), two sites of one
+/// body included; its pressure is p_{s_i}(ρ_i), the equation of state of
+/// the (s_i, s_i) pair. The pair force on i from j is [`Sdpd::eval`] with the
+/// (s_i, s_j) parameters, exactly antisymmetric; between two sites of one
+/// rigid body no force acts (see [`crate::driver::ForceInput::same_body`]).
 pub struct SphField<K: Kernel, const D: usize> {
+    /// The pair of species 0 with itself (the one fluid's).
     pub pair: Sdpd<K, D>,
+    /// The equation of state of species 0.
     pub eos: Eos,
     pub mode: DensityMode,
+    /// The pair of each species pair s·n + t (empty for one fluid).
+    table: Vec<Option<Sdpd<K, D>>>,
+    /// Per species: its equation of state and its self term W_ss(0).
+    eos_of: Vec<Eos>,
+    w0_of: Vec<f64>,
+    /// The longest support.
+    h_max: f64,
+    /// A mixture's species of each particle as the last force evaluation
+    /// saw them (for [`ForceField::field_energy`]).
+    species: Vec<u16>,
     /// ρ and ρ̇ at the current time (committed).
     rho: Vec<f64>,
     drho: Vec<f64>,
@@ -175,6 +237,11 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
             pair,
             eos,
             mode,
+            table: Vec::new(),
+            eos_of: vec![eos],
+            w0_of: vec![pair.kernel.w(0.0)],
+            h_max: pair.kernel.h,
+            species: Vec::new(),
             rho: vec![rho0; n],
             drho: vec![0.0; n],
             rho_t: vec![rho0; n],
@@ -186,6 +253,104 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
         }
     }
 
+    /// A mixture of `eos.len()` species: `table[s·n + t]` the pair of
+    /// species s and t (symmetric; `None`: they do not interact), `eos[s]`
+    /// the equation of state of species s, whose pair with itself must be
+    /// in the table. Summation density only (`mode` must be it: the
+    /// continuity density would need each species' initial density).
+    pub fn mixture(table: Vec<Option<Sdpd<K, D>>>, eos: Vec<Eos>, mode: DensityMode, n: usize) -> Result<Self, String> {
+        let ns = eos.len();
+        if ns == 0 || table.len() != ns * ns {
+            return Err(format!("a mixture of {ns} species needs {} pairs (got {})", ns * ns, table.len()));
+        }
+        if mode != DensityMode::Summation {
+            return Err("an SPH mixture needs density = \"summation\"".into());
+        }
+        let mut w0_of = Vec::with_capacity(ns);
+        for s in 0..ns {
+            match &table[s * ns + s] {
+                Some(p) => w0_of.push(p.kernel.w(0.0)),
+                None => return Err(format!("species {s} has no SPH pair with itself")),
+            }
+        }
+        let h_max = table.iter().flatten().map(|p| p.kernel.h).fold(0.0, f64::max);
+        let pair = table[0].expect("checked above");
+        let mut f = SphField::new(pair, eos[0], mode, n, 0.0);
+        f.table = table;
+        f.eos_of = eos;
+        f.w0_of = w0_of;
+        f.h_max = h_max;
+        Ok(f)
+    }
+
+    /// [`ForceField::forces`] of one fluid (`MIX` false) or a mixture.
+    fn forces_of<const MIX: bool>(
+        &mut self,
+        ctx: &StepContext,
+        inp: &ForceInput<'_, D>,
+        mass: &[f64],
+        nl: &mut NeighbourList<D>,
+        rebuild: bool,
+        f: &mut [Vector<D>],
+    ) -> ForceTally {
+        debug_assert_eq!(self.rho.len(), inp.x.len(), "field sized for another particle count");
+        let range2 = self.h_max * self.h_max;
+        let pairs: Pairs<'_, K, D, MIX> =
+            Pairs { one: &self.pair, table: &self.table, species: inp.species, n_species: self.eos_of.len() };
+        if MIX {
+            self.species.clear();
+            self.species.extend_from_slice(inp.species);
+        }
+        let mut rebuild = rebuild;
+        if self.mode == DensityMode::Summation {
+            let dv = DensityVisitor { pairs, mass, range2 };
+            sweep(&dv, inp.sim_box, inp.x, nl, rebuild, &mut self.dscratch, &mut self.rho_t);
+            if MIX {
+                let w0 = &self.w0_of;
+                self.rho_t
+                    .par_iter_mut()
+                    .zip(mass.par_iter())
+                    .zip(inp.species.par_iter())
+                    .with_min_len(CHUNK)
+                    .for_each(|((r, m), &s)| *r += m * w0[s as usize]);
+            } else {
+                let w0 = self.w0_of[0];
+                self.rho_t.par_iter_mut().zip(mass.par_iter()).with_min_len(CHUNK).for_each(|(r, m)| *r += m * w0);
+            }
+            // The force sweep reads the list the density sweep stored (see
+            // `sweeps_per_step`; kept even without a skin).
+            rebuild = false;
+        }
+        if MIX {
+            let eos = &self.eos_of;
+            self.pts
+                .par_iter_mut()
+                .zip(self.rho_t.par_iter())
+                .zip(mass.par_iter())
+                .zip(inp.species.par_iter())
+                .with_min_len(CHUNK)
+                .for_each(|(((p, &rho), &m), &s)| {
+                    *p = SphPoint::new(rho, eos[s as usize].pressure(rho), m);
+                });
+        } else {
+            let eos = self.eos;
+            self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
+                |((p, &rho), &m)| {
+                    *p = SphPoint::new(rho, eos.pressure(rho), m);
+                },
+            );
+        }
+        let fv = ForceVisitor { pairs, inp, pts: &self.pts, ctx, range2, bodies: !inp.body.is_empty() };
+        let tally = sweep(&fv, inp.sim_box, inp.x, nl, rebuild, &mut self.fscratch, &mut self.acc);
+        f.par_iter_mut().zip(self.acc.par_iter()).zip(self.drho_t.par_iter_mut()).with_min_len(CHUNK).for_each(
+            |((f, a), d)| {
+                *f = a.f;
+                *d = a.drho;
+            },
+        );
+        tally
+    }
+
     /// The committed densities (storage order).
     pub fn density(&self) -> &[f64] {
         &self.rho
@@ -194,7 +359,7 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
 
 impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
     fn max_cutoff(&self) -> f64 {
-        self.pair.kernel.h
+        self.h_max
     }
 
     fn forces(
@@ -206,34 +371,11 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         rebuild: bool,
         f: &mut [Vector<D>],
     ) -> ForceTally {
-        debug_assert_eq!(self.rho.len(), inp.x.len(), "field sized for another particle count");
-        let h = self.pair.kernel.h;
-        let range2 = h * h;
-        let mut rebuild = rebuild;
-        if self.mode == DensityMode::Summation {
-            let dv = DensityVisitor { pair: &self.pair, mass, range2 };
-            sweep(&dv, inp.sim_box, inp.x, nl, rebuild, &mut self.dscratch, &mut self.rho_t);
-            let w0 = self.pair.kernel.w(0.0);
-            self.rho_t.par_iter_mut().zip(mass.par_iter()).with_min_len(CHUNK).for_each(|(r, m)| *r += m * w0);
-            // The force sweep reads the list the density sweep stored (see
-            // `sweeps_per_step`; kept even without a skin).
-            rebuild = false;
+        if self.table.is_empty() {
+            self.forces_of::<false>(ctx, inp, mass, nl, rebuild, f)
+        } else {
+            self.forces_of::<true>(ctx, inp, mass, nl, rebuild, f)
         }
-        let eos = self.eos;
-        self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
-            |((p, &rho), &m)| {
-                *p = SphPoint::new(rho, eos.pressure(rho), m);
-            },
-        );
-        let fv = ForceVisitor { pair: &self.pair, inp, pts: &self.pts, ctx, range2 };
-        let tally = sweep(&fv, inp.sim_box, inp.x, nl, rebuild, &mut self.fscratch, &mut self.acc);
-        f.par_iter_mut().zip(self.acc.par_iter()).zip(self.drho_t.par_iter_mut()).with_min_len(CHUNK).for_each(
-            |((f, a), d)| {
-                *f = a.f;
-                *d = a.drho;
-            },
-        );
-        tally
     }
 
     fn start_state(&mut self) {
@@ -260,6 +402,9 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
     fn permute(&mut self, perm: &[u32]) {
         for v in [&mut self.rho, &mut self.drho] {
             *v = crate::system::permuted(v, perm);
+        }
+        if self.species.len() == perm.len() {
+            self.species = crate::system::permuted(&self.species, perm);
         }
     }
 
@@ -311,6 +456,12 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         mass: &[f64],
         nl: &mut NeighbourList<D>,
     ) -> std::result::Result<(f64, f64), String> {
+        if !self.table.is_empty() {
+            return Err(
+                "the configurational temperature of SPH is derived here for one fluid, not for mixtures or bodies"
+                    .into(),
+            );
+        }
         if self.mode != DensityMode::Summation {
             return Err("the configurational temperature of SPH needs density = \"summation\" (with continuity the density is not a function of the positions)".into());
         }
@@ -337,9 +488,16 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         Ok((ordered_sum(&out, |a| a.f.norm_squared()), ordered_sum(&lap, |x| *x)))
     }
 
+    /// Σ_i m_i u_{s_i}(ρ_i).
     fn field_energy(&self, mass: &[f64]) -> f64 {
         let eos = self.eos;
-        crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * eos.internal_energy(self.rho[i]))
+        if self.species.len() == self.rho.len() {
+            let of = &self.eos_of;
+            let sp = &self.species;
+            crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * of[sp[i] as usize].internal_energy(self.rho[i]))
+        } else {
+            crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * eos.internal_energy(self.rho[i]))
+        }
     }
 
     fn sweeps_per_step(&self) -> usize {
