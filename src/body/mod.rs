@@ -45,6 +45,7 @@
 //! pair forces they would exert a spurious torque, −c Σ r_ij × (Ω × r_ij).
 
 pub mod external;
+pub mod grid;
 
 use crate::geom::Vector;
 use crate::system::{Particles, SimBox};
@@ -666,18 +667,62 @@ impl<const D: usize> Bodies<D> {
         u: &mut [Vector<D>],
     ) -> Vec<(usize, Vector<D>)> {
         use rayon::prelude::*;
-        let mut out = Vec::new();
-        for b in 0..self.len() {
-            let Some(surface) = self.defs[b].surface else { continue };
+        let mut out: Vec<(usize, Vector<D>)> = Vec::new();
+        // The surfaces at their wrapped trial centres, and in one pass over
+        // the particles (through a coarse grid of the surfaces) the mobile
+        // particles inside each: (body, index).
+        let surfaces: Vec<(usize, Surface, Vector<D>)> = (0..self.len())
+            .filter_map(|b| {
+                let surface = self.defs[b].surface?;
+                let mut c = cut::<D>(&self.trial[b].r);
+                sim_box.wrap(&mut c, &mut [0; D]);
+                Some((b, surface, c))
+            })
+            .collect();
+        if surfaces.is_empty() {
+            return out;
+        }
+        let mut slot = vec![usize::MAX; self.len()];
+        for (k, (b, _, _)) in surfaces.iter().enumerate() {
+            slot[*b] = k;
+        }
+        let grid = grid::BodyGrid::new(sim_box, &surfaces);
+        let is_inside = |b: usize, xi: &Vector<D>| {
+            let (_, surface, c) = &surfaces[slot[b]];
+            surface.inside(&pad(&sim_box.min_image(xi - c)))
+        };
+        let xs: &[Vector<D>] = x;
+        let mut found: Vec<(u32, u32, u32)> = (0..xs.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .flat_map_iter(|i| {
+                let xi = xs[i];
+                let cand: &[u32] = if p.mobile(i) { grid.candidates(&xi) } else { &[] };
+                cand.iter().filter(move |&&b| is_inside(b as usize, &xi)).map(move |&b| (b, p.tag[i], i as u32))
+            })
+            .collect();
+        // Per body, by tag (tags are unique).
+        found.sort_unstable();
+        for &(b, _, _) in &surfaces {
+            let surface = self.defs[b].surface.expect("a surface");
             let d = &self.defs[b];
             let mut s = self.trial[b];
             let free = d.motion == Motion::Free;
-            let mut c = cut::<D>(&s.r);
-            sim_box.wrap(&mut c, &mut [0; D]);
-            let mut hits: Vec<usize> = (0..x.len())
-                .into_par_iter()
-                .with_min_len(4096)
-                .filter(|&i| p.mobile(i) && surface.inside(&pad(&sim_box.min_image(x[i] - c))))
+            let c = surfaces[slot[b]].2;
+            // Inside this body now, as a pass over every particle at this
+            // point would find: those found inside it that no earlier body
+            // moved, and those an earlier body's bounce moved that now lie
+            // inside it.
+            let mut moved: Vec<usize> = out.iter().map(|h| h.0).collect();
+            moved.sort_unstable();
+            moved.dedup();
+            let lo = found.partition_point(|h| h.0 < b as u32);
+            let hi = found.partition_point(|h| h.0 <= b as u32);
+            let mut hits: Vec<usize> = found[lo..hi]
+                .iter()
+                .map(|h| h.2 as usize)
+                .filter(|i| moved.binary_search(i).is_err())
+                .chain(moved.iter().copied().filter(|&i| is_inside(b, &x[i])))
                 .collect();
             hits.sort_by_key(|&i| p.tag[i]);
             for i in hits {
