@@ -322,6 +322,13 @@ pub enum ObserveSpec {
     Body {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         every: Option<u64>,
+        /// With a window (time units): the free bodies' translational and
+        /// rotational VACF and their MSD over `segments` (default 8), and
+        /// D, D_r from them.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        window: Option<f64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
     },
 }
 
@@ -347,7 +354,7 @@ impl ObserveSpec {
             ObserveSpec::Rdf { every, .. } => every.unwrap_or(100),
             ObserveSpec::VelocityDistribution { every, .. } => every.unwrap_or(100),
             ObserveSpec::ConfigurationalTemperature { every, .. } => every.unwrap_or(10),
-            ObserveSpec::Body { every } => every.unwrap_or(1),
+            ObserveSpec::Body { every, .. } => every.unwrap_or(1),
             ObserveSpec::Profile { every, .. } => every.unwrap_or(10),
         }
     }
@@ -357,6 +364,7 @@ impl ObserveSpec {
             | ObserveSpec::Vacf { segments, .. }
             | ObserveSpec::Msd { segments, .. }
             | ObserveSpec::Profile { segments, .. } => segments.unwrap_or(8),
+            ObserveSpec::Body { window: Some(_), segments, .. } => segments.unwrap_or(8),
             ObserveSpec::Rdf { .. }
             | ObserveSpec::VelocityDistribution { .. }
             | ObserveSpec::ConfigurationalTemperature { .. }
@@ -368,10 +376,10 @@ impl ObserveSpec {
             ObserveSpec::Viscosity { window, .. }
             | ObserveSpec::Vacf { window, .. }
             | ObserveSpec::Msd { window, .. } => Some(*window),
+            ObserveSpec::Body { window, .. } => *window,
             ObserveSpec::Rdf { .. }
             | ObserveSpec::VelocityDistribution { .. }
             | ObserveSpec::ConfigurationalTemperature { .. }
-            | ObserveSpec::Body { .. }
             | ObserveSpec::Profile { .. } => None,
         }
     }
@@ -456,9 +464,15 @@ impl ObserveSpec {
                     }
                 }
             }
-            ObserveSpec::Body { .. } => {
+            ObserveSpec::Body { window, segments, .. } => {
                 if c.body.is_empty() {
                     return err("kind", "\"body\" observes rigid bodies, and the case has no [[body]]".into());
+                }
+                if window.is_none() && segments.is_some() {
+                    return err(
+                        "segments",
+                        "only with a window (the bodies' VACF and MSD are what is segmented)".into(),
+                    );
                 }
             }
             ObserveSpec::Viscosity { .. } | ObserveSpec::Vacf { .. } => {}

@@ -10,12 +10,25 @@
 //! kT_r = ⟨Σ_b ω_b · I_b ω_b⟩ / (r n_free), r = 3 (3-D) or 1 (2-D).
 //! Force and torque: the mean over held and moving bodies at each sample
 //! (the drag on one held body, or the average over several).
+//!
+//! Diffusion (with a `window`): per production segment, the free bodies'
+//! translational VACF C(t) = ⟨V(0)·V(t)⟩/D and rotational VACF
+//! C_r(t) = ⟨Ω(0)·Ω(t)⟩/r (space frame; multiple-tau), averaged over the
+//! free bodies, with D = ∫C dt and D_r = ∫C_r dt at the plateau the fluid's
+//! `vacf` uses, and the MSD of their unwrapped centres (FFT, every time
+//! origin), D = slope/(2D) fitted on [window/4, window]; mean ± error over
+//! segments. Compare with D(L) = kT/(6πηa)[1 − 2.837297 a/L + (4π/3)(a/L)³]
+//! and D_r = kT/(8πηa³)(1 − V_p/L³) (docs/physics.md §8; Hasimoto 1959,
+//! Yeh & Hummer 2004).
 
 use super::ObserveContext;
+use super::common::{DiffusionResult, TAU_M, TAU_P, clip, multitau_levels, plateau, seg_stats, window_lags};
 use super::common::{Results, Segments, Series};
 use super::plan::PlanInput;
 use crate::body::{BodyReport, Motion};
-use crate::stats::{MeanEstimate, block_average};
+use crate::case::ObserveSpec;
+use crate::correlator::{MultiTau, msd_fft, running_integral};
+use crate::stats::{MeanEstimate, block_average, ls_slope};
 use serde::{Deserialize, Serialize};
 
 /// What the summary's `observables.body` holds.
@@ -49,6 +62,12 @@ pub struct BodyResult {
     /// Mobile particles found inside a body after a bounce-back, summed over
     /// the steps run by this process (0 unless bodies touch).
     pub intrusions: u64,
+    /// With a window: the free bodies' D from their VACF and their MSD, and
+    /// D_r from their rotational VACF.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub diffusion: Vec<DiffusionResult>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotational_diffusion: Option<DiffusionResult>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -68,6 +87,35 @@ const IMPULSE_BLOCKS: u64 = 16;
 
 /// A held body's (step, first tag, impulse, angular impulse) at a sample.
 type Mark = (u64, u32, [f64; 3], [f64; 3]);
+
+/// The free bodies' correlations in the current segment: translational
+/// and rotational velocities (multiple-tau) and unwrapped centres, frame
+/// after frame.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Open {
+    segment: u64,
+    v: MultiTau,
+    w: MultiTau,
+    x: Vec<Vec<f64>>,
+}
+
+/// Per segment: C(t), C_r(t) at the multiple-tau lags and the MSD per lag.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct Closed {
+    v: Vec<Vec<(u64, f64)>>,
+    w: Vec<Vec<(u64, f64)>>,
+    msd: Vec<Vec<f64>>,
+}
+
+/// The diffusion part (a `window` given).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Diffusion {
+    seg: Segments,
+    window: u64,
+    levels: usize,
+    cur: Option<Open>,
+    done: Closed,
+}
 
 /// One sample per due step: the free bodies' temperatures and the held
 /// bodies' mean force and torque.
@@ -90,10 +138,22 @@ pub(super) struct BodyObserver {
     blocks: Segments,
     last_block: Option<u64>,
     intrusions: u64,
+    diff: Option<Box<Diffusion>>,
 }
 
 impl BodyObserver {
-    pub(super) fn new(every: u64, ctx: &ObserveContext) -> Self {
+    pub(super) fn new(spec: &ObserveSpec, ctx: &ObserveContext) -> Self {
+        let every = spec.every();
+        let diff = spec.window().map(|_| {
+            let window = window_lags(spec, ctx.dt);
+            Box::new(Diffusion {
+                seg: ctx.segments(spec.segments()),
+                window,
+                levels: multitau_levels(window),
+                cur: None,
+                done: Closed::default(),
+            })
+        });
         BodyObserver {
             seg: ctx.segments(1),
             every,
@@ -109,11 +169,47 @@ impl BodyObserver {
             blocks: ctx.segments(IMPULSE_BLOCKS.min(ctx.production).max(1)),
             last_block: None,
             intrusions: 0,
+            diff,
         }
     }
 
     pub(super) fn due(&self, step: u64) -> bool {
-        self.seg.due(step, self.every)
+        self.seg.due(step, self.every) || self.diff.as_ref().is_some_and(|d| d.seg.due(step, self.every))
+    }
+
+    /// The free bodies' velocities, angular velocities (r components) and
+    /// unwrapped centres into the open segment's correlators.
+    fn sample_diffusion(&mut self, step: u64, bodies: &[BodyReport]) {
+        let (d, r, every) = (self.dim, self.rot_dof(), self.every);
+        let Some(diff) = self.diff.as_mut() else { return };
+        if !diff.seg.due(step, every) {
+            return;
+        }
+        let Some((k, _)) = diff.seg.locate(step) else { return };
+        if diff.cur.as_ref().is_some_and(|c| c.segment != k) {
+            diff.close(d);
+        }
+        let free: Vec<&BodyReport> = bodies.iter().filter(|b| b.motion == Motion::Free).collect();
+        if free.is_empty() {
+            return;
+        }
+        let n = free.len();
+        let levels = diff.levels;
+        let cur = diff.cur.get_or_insert_with(|| Open {
+            segment: k,
+            v: MultiTau::new(n * d, TAU_P, TAU_M, levels),
+            w: MultiTau::new(n * r, TAU_P, TAU_M, levels),
+            x: Vec::new(),
+        });
+        let rk: &[usize] = if d == 2 { &[2] } else { &[0, 1, 2] };
+        let v: Vec<f64> = free.iter().flat_map(|b| b.velocity[..d].to_vec()).collect();
+        let w: Vec<f64> = free.iter().flat_map(|b| rk.iter().map(|&k| b.angular_velocity[k])).collect();
+        cur.v.push(&v);
+        cur.w.push(&w);
+        cur.x.push(free.iter().flat_map(|b| b.position[..d].to_vec()).collect());
+        if step + every > diff.seg.start + (k + 1) * diff.seg.len {
+            diff.close(d);
+        }
     }
 
     fn rot_dof(&self) -> usize {
@@ -121,6 +217,10 @@ impl BodyObserver {
     }
 
     pub(super) fn sample(&mut self, step: u64, bodies: &[BodyReport]) {
+        self.sample_diffusion(step, bodies);
+        if !self.seg.due(step, self.every) {
+            return;
+        }
         let d = self.dim;
         let r = self.rot_dof();
         let free: Vec<&BodyReport> = bodies.iter().filter(|b| b.motion == Motion::Free).collect();
@@ -161,7 +261,8 @@ impl BodyObserver {
         }
     }
 
-    pub(super) fn finish(&self, ctx: &ObserveContext, res: &mut Results) {
+    pub(super) fn finish(&mut self, ctx: &ObserveContext, res: &mut Results) {
+        let (diffusion, rotational_diffusion) = self.diffusion_results(ctx, res);
         let (bodies, free, held) = self.counts;
         let d = self.dim;
         let r = self.rot_dof();
@@ -179,6 +280,8 @@ impl BodyObserver {
             held_bodies: self.held_forces(ctx.dt),
             total_held_force: None,
             intrusions: self.intrusions,
+            diffusion,
+            rotational_diffusion,
         };
         let mut result = result;
         if !result.held_bodies.is_empty() {
@@ -227,7 +330,122 @@ impl BodyObserver {
     }
 }
 
+impl Diffusion {
+    /// The open segment's correlations into `done`.
+    fn close(&mut self, d: usize) {
+        let Some(c) = self.cur.take() else { return };
+        self.done.v.push(clip(c.v.result(), self.window));
+        self.done.w.push(clip(c.w.result(), self.window));
+        let lags = (self.window as usize + 1).min(c.x.len());
+        let channels = c.x.first().map_or(0, |f| f.len());
+        let mut acc = vec![0.0; lags];
+        let mut series = vec![0.0; c.x.len()];
+        for q in 0..channels {
+            for (s, fr) in series.iter_mut().zip(&c.x) {
+                *s = fr[q];
+            }
+            for (a, y) in acc.iter_mut().zip(msd_fft(&series)) {
+                *a += y;
+            }
+        }
+        // Per body: Σ over its D components.
+        let bodies = (channels / d).max(1) as f64;
+        self.done.msd.push(acc.iter().map(|x| x / bodies).collect());
+    }
+}
+
 impl BodyObserver {
+    /// D from the VACF and from the MSD, and D_r; the `body_diffusion` series.
+    fn diffusion_results(
+        &mut self,
+        ctx: &ObserveContext,
+        res: &mut Results,
+    ) -> (Vec<DiffusionResult>, Option<DiffusionResult>) {
+        let (d, every) = (self.dim, self.every);
+        let Some(diff) = self.diff.as_mut() else { return (Vec::new(), None) };
+        diff.cur = None;
+        let done = &diff.done;
+        if done.v.is_empty() {
+            res.warnings
+                .push("body: no complete segment of the free bodies' motion was sampled (no free body?)".into());
+            return (Vec::new(), None);
+        }
+        let dts = ctx.dt * every as f64;
+        let segments = done.v.len();
+        let integral = |rows: &[Vec<(u64, f64)>], name: &str, res: &mut Results| {
+            let t: Vec<f64> = rows[0].iter().map(|r| r.0 as f64 * dts).collect();
+            let c_rows: Vec<Vec<f64>> = rows.iter().map(|s| s.iter().map(|r| r.1).collect()).collect();
+            let d_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| running_integral(&t, c)).collect();
+            let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len().saturating_sub(1), f64::NAN));
+            let (c, c_se) = seg_stats(&c_rows);
+            let (dv, d_se) = seg_stats(&d_rows);
+            if tail.abs() > d_se[j] {
+                res.warnings.push(format!(
+                    "body: {name} still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
+                    t[j], d_se[j]
+                ));
+            }
+            let out = DiffusionResult {
+                method: name.into(),
+                species: "bodies".into(),
+                value: dv[j],
+                stderr: d_se[j],
+                time: t[j],
+                tail: Some(tail),
+                fit_from: None,
+                segments,
+            };
+            (out, t, c, c_se, dv, d_se)
+        };
+        let (dt_v, t_v, c, c_se, dr, dr_se) = integral(&done.v, "vacf", res);
+        let (dw, _, cw, cw_se, drw, drw_se) = integral(&done.w, "rotational-vacf", res);
+        let n = done.msd.iter().map(|r| r.len()).min().unwrap_or(0);
+        let t_m: Vec<f64> = (0..n).map(|j| j as f64 * dts).collect();
+        let t_hi = t_m.last().copied().unwrap_or(0.0);
+        let t_lo = 0.25 * t_hi;
+        let slopes: Vec<Vec<f64>> = done
+            .msd
+            .iter()
+            .map(|r| {
+                let pts: Vec<(f64, f64)> =
+                    t_m.iter().zip(r).filter(|(t, _)| **t >= t_lo - 1e-12 * dts).map(|(t, y)| (*t, *y)).collect();
+                vec![ls_slope(&pts) / (2.0 * d as f64)]
+            })
+            .collect();
+        let (sv, sse) = seg_stats(&slopes);
+        let msd = DiffusionResult {
+            method: "msd".into(),
+            species: "bodies".into(),
+            value: sv[0],
+            stderr: sse[0],
+            time: t_hi,
+            tail: None,
+            fit_from: Some(t_lo),
+            segments: done.msd.len(),
+        };
+        let (m, m_se) = seg_stats(&done.msd);
+        let r = self.rot_dof() as f64;
+        let columns = vec![
+            ("time".to_string(), t_v),
+            // ⟨V(0)·V(t)⟩ and ⟨Ω(0)·Ω(t)⟩ (the correlators hold the
+            // per-component means, whose integrals are D and D_r).
+            ("vacf".to_string(), c.iter().map(|x| x * d as f64).collect()),
+            ("vacf_stderr".to_string(), c_se.iter().map(|x| x * d as f64).collect()),
+            ("diffusion".to_string(), dr),
+            ("diffusion_stderr".to_string(), dr_se),
+            ("rotational_vacf".to_string(), cw.iter().map(|x| x * r).collect()),
+            ("rotational_vacf_stderr".to_string(), cw_se.iter().map(|x| x * r).collect()),
+            ("rotational_diffusion".to_string(), drw),
+            ("rotational_diffusion_stderr".to_string(), drw_se),
+        ];
+        res.series.push(Series { name: "body_vacf".into(), columns });
+        res.series.push(Series {
+            name: "body_msd".into(),
+            columns: vec![("time".into(), t_m), ("msd".into(), m), ("msd_stderr".into(), m_se)],
+        });
+        (vec![dt_v, msd], Some(dw))
+    }
+
     /// ΔI/Δt of each held body between the first and the latest sample,
     /// and the standard error of the blocks' quotients.
     fn held_forces(&self, dt: f64) -> Vec<HeldForce> {
@@ -292,4 +510,101 @@ fn rot_energy2(b: &BodyReport) -> f64 {
 pub(super) fn plan(p: &PlanInput) -> (String, f64) {
     let samples = p.production / p.every;
     (format!("; {samples} samples of the bodies' temperatures, force and torque"), 8.0 * samples as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Two free bodies whose V and Ω are exact discrete Ornstein–Uhlenbeck
+    /// processes (variance σ², correlation time τ) and whose centres
+    /// integrate V: D = σ²τ from the VACF and from the MSD, D_r = σ_w²τ_w,
+    /// each within 4 standard errors plus the stated bias (the MSD's slope
+    /// fitted on [w/4, w] is low by ≈ τ/w·e^{-w/4τ}-order terms, < 0.5 % at
+    /// w = 10τ; the VACF integral's trapezoid error is (Δt/τ)²/12 ≈ 2e-4).
+    #[test]
+    fn ornstein_uhlenbeck_bodies_give_back_their_diffusion() {
+        let (dt, tau, s2, tau_w, s2w): (f64, f64, f64, f64, f64) = (0.05, 1.0, 0.5, 0.4, 2.0);
+        let (segments, per_segment) = (16u64, 4000u64);
+        let production = segments * per_segment;
+        let ctx = ObserveContext {
+            dim: 3,
+            dt,
+            start: 0,
+            production,
+            names: vec!["fluid".into(), "colloid".into()],
+            mass: vec![1.0; 10],
+            edges: vec![20.0; 3],
+            kt: 1.0,
+            central: true,
+            members: vec![(0..10).collect(), Vec::new()],
+            forcing: None,
+            cutoff: 1.0,
+        };
+        let spec = ObserveSpec::Body { every: Some(1), window: Some(10.0), segments: Some(segments) };
+        let mut obs = BodyObserver::new(&spec, &ctx);
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        let (a, aw) = ((-dt / tau).exp(), (-dt / tau_w).exp());
+        let mut normal = || -> f64 { StandardNormal.sample(&mut rng) };
+        let report = |x: [f64; 3], v: [f64; 3], w: [f64; 3]| BodyReport {
+            motion: Motion::Free,
+            first_tag: 0,
+            mass: 2.0,
+            sites: 5,
+            inertia: [1.0; 3],
+            position: x,
+            velocity: v,
+            angular_velocity: w,
+            angular_momentum: [0.0; 3],
+            orientation: [1.0, 0.0, 0.0, 0.0],
+            force: [0.0; 3],
+            torque: [0.0; 3],
+            impulse: [0.0; 3],
+            angular_impulse: [0.0; 3],
+            intrusions: 0,
+        };
+        let mut state: Vec<([f64; 3], [f64; 3], [f64; 3])> = (0..2)
+            .map(|_| ([0.0; 3], [0; 3].map(|_| s2.sqrt() * normal()), [0; 3].map(|_| s2w.sqrt() * normal())))
+            .collect();
+        for step in 1..=production {
+            for (x, v, w) in state.iter_mut() {
+                for k in 0..3 {
+                    let v0 = v[k];
+                    v[k] = a * v[k] + (s2 * (1.0 - a * a)).sqrt() * normal();
+                    x[k] += 0.5 * (v0 + v[k]) * dt;
+                    w[k] = aw * w[k] + (s2w * (1.0 - aw * aw)).sqrt() * normal();
+                }
+            }
+            if obs.due(step) {
+                let bodies: Vec<BodyReport> = state.iter().map(|(x, v, w)| report(*x, *v, *w)).collect();
+                obs.sample(step, &bodies);
+            }
+        }
+        let mut res = Results::default();
+        obs.finish(&ctx, &mut res);
+        let v: serde_json::Value = res.extra["body"].clone();
+        let get = |m: &str| -> (f64, f64) {
+            let d = v["diffusion"].as_array().unwrap().iter().find(|d| d["method"] == m).unwrap().clone();
+            (d["value"].as_f64().unwrap(), d["stderr"].as_f64().unwrap())
+        };
+        for (name, (d, se), want, bias) in [
+            ("vacf", get("vacf"), s2 * tau, 1e-3),
+            ("msd", get("msd"), s2 * tau, 5e-3),
+            (
+                "rotational",
+                (
+                    v["rotational_diffusion"]["value"].as_f64().unwrap(),
+                    v["rotational_diffusion"]["stderr"].as_f64().unwrap(),
+                ),
+                s2w * tau_w,
+                1e-3,
+            ),
+        ] {
+            assert!(se > 0.0 && se < 0.05 * want, "{name}: error {se}");
+            assert!((d - want).abs() < 4.0 * se + bias * want, "{name}: D = {d} ± {se}, want {want}");
+        }
+        assert!(res.series.iter().any(|s| s.name == "body_vacf") && res.series.iter().any(|s| s.name == "body_msd"));
+    }
 }

@@ -191,7 +191,7 @@ impl Observer {
             ObserveSpec::ConfigurationalTemperature { .. } => {
                 Observer::Configurational(Configurational::new(every, ctx))
             }
-            ObserveSpec::Body { .. } => Observer::Body(BodyObserver::new(every, ctx)),
+            ObserveSpec::Body { .. } => Observer::Body(BodyObserver::new(spec, ctx)),
             ObserveSpec::Profile { axis, bins, species, wall_layer, .. } => {
                 let on = (0..ctx.names.len()).map(|s| species.is_empty() || species.contains(&ctx.names[s])).collect();
                 let mut forcing = ctx.forcing.clone();
