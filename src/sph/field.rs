@@ -305,41 +305,28 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
         if self.mode == DensityMode::Summation {
             let dv = DensityVisitor { pairs, mass, range2 };
             sweep(&dv, inp.sim_box, inp.x, nl, rebuild, &mut self.dscratch, &mut self.rho_t);
-            if MIX {
-                let w0 = &self.w0_of;
-                self.rho_t
-                    .par_iter_mut()
-                    .zip(mass.par_iter())
-                    .zip(inp.species.par_iter())
-                    .with_min_len(CHUNK)
-                    .for_each(|((r, m), &s)| *r += m * w0[s as usize]);
-            } else {
-                let w0 = self.w0_of[0];
-                self.rho_t.par_iter_mut().zip(mass.par_iter()).with_min_len(CHUNK).for_each(|(r, m)| *r += m * w0);
-            }
+            // The self term of each particle's species (one fluid: species 0).
+            let w0 = &self.w0_of;
+            self.rho_t
+                .par_iter_mut()
+                .zip(mass.par_iter())
+                .zip(inp.species.par_iter())
+                .with_min_len(CHUNK)
+                .for_each(|((r, m), &s)| *r += m * w0[s as usize]);
             // The force sweep reads the list the density sweep stored (see
             // `sweeps_per_step`; kept even without a skin).
             rebuild = false;
         }
-        if MIX {
-            let eos = &self.eos_of;
-            self.pts
-                .par_iter_mut()
-                .zip(self.rho_t.par_iter())
-                .zip(mass.par_iter())
-                .zip(inp.species.par_iter())
-                .with_min_len(CHUNK)
-                .for_each(|(((p, &rho), &m), &s)| {
-                    *p = SphPoint::new(rho, eos[s as usize].pressure(rho), m);
-                });
-        } else {
-            let eos = self.eos;
-            self.pts.par_iter_mut().zip(self.rho_t.par_iter()).zip(mass.par_iter()).with_min_len(CHUNK).for_each(
-                |((p, &rho), &m)| {
-                    *p = SphPoint::new(rho, eos.pressure(rho), m);
-                },
-            );
-        }
+        let eos = &self.eos_of;
+        self.pts
+            .par_iter_mut()
+            .zip(self.rho_t.par_iter())
+            .zip(mass.par_iter())
+            .zip(inp.species.par_iter())
+            .with_min_len(CHUNK)
+            .for_each(|(((p, &rho), &m), &s)| {
+                *p = SphPoint::new(rho, eos[s as usize].pressure(rho), m);
+            });
         let fv = ForceVisitor { pairs, inp, pts: &self.pts, ctx, range2, bodies: !inp.body.is_empty() };
         let tally = sweep(&fv, inp.sim_box, inp.x, nl, rebuild, &mut self.fscratch, &mut self.acc);
         f.par_iter_mut().zip(self.acc.par_iter()).zip(self.drho_t.par_iter_mut()).with_min_len(CHUNK).for_each(
