@@ -63,7 +63,7 @@ pub trait ForceField<const D: usize>: Send + Sync {
     }
     /// Energy held by the field state (SPH: Σ m u(ρ)); pair potentials are
     /// tallied by the sweep instead.
-    fn field_energy(&self, _mass: &[f64]) -> f64 {
+    fn field_energy(&self, _mass: &[f64], _species: &[u16]) -> f64 {
         0.0
     }
     /// Sweeps of the neighbour list per force evaluation (SPH summation: a

@@ -313,7 +313,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             temperature_after_thermostat: self.core.kinetic_after_thermostat.map(|k| k / dof),
             pressure: (mv2 + w) / (D as f64 * self.core.sim_box.volume()),
             kinetic_energy: 0.5 * mv2,
-            potential_energy: self.tally.energy + self.core.field.field_energy(&self.core.p.mass),
+            potential_energy: self.tally.energy + self.core.field.field_energy(&self.core.p.mass, &self.core.p.species),
             virial: self.tally.virial,
         }
     }

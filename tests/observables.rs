@@ -122,7 +122,7 @@ fn sph_pressure_curvature_sums_are_the_derivatives_of_u() {
         f.start_state();
         f.forces(&ctx0(), &inp, &mass, nl, nl.builds == 0, &mut out);
         f.accept_state();
-        f.field_energy(&mass)
+        f.field_energy(&mass, &species)
     };
     check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "SPH");
 }

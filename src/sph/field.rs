@@ -215,9 +215,6 @@ pub struct SphField<K: Kernel, const D: usize> {
     w0_of: Vec<f64>,
     /// The longest support.
     h_max: f64,
-    /// A mixture's species of each particle as the last force evaluation
-    /// saw them (for [`ForceField::field_energy`]).
-    species: Vec<u16>,
     /// ρ and ρ̇ at the current time (committed).
     rho: Vec<f64>,
     drho: Vec<f64>,
@@ -241,7 +238,6 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
             eos_of: vec![eos],
             w0_of: vec![pair.kernel.w(0.0)],
             h_max: pair.kernel.h,
-            species: Vec::new(),
             rho: vec![rho0; n],
             drho: vec![0.0; n],
             rho_t: vec![rho0; n],
@@ -297,10 +293,6 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
         let range2 = self.h_max * self.h_max;
         let pairs: Pairs<'_, K, D, MIX> =
             Pairs { one: &self.pair, table: &self.table, species: inp.species, n_species: self.eos_of.len() };
-        if MIX {
-            self.species.clear();
-            self.species.extend_from_slice(inp.species);
-        }
         let mut rebuild = rebuild;
         if self.mode == DensityMode::Summation {
             let dv = DensityVisitor { pairs, mass, range2 };
@@ -390,9 +382,6 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         for v in [&mut self.rho, &mut self.drho] {
             *v = crate::system::permuted(v, perm);
         }
-        if self.species.len() == perm.len() {
-            self.species = crate::system::permuted(&self.species, perm);
-        }
     }
 
     /// ρ then ρ̇, each in storage order.
@@ -476,15 +465,11 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
     }
 
     /// Σ_i m_i u_{s_i}(ρ_i).
-    fn field_energy(&self, mass: &[f64]) -> f64 {
-        let eos = self.eos;
-        if self.species.len() == self.rho.len() {
-            let of = &self.eos_of;
-            let sp = &self.species;
-            crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * of[sp[i] as usize].internal_energy(self.rho[i]))
-        } else {
-            crate::reduce::ordered_sum_by(self.rho.len(), |i| mass[i] * eos.internal_energy(self.rho[i]))
-        }
+    fn field_energy(&self, mass: &[f64], species: &[u16]) -> f64 {
+        let of = &self.eos_of;
+        crate::reduce::ordered_sum_by(self.rho.len(), |i| {
+            mass[i] * of[species[i] as usize].internal_energy(self.rho[i])
+        })
     }
 
     fn sweeps_per_step(&self) -> usize {
