@@ -69,6 +69,9 @@ pub struct Checkpoint {
     pub samples_after_thermostat: Vec<f64>,
     /// The rigid bodies (in the JSON metadata; absent without bodies).
     pub bodies: Vec<crate::body::BodyRecord>,
+    /// Mobile particles found inside a body so far in the run (absent when
+    /// zero, as in checkpoints written before it was kept).
+    pub body_intrusions: u64,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -91,6 +94,12 @@ struct Meta {
     species_names: Vec<String>,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     bodies: Vec<crate::body::BodyRecord>,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    body_intrusions: u64,
+}
+
+fn is_zero(n: &u64) -> bool {
+    *n == 0
 }
 
 /// A writer that hashes what passes through it.
@@ -138,6 +147,7 @@ impl Checkpoint {
             case_text: self.case_text.clone(),
             species_names: self.species_names.clone(),
             bodies: self.bodies.clone(),
+            body_intrusions: self.body_intrusions,
         }
     }
 
@@ -246,6 +256,7 @@ impl Checkpoint {
             observers,
             samples_after_thermostat,
             bodies: meta.bodies,
+            body_intrusions: meta.body_intrusions,
         };
         ck.check_layout(meta.particles, &bad)?;
         Ok(ck)
@@ -408,6 +419,7 @@ mod tests {
                 bounce_radius: Some(2.5f64.to_bits()),
                 bounce_slab: None,
             }],
+            body_intrusions: 3,
         };
         let back = Checkpoint::from_bytes(&ck.to_bytes(), "t").unwrap();
         assert_eq!(back, ck);

@@ -230,6 +230,9 @@ impl<const D: usize, F: ForceField<D>> Simulation<D, F> {
         let bodies = restore_bodies(&ck.bodies, &mut p)?;
         let mut s = Self::new_from(field, params, p, ck.skin);
         s.install_bodies(bodies);
+        if let Some(b) = &mut s.core.bodies {
+            b.intrusions = ck.body_intrusions;
+        }
         s.core.field.restore_state(&ck.field_state).map_err(|e| Error::input("(checkpoint)", "field state", e))?;
         s.step = ck.step;
         s.tally = ForceTally { virial: ck.virial, energy: ck.energy, ..Default::default() };
@@ -406,6 +409,7 @@ impl<const D: usize, F: ForceField<D>> Engine for Simulation<D, F> {
             case_text: String::new(),
             species_names: Vec::new(),
             bodies: self.core.bodies.as_ref().map_or_else(Vec::new, |b| b.records()),
+            body_intrusions: self.core.bodies.as_ref().map_or(0, |b| b.intrusions),
         }
     }
 

@@ -134,6 +134,14 @@ fn table() -> Vec<Hostile> {
         Hostile { what: "a = 1e10", sets: &["pair.0.a=1e10"], code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "LJ filled at random", text: Some(LJ_RANDOM), code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "dt 100", sets: &["integrator.dt=100"], code: 3, words: &["unstable at step 1"], ..H },
+        // A huge cutoff is shown as 1e300, not as three hundred digits.
+        Hostile {
+            what: "cutoff 1e300",
+            sets: &["pair.0.cutoff=1e300"],
+            words: &["`system.box`", "2 × 1e300"],
+            not: &["000000000000"],
+            ..H
+        },
         // 9. TOML errors with line and column, duplicate keys named.
         Hostile {
             what: "syntax error",

@@ -468,7 +468,8 @@ pub struct Bodies<const D: usize> {
     /// Storage index of every site, bodies in order, each in tag order.
     store: Vec<u32>,
     /// Mobile particles found inside a body's surface after a bounce, summed
-    /// over the steps of this process (zero when the bounce-back holds).
+    /// over the steps of the run, carried over restarts in the checkpoint
+    /// (zero when the bounce-back holds).
     pub intrusions: u64,
 }
 

@@ -531,12 +531,28 @@ fn pairs(rc: &ResolvedCase) -> Result<()> {
     Ok(())
 }
 
-/// Warns of species pairs no `[[pair]]` names.
+/// Warns of species pairs no `[[pair]]` names, except between body species
+/// whose bodies cannot meet as free bodies: pairs inside one body are left
+/// out anyway, and two bodies whose motion is imposed (held, moving) do
+/// not need to feel each other.
 fn warn_unpaired(rc: &ResolvedCase) -> Result<()> {
     let f = rc.file.as_str();
     let c = &rc.case;
+    let bodies = |s: &str| c.body.iter().filter(|b| b.species == s).collect::<Vec<_>>();
+    let is_body = |s: &str| !bodies(s).is_empty();
     for (a, pa) in c.particles.iter().enumerate() {
         for pb in &c.particles[a..] {
+            if is_body(&pa.species) && is_body(&pb.species) {
+                let mut of_both = bodies(&pa.species);
+                if pb.species != pa.species {
+                    of_both.extend(bodies(&pb.species));
+                }
+                let count: usize = of_both.iter().map(|b| b.bodies()).sum();
+                let free = of_both.iter().any(|b| b.motion == super::schema::BodyMotion::Free);
+                if count < 2 || !free {
+                    continue;
+                }
+            }
             let named = rc.pairs.iter().any(|p| {
                 (p.between[0] == pa.species && p.between[1] == pb.species)
                     || (p.between[1] == pa.species && p.between[0] == pb.species)
@@ -553,6 +569,21 @@ fn warn_unpaired(rc: &ResolvedCase) -> Result<()> {
     Ok(())
 }
 
+/// A number as a message shows it: plain where that is short, in exponent
+/// form beyond (`1e300`, not three hundred digits).
+struct Num(f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-4..1e9).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 /// The box against the cutoff, the integrator, the skin.
 fn integrator(rc: &ResolvedCase) -> Result<()> {
     let f = rc.file.as_str();
@@ -563,12 +594,12 @@ fn integrator(rc: &ResolvedCase) -> Result<()> {
     if let Some((k, l)) = s.box_.iter().enumerate().find(|(_, l)| **l < 2.0 * rcut) {
         return err(
             "system.box",
-            format!("edge {k} is {l}, shorter than two cutoffs (2 × {rcut}); make the box larger"),
+            format!("edge {k} is {}, shorter than two cutoffs (2 × {}); make the box larger", Num(*l), Num(rcut)),
         );
     }
     let it = &c.integrator;
     if !(it.dt.is_finite() && it.dt > 0.0) {
-        return err("integrator.dt", format!("must be > 0 (got {})", it.dt));
+        return err("integrator.dt", format!("must be > 0 (got {})", Num(it.dt)));
     }
     check_dt_scale(rc)?;
     if it.integrator().sweeps_pairs()

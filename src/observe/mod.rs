@@ -432,6 +432,10 @@ impl Observers {
         if more.body.is_some() || more.profile.is_some() {
             bytes.extend(postcard::to_allocvec(&more).unwrap_or_default());
         }
+        // The profile's kinetic sums, newer than its state: after it.
+        if let Some(p) = more.profile {
+            bytes.extend(postcard::to_allocvec(&p.kinetic).unwrap_or_default());
+        }
         bytes
     }
 
@@ -443,11 +447,25 @@ impl Observers {
     pub fn restore(&mut self, bytes: &[u8]) -> std::result::Result<(), String> {
         let (s, rest): (Saved, &[u8]) =
             postcard::take_from_bytes(bytes).map_err(|e| format!("unreadable observables state: {e}"))?;
-        let more: SavedMore = if rest.is_empty() {
-            SavedMore { body: None, profile: None }
+        let (mut more, rest): (SavedMore, &[u8]) = if rest.is_empty() {
+            (SavedMore { body: None, profile: None }, rest)
         } else {
-            postcard::from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
+            postcard::take_from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
         };
+        if let Some(p) = &mut more.profile {
+            // A checkpoint from before the kinetic sums: the segments already
+            // begun go without the profile's kT, the later ones have it.
+            p.kinetic = if rest.is_empty() {
+                p.fresh_kinetic()
+            } else {
+                postcard::from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
+            };
+            if !p.kinetic_fits() {
+                return Err("unreadable observables state: the profile's kinetic sums do not fit its bins".into());
+            }
+        } else if !rest.is_empty() {
+            return Err("unreadable observables state: trailing bytes".into());
+        }
         if s.layout != self.layout {
             return Err("the checkpoint's observables were laid out for other [[observe]] entries, dt, \
                         equilibration or steps"

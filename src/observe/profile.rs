@@ -10,6 +10,16 @@
 //! value the average of the parabola over the bin (exact for a parabola).
 //! The viscosity is η = ρ g / (2A), ρ the segment's mean mass density of
 //! the accelerated particles: mean and standard error over segments.
+//!
+//! The kinetic temperature per slab is taken about the slab's streaming
+//! velocity u_b (the segment's mass-averaged velocity of the slab; LAMMPS's
+//! `compute temp/profile` does the same per sample):
+//! kT_b = Σ m |v − u_b|² / (D N_b) = (Σ m v² − 2 u_b·Σ m v + |u_b|² Σ m) / (D N_b),
+//! the sums over the segment's samples of the slab's particles. A driven
+//! flow's streaming kinetic energy is in the run's `kT` (the thermostat acts
+//! on relative velocities and does not remove it); this is the thermal part
+//! alone. The streaming velocity varies across a slab of width w by
+//! γ̇ w, which adds (γ̇ w)² m / 12 / D to kT_b: use bins narrow enough.
 
 use super::ObserveContext;
 use super::common::{Estimate, Results, Segments, Series};
@@ -144,6 +154,11 @@ pub struct ProfileResult {
     pub axis: String,
     pub bins: usize,
     pub segments: usize,
+    /// The kinetic temperature of the profile's particles about the
+    /// streaming velocity of their slab (count-weighted over slabs; mean and
+    /// error over segments): the thermal part of the run's `kT`.
+    #[serde(rename = "kT_about_flow", skip_serializing_if = "Option::is_none")]
+    pub kt_about_flow: Option<Estimate>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reverse_poiseuille: Option<ReversePoiseuilleResult>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -155,6 +170,9 @@ struct SegProfile {
     number: Vec<f64>,
     mass: Vec<f64>,
     u: Vec<Vec<f64>>,
+    /// kT about the streaming velocity (NaN for an empty bin or a segment
+    /// without the kinetic sums).
+    kt: Vec<f64>,
 }
 
 /// Per segment and bin: samples, Σ count, Σ mass, Σ m v (D per bin).
@@ -175,6 +193,11 @@ pub(super) struct Profile {
     mass: Vec<Vec<f64>>,
     momentum: Vec<Vec<f64>>,
     forcing: Option<Forcing>,
+    /// Σ m v·v per segment and bin, written to checkpoints after the
+    /// observables' older state ([`super::Observers::save`]); empty for a
+    /// segment begun before a restart from a checkpoint without it.
+    #[serde(skip)]
+    pub(super) kinetic: Vec<Vec<f64>>,
 }
 
 impl Profile {
@@ -203,7 +226,20 @@ impl Profile {
             mass: vec![vec![0.0; bins]; k],
             momentum: vec![vec![0.0; bins * ctx.dim]; k],
             forcing: forcing.filter(|f| f.across == axis),
+            kinetic: vec![vec![0.0; bins]; k],
         }
+    }
+
+    /// The kinetic sums for a state restored without them: none for the
+    /// segments already begun, zeros for the rest.
+    pub(super) fn fresh_kinetic(&self) -> Vec<Vec<f64>> {
+        self.samples.iter().map(|&n| if n > 0 { Vec::new() } else { vec![0.0; self.bins] }).collect()
+    }
+
+    /// The restored kinetic sums fit this profile (one entry per segment,
+    /// each empty or one per bin).
+    pub(super) fn kinetic_fits(&self) -> bool {
+        self.kinetic.len() == self.samples.len() && self.kinetic.iter().all(|v| v.is_empty() || v.len() == self.bins)
     }
 
     pub(super) fn due(&self, step: u64) -> bool {
@@ -215,6 +251,7 @@ impl Profile {
         let k = k as usize;
         let d = self.dim;
         self.samples[k] += 1;
+        let kinetic = !self.kinetic[k].is_empty();
         for members in ctx.members.iter().enumerate().filter(|(s, _)| self.on[*s]).map(|(_, m)| m) {
             for &i in members {
                 let z = f.positions[i * d + self.axis];
@@ -222,8 +259,14 @@ impl Profile {
                 let m = ctx.mass[i];
                 self.count[k][b] += 1.0;
                 self.mass[k][b] += m;
+                let mut v2 = 0.0;
                 for a in 0..d {
-                    self.momentum[k][b * d + a] += m * f.velocities[i * d + a];
+                    let v = f.velocities[i * d + a];
+                    self.momentum[k][b * d + a] += m * v;
+                    v2 += v * v;
+                }
+                if kinetic {
+                    self.kinetic[k][b] += m * v2;
                 }
             }
         }
@@ -248,7 +291,20 @@ impl Profile {
                         .collect()
                 })
                 .collect();
-            SegProfile { number: rho_n, mass: rho_m, u }
+            let kt: Vec<f64> = (0..nb)
+                .map(|b| {
+                    let (c, mb) = (self.count[k][b], self.mass[k][b]);
+                    match self.kinetic[k].get(b) {
+                        Some(&k2) if c > 0.0 && mb > 0.0 => {
+                            let p2: f64 = (0..d).map(|a| self.momentum[k][b * d + a].powi(2)).sum();
+                            // Σ m v² − 2 u·P + u² M with u = P/M: Σ m v² − P²/M.
+                            (k2 - p2 / mb) / (d as f64 * c)
+                        }
+                        _ => f64::NAN,
+                    }
+                })
+                .collect();
+            SegProfile { number: rho_n, mass: rho_m, u, kt }
         };
         let segs: Vec<_> = used.iter().map(|&k| per_seg(k)).collect();
         let stats = |get: &dyn Fn(&SegProfile) -> &Vec<f64>| {
@@ -267,6 +323,38 @@ impl Profile {
             ("mass_density".into(), m_mean),
             ("mass_density_stderr".into(), m_se),
         ];
+        // kT per bin over the segments that have it; the profile's kT the
+        // count-weighted mean over bins of each segment.
+        let mut kt_columns = None;
+        let kt_segs: Vec<&SegProfile> = segs.iter().filter(|s| s.kt.iter().any(|x| x.is_finite())).collect();
+        let kt_whole = if kt_segs.is_empty() {
+            None
+        } else {
+            let rows: Vec<Vec<f64>> = kt_segs.iter().map(|s| s.kt.clone()).collect();
+            kt_columns = Some(super::seg_stats(&rows));
+            let whole: Vec<Vec<f64>> = used
+                .iter()
+                .zip(&segs)
+                .filter(|(_, s)| s.kt.iter().any(|x| x.is_finite()))
+                .map(|(&k, s)| {
+                    let (num, den) =
+                        s.kt.iter()
+                            .zip(&self.count[k])
+                            .filter(|(t, _)| t.is_finite())
+                            .fold((0.0, 0.0), |(n, c), (t, w)| (n + t * w, c + w));
+                    vec![num / den]
+                })
+                .collect();
+            let (m, se) = super::seg_stats(&whole);
+            Some((Estimate { value: m[0], stderr: se[0] }, whole.len()))
+        };
+        if kt_whole.is_some_and(|(_, n)| n < used.len()) {
+            res.warnings.push(format!(
+                "profile: the kT about the flow covers {} of {} segments (the others began before a restart from a checkpoint without its sums)",
+                kt_whole.map_or(0, |(_, n)| n),
+                used.len()
+            ));
+        }
         let mut flow_profile = None;
         for a in 0..d {
             let (u, u_se) = stats(&|s| &s.u[a]);
@@ -276,10 +364,15 @@ impl Profile {
             columns.push((format!("velocity_{}", axes[a]), u));
             columns.push((format!("velocity_{}_stderr", axes[a]), u_se));
         }
+        if let Some((kt, kt_se)) = kt_columns {
+            columns.push(("kT".into(), kt));
+            columns.push(("kT_stderr".into(), kt_se));
+        }
         let mut result = ProfileResult {
             axis: axes[self.axis].into(),
             bins: nb,
             segments: used.len(),
+            kt_about_flow: kt_whole.map(|(e, _)| e),
             reverse_poiseuille: None,
             channel: None,
         };
@@ -566,6 +659,60 @@ mod tests {
         let eta = &out["viscosity"];
         assert!((eta["value"].as_f64().unwrap() / mean - 1.0).abs() < 1e-5, "{eta} vs {mean}");
         assert!((eta["stderr"].as_f64().unwrap() / (sd / 2.0) - 1.0).abs() < 1e-3, "{eta} vs {}", sd / 2.0);
+    }
+
+    /// A flow constant in each of 8 slabs, u_b = 0.1 b along x, with every
+    /// particle off it by ±δ in each component (balanced in every slab):
+    /// the kT about the flow is m δ² in every bin and overall, however
+    /// fast the slabs stream (the run's kT would add m⟨u_b²⟩/3), and a
+    /// state restored without the kinetic sums drops the segments begun.
+    #[test]
+    fn the_temperature_about_the_flow_leaves_the_streaming_out() {
+        let (lx, lz) = (4.0, 8.0);
+        let (nx, nz) = (4usize, 64usize);
+        let n = nx * nx * nz;
+        let (m, delta) = (2.0, 0.3);
+        let ctx = context(n, m, lx, lz);
+        let mut p = Profile::new(1, 4, 2, 8, vec![true], None, &ctx);
+        let frame = |step: u64| {
+            let mut f = crate::sim::Frame { step, time: 0.0, positions: vec![], velocities: vec![], images: vec![] };
+            for i in 0..n {
+                let (ix, iy, iz) = (i % nx, (i / nx) % nx, i / (nx * nx));
+                let z = (iz as f64 + 0.5) * lz / nz as f64;
+                let ub = 0.1 * (z / lz * 8.0).floor();
+                let s = if (ix + iy + step as usize).is_multiple_of(2) { delta } else { -delta };
+                f.positions.extend([(ix as f64 + 0.5) * lx / nx as f64, (iy as f64 + 0.5) * lx / nx as f64, z]);
+                f.velocities.extend([ub + s, s, -s]);
+            }
+            f
+        };
+        let finish = |p: &Profile| {
+            let mut res = Results::default();
+            p.finish(&mut res);
+            let kt = res.extra["profile"]["kT_about_flow"]["value"].as_f64().unwrap();
+            assert!((kt / (m * delta * delta) - 1.0).abs() < 1e-12, "{kt}");
+            res
+        };
+        for step in 1..=40u64 {
+            p.sample(step, &frame(step), &ctx);
+        }
+        let res = finish(&p);
+        let col = &res.series[0].columns.iter().find(|(c, _)| c == "kT").unwrap().1;
+        assert!(col.iter().all(|t| (t / (m * delta * delta) - 1.0).abs() < 1e-12), "{col:?}");
+        assert!(res.warnings.is_empty(), "{:?}", res.warnings);
+        // Restored after 15 steps from a state without the kinetic sums:
+        // segments 0 and 1 (steps 1-20) go without; 2 and 3 carry kT.
+        let mut q = Profile::new(1, 4, 2, 8, vec![true], None, &ctx);
+        for step in 1..=15u64 {
+            q.sample(step, &frame(step), &ctx);
+        }
+        q.kinetic = q.fresh_kinetic();
+        assert!(q.kinetic_fits());
+        for step in 16..=40u64 {
+            q.sample(step, &frame(step), &ctx);
+        }
+        let res = finish(&q);
+        assert!(res.warnings.iter().any(|w| w.contains("covers 2 of 4 segments")), "{:?}", res.warnings);
     }
 
     /// Poiseuille flow u = A ζ(h − ζ) in a channel between wall faces at
