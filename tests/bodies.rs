@@ -496,21 +496,58 @@ checkpoint_every = 0
 #[test]
 fn bodies_are_deterministic_for_any_thread_count_and_restart_bit_for_bit() {
     let dir = temp_dir("bodies-restart");
+    // The held sphere in a driven fluid, observed: the restart continues
+    // the body and profile observables (drag, flow, kT about the flow) too.
+    let driven = "\n[[acceleration]]\nkind = \"constant\"\nspecies = [\"fluid\"]\ng = [0.05, 0.0, 0.0]\n\n[[observe]]\nkind = \"profile\"\naxis = \"z\"\nbins = 4\nevery = 5\nsegments = 4\n\n[[observe]]\nkind = \"body\"\nevery = 5\n";
     for motion in ["free", "fixed"] {
-        let case = case_from(&dir, &colloid_case(300, motion), &[]);
+        let text = |m: &str| colloid_case(300, m) + if motion == "fixed" { driven } else { "" };
+        let case = case_from(&dir, &text(motion), &[]);
         let (d1, _) = digest_after(&case, 1);
         assert_eq!(d1, digest_after(&case, 2).0, "{motion}");
         assert_eq!(d1, digest_after(&case, 3).0, "{motion}");
         let full = run_on(&case, &dir.join(format!("full-{motion}")), 2, None).expect("full run");
         assert_eq!(full.state_digest, d1);
         let part = dir.join(format!("part-{motion}"));
-        let first = case_from(&dir, &colloid_case(300, motion), &["integrator.steps=130"]);
+        let first = case_from(&dir, &text(motion), &["integrator.steps=130"]);
         run_on(&first, &part, 1, None).expect("first leg");
         let second = run_on(&case, &part, 3, Some(part.join("checkpoint.bin"))).expect("second leg");
         assert_eq!(second.state_digest, d1, "{motion}: the restart continues bit for bit");
+        if motion == "fixed" {
+            // Stopped after step 130 of the same case (as by Ctrl-C), then
+            // continued: the observables are the uninterrupted run's.
+            let cut = dir.join("cut-fixed");
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+            let flag = stop.clone();
+            let e = with_threads(1, || {
+                fluctus::run::run(
+                    &case,
+                    fluctus::run::RunOptions {
+                        out_dir: cut.clone(),
+                        threads: 1,
+                        restart: None,
+                        progress: &mut |p| {
+                            if p.step == 130 {
+                                flag.store(2, std::sync::atomic::Ordering::SeqCst);
+                            }
+                        },
+                        stop: Some(stop.clone()),
+                    },
+                )
+            })
+            .expect_err("stopped");
+            assert!(e.to_string().contains("130"), "{e}");
+            let resumed = run_on(&case, &cut, 2, Some(cut.join("checkpoint.bin"))).expect("continued");
+            assert_eq!(resumed.state_digest, d1);
+            let (a, b) =
+                (serde_json::to_value(&full.observables).unwrap(), serde_json::to_value(&resumed.observables).unwrap());
+            assert!(a["profile"]["kT_about_flow"]["value"].as_f64().is_some(), "{}", a["profile"]);
+            for k in ["profile", "body"] {
+                assert_eq!(a[k], b[k], "{k}: the restart continues the observable");
+            }
+        }
         // A restart keeps the bodies' motion.
         let other = if motion == "free" { "fixed" } else { "free" };
-        let changed = case_from(&dir, &colloid_case(300, other), &[]);
+        let changed = case_from(&dir, &text(other), &[]);
         let e = run_on(&changed, &part, 1, Some(part.join("checkpoint.bin"))).expect_err("motion changed");
         assert!(e.to_string().contains("motion"), "{e}");
     }
@@ -854,4 +891,12 @@ fn poiseuille_flow_between_walls_sticks_at_the_wall_faces() {
     for k in [1, 2] {
         assert!(v(&b["total_held_force"][k]).abs() < 4.0 * sigma, "{}", b["total_held_force"]);
     }
+    // The thermostat holds kT in the flow: the temperature about each
+    // slab's streaming velocity is kT within the fluid's own Δt bias at
+    // Δt = 0.02 (+1.1 %, README "Colloids") + 4σ, while the run's kT also
+    // holds the flow's kinetic energy, m⟨u²⟩/3 ≈ 0.015 here.
+    let (kt, kt_se) = (v(&o["profile"]["kT_about_flow"]["value"]), v(&o["profile"]["kT_about_flow"]["stderr"]));
+    assert!((kt - 1.0).abs() < 0.011 + 4.0 * kt_se, "kT about the flow {kt} ± {kt_se}");
+    let run_kt = v(&o["temperature"]["mean"]);
+    assert!(run_kt - kt > 0.005, "the run's kT {run_kt} holds the streaming energy beyond {kt}");
 }

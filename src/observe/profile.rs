@@ -9,7 +9,10 @@
 //! ζ = z − h (s = −1) above: least squares over the bins, each bin's model
 //! value the average of the parabola over the bin (exact for a parabola).
 //! The viscosity is η = ρ g / (2A), ρ the segment's mean mass density of
-//! the accelerated particles: mean and standard error over segments.
+//! the accelerated particles: mean and standard error over segments. A
+//! uniform flow u₀ is fitted with A: the centre of mass drifts, because the
+//! net force g m (N₋ − N₊) of the two halves fluctuates and nothing in a
+//! momentum-conserving fluid damps it; it does not change A.
 //!
 //! The kinetic temperature per slab is taken about the slab's streaming
 //! velocity u_b (the segment's mass-averaged velocity of the slab; LAMMPS's
@@ -102,6 +105,9 @@ pub struct ReversePoiseuilleResult {
     pub viscosity: Estimate,
     /// The fitted A = ρ g / (2η) and the largest |u| of the fitted profile, A h²/4.
     pub amplitude: Estimate,
+    /// The uniform flow fitted with it: the drift of the centre of mass
+    /// (the net forcing g m (N₋ − N₊) fluctuates); it leaves A unchanged.
+    pub offset: Estimate,
     pub peak_velocity: f64,
     /// The mean mass density of the driven particles.
     pub mass_density: f64,
@@ -394,26 +400,35 @@ impl Profile {
             result.channel = ch;
         } else if let (Some(fc), Some((u, u_se))) = (&self.forcing, flow_profile) {
             let model = parabola_bins(self.length, nb);
-            let amp_of = |u: &[f64]| -> f64 {
-                let (num, den) = u
+            // Least squares for u = u₀ + A f(z): the uniform u₀ is the
+            // centre of mass's drift (the forcing's net force, g m (N₋ − N₊),
+            // fluctuates and nothing damps the total momentum); with every
+            // bin filled Σf = 0 and A is the one-parameter fit's.
+            let fit_of = |u: &[f64]| -> (f64, f64) {
+                let (n, sf, sff, su, suf) = u
                     .iter()
                     .zip(&model)
                     .filter(|(u, _)| u.is_finite())
-                    .fold((0.0, 0.0), |(n, d), (u, f)| (n + u * f, d + f * f));
-                num / den
+                    .fold((0.0, 0.0, 0.0, 0.0, 0.0), |(n, sf, sff, su, suf), (u, f)| {
+                        (n + 1.0, sf + f, sff + f * f, su + u, suf + u * f)
+                    });
+                let det = n * sff - sf * sf;
+                ((su * sff - sf * suf) / det, (n * suf - sf * su) / det)
             };
             // Each segment: its amplitude and the mass density of the profile's particles.
             let rho_seg: Vec<f64> = used
                 .iter()
                 .map(|&k| self.mass[k].iter().sum::<f64>() / (self.samples[k] as f64 * self.bin_volume * nb as f64))
                 .collect();
-            let amps: Vec<f64> = segs.iter().map(|s| amp_of(&s.u[fc.flow])).collect();
+            let fits: Vec<(f64, f64)> = segs.iter().map(|s| fit_of(&s.u[fc.flow])).collect();
+            let amps: Vec<f64> = fits.iter().map(|f| f.1).collect();
+            let offsets: Vec<f64> = fits.iter().map(|f| f.0).collect();
             let etas: Vec<f64> = amps.iter().zip(&rho_seg).map(|(a, r)| r * fc.g / (2.0 * a)).collect();
             let est = |v: &[f64]| -> Estimate {
                 let (m, se) = super::seg_stats(&v.iter().map(|x| vec![*x]).collect::<Vec<_>>());
                 Estimate { value: m[0], stderr: se[0] }
             };
-            let amp = est(&amps);
+            let (amp, offset) = (est(&amps), est(&offsets));
             let h = 0.5 * self.length;
             let resid = {
                 let terms: Vec<f64> = u
@@ -421,7 +436,7 @@ impl Profile {
                     .zip(&u_se)
                     .zip(&model)
                     .filter(|((u, s), _)| u.is_finite() && s.is_finite() && **s > 0.0)
-                    .map(|((u, s), f)| ((u - amp.value * f) / s).powi(2))
+                    .map(|((u, s), f)| ((u - offset.value - amp.value * f) / s).powi(2))
                     .collect();
                 (terms.iter().sum::<f64>() / terms.len().max(1) as f64).sqrt()
             };
@@ -429,12 +444,14 @@ impl Profile {
             result.reverse_poiseuille = Some(ReversePoiseuilleResult {
                 viscosity: est(&etas),
                 amplitude: amp,
+                offset,
                 peak_velocity: amp.value.abs() * h * h / 4.0,
                 mass_density: rho,
                 g: fc.g,
                 fit_residual: resid,
             });
-            columns.push(("reverse_poiseuille_fit".into(), model.iter().map(|f| amp.value * f).collect()));
+            columns
+                .push(("reverse_poiseuille_fit".into(), model.iter().map(|f| offset.value + amp.value * f).collect()));
             if used.len() < 2 {
                 res.warnings.push("profile: one segment, so the reverse-Poiseuille viscosity has no error".into());
             }
@@ -622,8 +639,9 @@ mod tests {
     }
 
     /// A fluid moving exactly as the reverse-Poiseuille solution with a
-    /// known amplitude A_k in each segment: the observable gives back
-    /// η = ρ g / (2A) per segment, their mean and error, and the density.
+    /// known amplitude A_k and a uniform drift in each segment: the
+    /// observable gives back η = ρ g / (2A) per segment, their mean and
+    /// error, the drift, and the density.
     #[test]
     fn a_parabolic_flow_gives_back_its_viscosity() {
         let (lx, lz) = (4.0, 8.0);
@@ -636,6 +654,8 @@ mod tests {
         let mut p = Profile::new(1, 4, 2, 16, vec![true], Some(forcing), &ctx);
         let h = 0.5 * lz;
         let amp = |k: u64| 0.05 * (1.0 + 0.02 * (k as f64 - 1.5));
+        // A centre-of-mass drift of 0.003 (k + 1) in segment k: mean 0.0075.
+        let drift = |k: u64| 0.003 * (k + 1) as f64;
         for step in 1..=40u64 {
             let a = amp((step - 1) / 10);
             let mut f = crate::sim::Frame { step, time: 0.0, positions: vec![], velocities: vec![], images: vec![] };
@@ -644,13 +664,18 @@ mod tests {
                 let z = (iz as f64 + 0.5) * lz / nz as f64;
                 let (s, zeta) = if z < h { (1.0, z) } else { (-1.0, z - h) };
                 f.positions.extend([(ix as f64 + 0.5) * lx / nx as f64, (iy as f64 + 0.5) * lx / nx as f64, z]);
-                f.velocities.extend([a * s * zeta * (h - zeta), 0.0, 0.0]);
+                f.velocities.extend([drift((step - 1) / 10) + a * s * zeta * (h - zeta), 0.0, 0.0]);
             }
             p.sample(step, &f, &ctx);
         }
         let mut res = Results::default();
         p.finish(&mut res);
         let out = &res.extra["profile"]["reverse_poiseuille"];
+        // The drift is fitted, and leaves A alone (the residual: the
+        // sampled layers against the bin-averaged parabola, ~4e-5).
+        let u0 = out["offset"]["value"].as_f64().unwrap();
+        assert!((u0 - 0.0075).abs() < 1e-12, "{}", out["offset"]);
+        assert!(out["fit_residual"].as_f64().unwrap() < 1e-3, "{out}");
         let rho = n as f64 * m / (lx * lx * lz);
         assert!((out["mass_density"].as_f64().unwrap() - rho).abs() < 1e-12);
         let etas: Vec<f64> = (0..4).map(|k| rho * g / (2.0 * amp(k))).collect();
