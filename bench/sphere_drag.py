@@ -14,9 +14,9 @@ overrides of those keys needs a CASE that has them.
 
 At steady state the sphere takes the whole body force, F = N_f m g (the
 impulse checks it). The cell-averaged (superficial) velocity is the fluid's
-momentum per volume over its mass density, U_s = N_f m <u> / (rho L^3),
-with rho = N_f m / (L^3 - V_hole) the fluid's density (V_hole the carved
-sphere's nominal volume). Stokes drag in a simple cubic array of spheres:
+momentum per volume over its bulk mass density, U_s = N_f m <u> / (rho L^3),
+rho as the solvent's [[particles]] entry asks (m / spacing^3 on a lattice,
+m number_density at random). Stokes drag in a simple cubic array of spheres:
 
     F = 6 pi eta a U_s K(phi),   phi = 4 pi a^3 / (3 L^3),
 
@@ -95,12 +95,15 @@ def load(arg):
     radius = case["body"][0]["radius"]
     n_f = body["first_tag"]  # the fluid first in tag order, the sites after it
     n_sites = s["particles"] - n_f
-    mass = 1.0
-    for p in case["particles"]:
-        if p["species"] == "fluid":
-            mass = p.get("mass", 1.0)
-    v_hole = 4 * math.pi * radius**3 / 3
-    rho = n_f * mass / (l**3 - v_hole)
+    # The solvent's bulk density: what its [[particles]] entry asks for (a
+    # lattice's 1/spacing^3 or number_density), the first non-body species.
+    bodies = {b["species"] for b in case["body"]}
+    fluid = next(p for p in case["particles"] if p["species"] not in bodies)
+    mass = fluid.get("mass", 1.0)
+    if "number_density" in fluid:
+        rho = mass * fluid["number_density"]
+    else:
+        rho = mass / fluid.get("spacing", 1.0) ** 3
     f = n_f * mass * g
     us, dus = n_f * mass * u / (rho * l**3), n_f * mass * du / (rho * l**3)
     return dict(run=run, l=l, g=g, n_f=n_f, n_sites=n_sites, f=f, f_imp=f_imp, df_imp=df_imp,
