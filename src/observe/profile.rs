@@ -331,18 +331,15 @@ impl Profile {
         ];
         // kT per bin over the segments that have it; the profile's kT the
         // count-weighted mean over bins of each segment.
-        let mut kt_columns = None;
-        let kt_segs: Vec<&SegProfile> = segs.iter().filter(|s| s.kt.iter().any(|x| x.is_finite())).collect();
-        let kt_whole = if kt_segs.is_empty() {
-            None
+        let with_kt: Vec<(usize, &SegProfile)> =
+            used.iter().copied().zip(&segs).filter(|(_, s)| s.kt.iter().any(|x| x.is_finite())).collect();
+        let (kt_columns, kt_whole) = if with_kt.is_empty() {
+            (None, None)
         } else {
-            let rows: Vec<Vec<f64>> = kt_segs.iter().map(|s| s.kt.clone()).collect();
-            kt_columns = Some(super::seg_stats(&rows));
-            let whole: Vec<Vec<f64>> = used
+            let rows: Vec<Vec<f64>> = with_kt.iter().map(|(_, s)| s.kt.clone()).collect();
+            let whole: Vec<Vec<f64>> = with_kt
                 .iter()
-                .zip(&segs)
-                .filter(|(_, s)| s.kt.iter().any(|x| x.is_finite()))
-                .map(|(&k, s)| {
+                .map(|&(k, s)| {
                     let (num, den) =
                         s.kt.iter()
                             .zip(&self.count[k])
@@ -352,7 +349,7 @@ impl Profile {
                 })
                 .collect();
             let (m, se) = super::seg_stats(&whole);
-            Some((Estimate { value: m[0], stderr: se[0] }, whole.len()))
+            (Some(super::seg_stats(&rows)), Some((Estimate { value: m[0], stderr: se[0] }, whole.len())))
         };
         if kt_whole.is_some_and(|(_, n)| n < used.len()) {
             res.warnings.push(format!(
