@@ -74,12 +74,17 @@ def solve_a(f, eta, us, l):
     return 0.5 * (lo + hi)
 
 
-def load(arg):
+def read(arg):
+    """RUN[:CASE] -> (run, its summary, the case)."""
     run, _, case_path = arg.partition(":")
     with open(os.path.join(run, "summary.json")) as fh:
         s = json.load(fh)
     with open(case_path or s["case"], "rb") as fh:
-        case = tomllib.load(fh)
+        return run, s, tomllib.load(fh)
+
+
+def load(arg):
+    run, s, case = read(arg)
     with open(os.path.join(run, "profile.csv")) as fh:
         rows = list(csv.DictReader(fh))
     if len(rows) != 1:
@@ -111,11 +116,7 @@ def load(arg):
 
 
 def rotation(arg, eta, eta_err):
-    run, _, case_path = arg.partition(":")
-    with open(os.path.join(run, "summary.json")) as fh:
-        s = json.load(fh)
-    with open(case_path or s["case"], "rb") as fh:
-        case = tomllib.load(fh)
+    run, s, case = read(arg)
     l = case["system"]["box"][0]
     om = case["body"][0]["angular_velocity"]
     w = math.sqrt(sum(x * x for x in om))

@@ -205,8 +205,6 @@ impl<K: Kernel, const D: usize> PairVisitor<D> for CurvVisitor<'_, K, D> {
 pub struct SphField<K: Kernel, const D: usize> {
     /// The pair of species 0 with itself (the one fluid's).
     pub pair: Sdpd<K, D>,
-    /// The equation of state of species 0.
-    pub eos: Eos,
     pub mode: DensityMode,
     /// The pair of each species pair s·n + t (empty for one fluid).
     table: Vec<Option<Sdpd<K, D>>>,
@@ -232,7 +230,6 @@ impl<K: Kernel, const D: usize> SphField<K, D> {
     pub fn new(pair: Sdpd<K, D>, eos: Eos, mode: DensityMode, n: usize, rho0: f64) -> Self {
         SphField {
             pair,
-            eos,
             mode,
             table: Vec::new(),
             eos_of: vec![eos],
@@ -441,7 +438,7 @@ impl<K: Kernel, const D: usize> ForceField<D> for SphField<K, D> {
         if self.mode != DensityMode::Summation {
             return Err("the configurational temperature of SPH needs density = \"summation\" (with continuity the density is not a function of the positions)".into());
         }
-        let eos = self.eos;
+        let eos = self.eos_of[0];
         let pts: Vec<SphPoint> =
             self.rho.iter().zip(mass).map(|(&rho, &m)| SphPoint::new(rho, eos.pressure(rho), m)).collect();
         let h = self.pair.kernel.h;
