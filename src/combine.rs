@@ -1,5 +1,6 @@
-//! `fluctus combine`: the Green–Kubo viscosity and the VACF diffusion
-//! coefficient over independent runs of one case (other seeds, or a
+//! `fluctus combine`: the Green–Kubo viscosity, the VACF diffusion
+//! coefficient and the free bodies' translational and rotational diffusion
+//! (`body_vacf.csv`) over independent runs of one case (other seeds, or a
 //! continuation from a well-relaxed checkpoint).
 //!
 //! One run's error is the standard error over its segments, which assumes
@@ -21,6 +22,7 @@
 use crate::error::{Error, Result};
 use crate::io::series::read_csv;
 use crate::observe::{Estimate, PART_NAMES, Series, plateau, seg_stats};
+use crate::stats::ls_slope;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -28,7 +30,8 @@ use std::path::{Path, PathBuf};
 /// A running integral over runs, read at its plateau.
 #[derive(Clone, Debug, Serialize)]
 pub struct CombinedEstimate {
-    /// "viscosity", or "diffusion" (VACF) with the species when they differ.
+    /// "viscosity", "diffusion" (VACF) with the species when they differ,
+    /// or the free bodies' "body_diffusion" and "body_rotational_diffusion".
     pub quantity: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub species: Option<String>,
@@ -40,6 +43,10 @@ pub struct CombinedEstimate {
     pub tail: f64,
     /// Each run's Ī_r(t*), in the order given.
     pub run_values: Vec<f64>,
+    /// `body_diffusion_msd` only: the start of the fit of the MSD slope
+    /// (the fit ends at `plateau_time`, the window).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_from: Option<f64>,
     /// Viscosity only: each part at t*, error over runs.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub parts: BTreeMap<String, Estimate>,
@@ -62,17 +69,78 @@ fn column<'a>(s: &'a Series, name: &str, file: &Path) -> Result<&'a [f64]> {
     s.column(name).ok_or_else(|| Error::input(file.display().to_string(), name, "column missing"))
 }
 
-/// Combines `file` (e.g. `stress_acf.csv`) of every run: for each primary
-/// column (a running integral) the plateau estimate, with the columns
-/// `<primary>_<part>` of `parts` read at the same t*.
-fn combine_file(
-    dirs: &[PathBuf],
-    file: &str,
-    primaries: &dyn Fn(&str) -> bool,
-    parts: &[&str],
-    out: &mut Combined,
-    series: &mut Vec<Series>,
-) -> Result<()> {
+/// How the columns of one series file are named.
+#[derive(Clone, Copy)]
+enum Naming {
+    /// `stress_acf.csv`, `vacf.csv`: `diffusion_<species>` with its error in
+    /// `diffusion_stderr_<species>`; the quantity is the part before `_`.
+    Species,
+    /// `body_vacf.csv`: `rotational_diffusion` with its error in
+    /// `rotational_diffusion_stderr`; the quantity is `body_<column>`.
+    Body,
+}
+
+/// One series file `combine` reads.
+struct FileSpec {
+    file: &'static str,
+    /// The running integrals, read at their plateau.
+    primaries: fn(&str) -> bool,
+    /// The correlation functions, carried into the combined series.
+    correlations: fn(&str) -> bool,
+    /// Parts of a primary (`<primary>_<part>`), read at the same t*.
+    parts: &'static [&'static str],
+    naming: Naming,
+}
+
+impl FileSpec {
+    fn stderr_name(&self, name: &str) -> String {
+        match self.naming {
+            Naming::Species => stderr_name(name),
+            Naming::Body => format!("{name}_stderr"),
+        }
+    }
+
+    fn label(&self, name: &str) -> (String, Option<String>) {
+        match (self.naming, name.split_once('_')) {
+            (Naming::Body, _) => (format!("body_{name}"), None),
+            (Naming::Species, Some((q, sp))) => (q.to_string(), Some(sp.to_string())),
+            (Naming::Species, None) => (name.to_string(), None),
+        }
+    }
+}
+
+/// The files `combine` reads: the Green–Kubo viscosity, the fluid's VACF
+/// diffusion (per species) and the free bodies' translational and
+/// rotational diffusion.
+const FILES: [FileSpec; 3] = [
+    FileSpec {
+        file: "stress_acf.csv",
+        primaries: |n| n == "viscosity",
+        correlations: |n| n == "acf",
+        parts: &PART_NAMES,
+        naming: Naming::Species,
+    },
+    FileSpec {
+        file: "vacf.csv",
+        primaries: |n| n == "diffusion" || (n.starts_with("diffusion_") && !n.starts_with("diffusion_stderr")),
+        correlations: |n| (n == "vacf" || n.starts_with("vacf_")) && !n.contains("stderr"),
+        parts: &[],
+        naming: Naming::Species,
+    },
+    FileSpec {
+        file: "body_vacf.csv",
+        primaries: |n| n == "diffusion" || n == "rotational_diffusion",
+        correlations: |n| n == "vacf" || n == "rotational_vacf",
+        parts: &[],
+        naming: Naming::Body,
+    },
+];
+
+/// `file` of every run with its path, and the lag grid they share; `None`
+/// when no run has the file. Refused: the file in some runs only, in one
+/// run only (no error to estimate), or on other lag grids.
+#[allow(clippy::type_complexity)]
+fn read_runs(dirs: &[PathBuf], file: &str) -> Result<Option<(Vec<(PathBuf, Series)>, Vec<f64>)>> {
     let mut runs = Vec::new();
     for d in dirs {
         if let Some(s) = read_optional(d, file)? {
@@ -80,7 +148,7 @@ fn combine_file(
         }
     }
     if runs.is_empty() {
-        return Ok(());
+        return Ok(None);
     }
     if runs.len() < dirs.len() {
         let missing: Vec<String> =
@@ -111,21 +179,26 @@ fn combine_file(
             ));
         }
     }
-    let names: Vec<String> = s0.columns.iter().map(|c| c.0.clone()).filter(|n| primaries(n)).collect();
+    Ok(Some((runs, t)))
+}
+
+/// Combines `spec.file` (e.g. `stress_acf.csv`) of every run: for each
+/// primary column (a running integral) the plateau estimate, with the
+/// columns `<primary>_<part>` of `parts` read at the same t*.
+fn combine_file(dirs: &[PathBuf], spec: &FileSpec, out: &mut Combined, series: &mut Vec<Series>) -> Result<()> {
+    let file = spec.file;
+    let Some((runs, t)) = read_runs(dirs, file)? else { return Ok(()) };
+    let s0 = &runs[0].1;
+    let names: Vec<String> = s0.columns.iter().map(|c| c.0.clone()).filter(|n| (spec.primaries)(n)).collect();
     let mut cols = vec![("time".to_string(), t.clone())];
     let r = runs.len();
     let rows_of =
         |name: &str| runs.iter().map(|(p, s)| column(s, name, p).map(|c| c.to_vec())).collect::<Result<Vec<_>>>();
     // The correlation functions themselves (C(t), the VACF), for the plots.
-    for name in
-        s0.columns.iter().map(|c| c.0.as_str()).filter(|n| *n == "acf" || *n == "vacf" || n.starts_with("vacf_"))
-    {
-        if name.contains("stderr") {
-            continue;
-        }
+    for name in s0.columns.iter().map(|c| c.0.as_str()).filter(|n| (spec.correlations)(n)) {
         let (mean, se) = seg_stats(&rows_of(name)?);
         cols.push((name.to_string(), mean));
-        cols.push((stderr_name(name), se));
+        cols.push((spec.stderr_name(name), se));
     }
     for name in names {
         let rows = rows_of(&name)?;
@@ -139,17 +212,14 @@ fn combine_file(
         }
         let mut part_estimates = BTreeMap::new();
         cols.push((name.clone(), mean.clone()));
-        cols.push((stderr_name(&name), se.clone()));
-        for &part in parts {
+        cols.push((spec.stderr_name(&name), se.clone()));
+        for &part in spec.parts {
             let pname = format!("{name}_{part}");
             let (m, s) = seg_stats(&rows_of(&pname)?);
             part_estimates.insert(part.to_string(), Estimate { value: m[j], stderr: s[j] });
             cols.push((pname, m));
         }
-        let (quantity, species) = match name.split_once('_') {
-            Some((q, sp)) => (q.to_string(), Some(sp.to_string())),
-            None => (name.clone(), None),
-        };
+        let (quantity, species) = spec.label(&name);
         out.estimates.push(CombinedEstimate {
             quantity,
             species,
@@ -158,6 +228,7 @@ fn combine_file(
             plateau_time: t[j],
             tail,
             run_values: rows.iter().map(|x| x[j]).collect(),
+            fit_from: None,
             parts: part_estimates,
         });
     }
@@ -174,7 +245,7 @@ fn stderr_name(name: &str) -> String {
     }
 }
 
-/// Reads `stress_acf.csv` and `vacf.csv` of each run directory and combines
+/// Reads `stress_acf.csv`, `vacf.csv` and `body_vacf.csv` of each run directory and combines
 /// them over runs (module doc). Returns the estimates and the combined
 /// series (same file names and columns as one run's).
 pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
@@ -182,23 +253,74 @@ pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
     let mut out =
         Combined { runs: dirs.iter().map(|d| d.display().to_string()).collect(), estimates: vec![], warnings: vec![] };
     let mut series = Vec::new();
-    combine_file(dirs, "stress_acf.csv", &|n| n == "viscosity", &PART_NAMES, &mut out, &mut series)?;
-    combine_file(
-        dirs,
-        "vacf.csv",
-        &|n| n == "diffusion" || (n.starts_with("diffusion_") && !n.starts_with("diffusion_stderr")),
-        &[],
-        &mut out,
-        &mut series,
-    )?;
+    for spec in &FILES {
+        combine_file(dirs, spec, &mut out, &mut series)?;
+    }
+    combine_body_msd(dirs, &mut out, &mut series)?;
     if out.estimates.is_empty() {
         return Err(Error::input(
             out.runs.join(", "),
-            "stress_acf.csv / vacf.csv",
-            "none of the runs has a viscosity or vacf series to combine",
+            "stress_acf.csv / vacf.csv / body_vacf.csv",
+            "none of the runs has a viscosity, vacf or body diffusion series to combine",
         ));
     }
     Ok((out, series))
+}
+
+/// The free bodies' D from their MSD (`body_msd.csv`) over runs: each run's
+/// slope/(2D) fitted on [window/4, window] (the fit a run reports in
+/// `observables.body.diffusion`, method "msd"), mean and sd/√R. Where the
+/// VACF integral has no flat top (a solvent with a slow structural stress:
+/// the integral peaks and then falls), this long-lag slope is the D to read.
+fn combine_body_msd(dirs: &[PathBuf], out: &mut Combined, series: &mut Vec<Series>) -> Result<()> {
+    const FILE: &str = "body_msd.csv";
+    let Some((runs, t)) = read_runs(dirs, FILE)? else { return Ok(()) };
+    let rows: Vec<Vec<f64>> =
+        runs.iter().map(|(p, s)| column(s, "msd", p).map(|c| c.to_vec())).collect::<Result<_>>()?;
+    let dims: Vec<usize> = dirs.iter().map(|d| run_dimension(d)).collect::<Result<_>>()?;
+    if dims.iter().any(|&x| x != dims[0]) {
+        return Err(Error::input(out.runs.join(", "), "dimension", "the runs differ in dimension"));
+    }
+    let (Some(&t_hi), true) = (t.last(), t.len() > 2) else {
+        return Err(Error::input(runs[0].0.display().to_string(), "time", "fewer than 3 lags: nothing to fit"));
+    };
+    let t_lo = 0.25 * t_hi;
+    let slope = |msd: &[f64]| {
+        let pts: Vec<(f64, f64)> =
+            t.iter().zip(msd).filter(|(x, _)| **x >= t_lo - 1e-12 * t_hi).map(|(x, y)| (*x, *y)).collect();
+        ls_slope(&pts) / (2.0 * dims[0] as f64)
+    };
+    let per_run: Vec<Vec<f64>> = rows.iter().map(|r| vec![slope(r)]).collect();
+    let (v, se) = seg_stats(&per_run);
+    out.estimates.push(CombinedEstimate {
+        quantity: "body_diffusion_msd".into(),
+        species: None,
+        value: v[0],
+        stderr: se[0],
+        plateau_time: t_hi,
+        tail: 0.0,
+        run_values: per_run.iter().map(|x| x[0]).collect(),
+        fit_from: Some(t_lo),
+        parts: BTreeMap::new(),
+    });
+    let (m, m_se) = seg_stats(&rows);
+    series.push(Series {
+        name: "body_msd".into(),
+        columns: vec![("time".into(), t), ("msd".into(), m), ("msd_stderr".into(), m_se)],
+    });
+    Ok(())
+}
+
+/// A run's dimension, from its summary.
+fn run_dimension(dir: &Path) -> Result<usize> {
+    let path = dir.join(crate::run::SUMMARY);
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| Error::input(path.display().to_string(), "summary", e.to_string()))?;
+    match v.get("dimension").and_then(|x| x.as_u64()) {
+        Some(d @ (2 | 3)) => Ok(d as usize),
+        _ => Err(Error::input(path.display().to_string(), "dimension", "missing or not 2 or 3")),
+    }
 }
 
 /// Refuses an output folder that is one of the runs (writing there would
@@ -246,7 +368,7 @@ fn check_distinct(dirs: &[PathBuf]) -> Result<()> {
         {
             keys.push(format!("state_digest {digest}"));
         }
-        for f in ["stress_acf.csv", "vacf.csv"] {
+        for f in FILES.iter().map(|f| f.file).chain(["body_msd.csv"]) {
             if let Ok(bytes) = std::fs::read(d.join(f)) {
                 let h: String = Sha256::digest(&bytes).iter().map(|b| format!("{b:02x}")).collect();
                 keys.push(format!("{f} {h}"));
@@ -328,6 +450,60 @@ mod tests {
         let s = &series[0];
         assert_eq!(s.name, "stress_acf");
         assert!(s.column("viscosity_stderr").is_some() && s.column("acf_stderr").is_some());
+    }
+
+    /// The free bodies' `body_vacf.csv`: D and D_r of three runs, each with
+    /// I_r(t) = a_r (1 − e^{−t}), combined under their own names with the
+    /// errors over runs; the correlation columns carried with `<name>_stderr`.
+    #[test]
+    fn body_diffusion_over_runs() {
+        let root = tmp("body");
+        let t: Vec<f64> = (0..=200).map(|i| i as f64 * 0.1).collect();
+        let mut dirs = Vec::new();
+        for (r, a) in [1.0, 1.2, 0.8].iter().enumerate() {
+            let mut text = String::from(
+                "time,vacf,vacf_stderr,diffusion,diffusion_stderr,rotational_vacf,rotational_vacf_stderr,rotational_diffusion,rotational_diffusion_stderr\n",
+            );
+            for &x in &t {
+                let (c, i) = (a * (-x).exp(), a * (1.0 - (-x).exp()));
+                text += &format!("{x:.10e},{c:.10e},0.01,{i:.10e},0.01,{:.10e},0.01,{:.10e},0.01\n", 0.5 * c, 0.5 * i);
+            }
+            let d = root.join(format!("run{r}"));
+            write(&d, "body_vacf.csv", &text);
+            // MSD = 6 D_r t with D_r = 2 a_r before t = 1 (not fitted) and
+            // an offset after it: the slope on [window/4, window] is 6 a_r.
+            let mut msd = String::from("time,msd,msd_stderr\n");
+            for &x in &t {
+                let m = if x < 1.0 { 12.0 * a * x } else { 6.0 * a * x + 3.0 };
+                msd += &format!("{x:.10e},{m:.10e},0.1\n");
+            }
+            write(&d, "body_msd.csv", &msd);
+            write(&d, "summary.json", &format!("{{\"dimension\": 3, \"state_digest\": \"{r}\"}}"));
+            dirs.push(d);
+        }
+        let (c, series) = combine(&dirs).unwrap();
+        let names: Vec<&str> = c.estimates.iter().map(|e| e.quantity.as_str()).collect();
+        assert_eq!(names, ["body_diffusion", "body_rotational_diffusion", "body_diffusion_msd"]);
+        let msd = &c.estimates[2];
+        assert!((msd.value - 1.0).abs() < 1e-9 && (msd.stderr - 0.2 / 3f64.sqrt()).abs() < 1e-9, "{msd:?}");
+        assert_eq!((msd.fit_from, msd.plateau_time), (Some(5.0), 20.0));
+        assert!(series.iter().any(|s| s.name == "body_msd" && s.column("msd_stderr").is_some()));
+        for (e, scale) in c.estimates.iter().zip([1.0, 0.5]) {
+            assert!(e.species.is_none());
+            let f = scale * (1.0 - (-e.plateau_time).exp());
+            assert!((e.value - f).abs() < 1e-9, "{} against {f}", e.value);
+            // sd of (1, 1.2, 0.8) is 0.2; over √3.
+            assert!((e.stderr - 0.2 * f / 3f64.sqrt()).abs() < 1e-9, "{}", e.stderr);
+        }
+        let s = &series[0];
+        assert_eq!(s.name, "body_vacf");
+        for col in ["vacf_stderr", "rotational_vacf_stderr", "diffusion_stderr", "rotational_diffusion_stderr"] {
+            assert!(s.column(col).is_some(), "{col} missing");
+        }
+        // A body run and a fluid-only run are not runs of one case.
+        write(&root.join("fluid"), "vacf.csv", "time,vacf,diffusion\n0,1,0\n0.1,0.5,0.07\n");
+        let e = combine(&[dirs[0].clone(), root.join("fluid")]).unwrap_err().to_string();
+        assert!(e.contains("run0") && e.contains("vacf.csv") && e.contains("missing here"), "{e}");
     }
 
     #[test]

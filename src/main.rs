@@ -141,18 +141,21 @@ fn dispatch(cli: Cli) -> Result<()> {
                 fluctus::combine::check_out_dir(&runs, o)?;
             }
             let (c, series) = fluctus::combine::combine(&runs)?;
+            // Small values (a colloid's D ~ 1e-4) in exponent form, so that
+            // value and error keep their digits.
+            let fmt = |v: &f64| if v.abs() >= 0.1 { format!("{v:.4}") } else { format!("{v:.4e}") };
             for e in &c.estimates {
                 let sp = e.species.as_deref().map_or(String::new(), |s| format!(" ({s})"));
-                println!(
-                    "{}{sp}: {:.5} ± {:.5} over {} runs at t* = {} (tail {:+.2e})",
-                    e.quantity,
-                    e.value,
-                    e.stderr,
-                    e.run_values.len(),
-                    e.plateau_time,
-                    e.tail
-                );
-                let fmt = |v: &f64| if v.abs() >= 0.1 { format!("{v:.4}") } else { format!("{v:.4e}") };
+                let (value, stderr) = if e.value.abs() >= 0.01 {
+                    (format!("{:.5}", e.value), format!("{:.5}", e.stderr))
+                } else {
+                    (format!("{:.4e}", e.value), format!("{:.2e}", e.stderr))
+                };
+                let at = match e.fit_from {
+                    Some(lo) => format!("slope fitted on [{lo}, {}]", e.plateau_time),
+                    None => format!("at t* = {} (tail {:+.2e})", e.plateau_time, e.tail),
+                };
+                println!("{}{sp}: {value} ± {stderr} over {} runs {at}", e.quantity, e.run_values.len());
                 let runs: Vec<String> = e.run_values.iter().map(fmt).collect();
                 println!("  runs: {}", runs.join(" "));
                 for (p, x) in &e.parts {
