@@ -111,8 +111,17 @@ def load(arg):
         rho = mass / fluid.get("spacing", 1.0) ** 3
     f = n_f * mass * g
     us, dus = n_f * mass * u / (rho * l**3), n_f * mass * du / (rho * l**3)
+    integ = case["integrator"]
+    dt, steps, t_eq = integ["dt"], s["steps"], integ.get("equilibration", 0)
+    # The mean flow starts from rest and relaxes as N_f m du/dt = F - zeta u,
+    # in tau = N_f m <u> / F; the production mean of u then falls short of
+    # the steady u by ~ tau exp(-t_eq / tau) / T_prod (the impulse shows the
+    # same shortfall). Reported so that a too-short equilibration is seen.
+    tau = n_f * mass * u / f
+    t_eq, t_prod = t_eq * dt, (steps - t_eq) * dt
+    shortfall = tau * math.exp(-t_eq / tau) / t_prod if t_prod > 0 else float("nan")
     return dict(run=run, l=l, g=g, n_f=n_f, n_sites=n_sites, f=f, f_imp=f_imp, df_imp=df_imp,
-                u=u, du=du, us=us, dus=dus, rho=rho, radius=radius)
+                u=u, du=du, us=us, dus=dus, rho=rho, radius=radius, tau=tau, t_eq=t_eq, shortfall=shortfall)
 
 
 def rotation(arg, eta, eta_err):
@@ -162,6 +171,10 @@ def main():
         print(f"{r['run']}  {r['l']:g}  {r['g']:g}  {r['n_f']}  {r['f']:.4f}  {r['f_imp']:.4f} +- {r['df_imp']:.4f}  "
               f"{r['u']:.5f} +- {r['du']:.5f}  {r['us']:.5f}  {ah:.4f} +- {r['dah']:.4f}  {phi:.4f}  {k_sc(phi):.4f}  "
               f"{r['rho'] * r['us'] * 2 * ah / a.eta:.3f}")
+        if r["shortfall"] > 0.2 * r["du"] / r["u"]:
+            print(f"  {r['run']}: the mean flow relaxes in tau = {r['tau']:.1f}; after {r['t_eq']:g} time units of "
+                  f"equilibration <u> still falls short by ~{100 * r['shortfall']:.2f} % (its error "
+                  f"{100 * r['du'] / r['u']:.2f} %): equilibrate for >= {5 * r['tau']:.0f}")
     if a.rotation:
         ar, dar = rotation(a.rotation, a.eta, a.eta_err)
         for r in rs:
