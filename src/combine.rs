@@ -250,6 +250,7 @@ fn stderr_name(name: &str) -> String {
 /// series (same file names and columns as one run's).
 pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
     check_distinct(dirs)?;
+    check_same_system(dirs)?;
     let mut out =
         Combined { runs: dirs.iter().map(|d| d.display().to_string()).collect(), estimates: vec![], warnings: vec![] };
     let mut series = Vec::new();
@@ -338,6 +339,38 @@ pub fn check_out_dir(dirs: &[PathBuf], out: &Path) -> Result<()> {
         )),
         None => Ok(()),
     }
+}
+
+/// The runs must be runs of one system: where their summaries say, the same
+/// dimension, particle count and time step (a cell of another size, or
+/// another Δt with the same sampling interval, has the same lag grid but
+/// another answer: averaging them would be silently wrong).
+fn check_same_system(dirs: &[PathBuf]) -> Result<()> {
+    let mut first: Option<(String, serde_json::Value)> = None;
+    for d in dirs {
+        let Ok(text) = std::fs::read_to_string(d.join(crate::run::SUMMARY)) else { continue };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+        let name = d.display().to_string();
+        match &first {
+            None => first = Some((name, v)),
+            Some((n0, v0)) => {
+                for key in ["dimension", "particles", "dt"] {
+                    if let (Some(a), Some(b)) = (v0.get(key), v.get(key))
+                        && a != b
+                    {
+                        return Err(Error::input(
+                            name,
+                            key,
+                            format!(
+                                "is {b} here but {a} in {n0}: combine runs of one case (other seeds), not of several"
+                            ),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Every run folder must exist, and each must be a run of its own: the same
@@ -499,6 +532,29 @@ mod tests {
         assert_eq!(s.name, "body_vacf");
         for col in ["vacf_stderr", "rotational_vacf_stderr", "diffusion_stderr", "rotational_diffusion_stderr"] {
             assert!(s.column(col).is_some(), "{col} missing");
+        }
+        // Another cell (particle count) or time step is refused by name.
+        let other = root.join("other");
+        // (the same lag grid, other values: not a copy)
+        for f in ["body_vacf.csv", "body_msd.csv"] {
+            let text = std::fs::read_to_string(dirs[0].join(f)).unwrap();
+            write(&other, f, &text.replace(",0.01", ",0.02").replace(",0.1\n", ",0.2\n"));
+        }
+        for (summary, key) in [
+            ("{\"dimension\": 3, \"particles\": 99, \"dt\": 0.02, \"state_digest\": \"x\"}", "particles"),
+            ("{\"dimension\": 3, \"particles\": 100, \"dt\": 0.01, \"state_digest\": \"x\"}", "dt"),
+        ] {
+            for d in &dirs {
+                let r = d.file_name().unwrap().to_string_lossy().to_string();
+                write(
+                    d,
+                    "summary.json",
+                    &format!("{{\"dimension\": 3, \"particles\": 100, \"dt\": 0.02, \"state_digest\": \"{r}\"}}"),
+                );
+            }
+            write(&other, "summary.json", summary);
+            let e = combine(&[dirs[0].clone(), other.clone()]).unwrap_err().to_string();
+            assert!(e.contains("other") && e.contains(key) && e.contains("one case"), "{e}");
         }
         // A body run and a fluid-only run are not runs of one case.
         write(&root.join("fluid"), "vacf.csv", "time,vacf,diffusion\n0,1,0\n0.1,0.5,0.07\n");
