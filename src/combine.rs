@@ -21,8 +21,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::series::read_csv;
-use crate::observe::{Estimate, PART_NAMES, Series, plateau, seg_stats};
-use crate::stats::ls_slope;
+use crate::observe::{Estimate, PART_NAMES, Series, msd_slope, plateau, seg_stats};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -286,12 +285,7 @@ fn combine_body_msd(dirs: &[PathBuf], out: &mut Combined, series: &mut Vec<Serie
         return Err(Error::input(runs[0].0.display().to_string(), "time", "fewer than 3 lags: nothing to fit"));
     };
     let t_lo = 0.25 * t_hi;
-    let slope = |msd: &[f64]| {
-        let pts: Vec<(f64, f64)> =
-            t.iter().zip(msd).filter(|(x, _)| **x >= t_lo - 1e-12 * t_hi).map(|(x, y)| (*x, *y)).collect();
-        ls_slope(&pts) / (2.0 * dims[0] as f64)
-    };
-    let per_run: Vec<Vec<f64>> = rows.iter().map(|r| vec![slope(r)]).collect();
+    let per_run: Vec<Vec<f64>> = rows.iter().map(|r| vec![msd_slope(&t, r, t_lo, 1e-12 * t_hi, dims[0])]).collect();
     let (v, se) = seg_stats(&per_run);
     out.estimates.push(CombinedEstimate {
         quantity: "body_diffusion_msd".into(),

@@ -22,13 +22,13 @@
 //! Yeh & Hummer 2004).
 
 use super::ObserveContext;
-use super::common::{DiffusionResult, TAU_M, TAU_P, clip, multitau_levels, plateau, seg_stats, window_lags};
+use super::common::{DiffusionResult, TAU_M, TAU_P, clip, msd_slope, multitau_levels, plateau, seg_stats, window_lags};
 use super::common::{Results, Segments, Series};
 use super::plan::PlanInput;
 use crate::body::{BodyReport, Motion};
 use crate::case::ObserveSpec;
 use crate::correlator::{MultiTau, msd_fft, running_integral};
-use crate::stats::{MeanEstimate, block_average, ls_slope};
+use crate::stats::{MeanEstimate, block_average};
 use serde::{Deserialize, Serialize};
 
 /// What the summary's `observables.body` holds.
@@ -403,15 +403,7 @@ impl BodyObserver {
         let t_m: Vec<f64> = (0..n).map(|j| j as f64 * dts).collect();
         let t_hi = t_m.last().copied().unwrap_or(0.0);
         let t_lo = 0.25 * t_hi;
-        let slopes: Vec<Vec<f64>> = done
-            .msd
-            .iter()
-            .map(|r| {
-                let pts: Vec<(f64, f64)> =
-                    t_m.iter().zip(r).filter(|(t, _)| **t >= t_lo - 1e-12 * dts).map(|(t, y)| (*t, *y)).collect();
-                vec![ls_slope(&pts) / (2.0 * d as f64)]
-            })
-            .collect();
+        let slopes: Vec<Vec<f64>> = done.msd.iter().map(|r| vec![msd_slope(&t_m, r, t_lo, 1e-12 * dts, d)]).collect();
         let (sv, sse) = seg_stats(&slopes);
         let msd = DiffusionResult {
             method: "msd".into(),

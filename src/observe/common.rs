@@ -100,6 +100,13 @@ impl Segments {
     }
 }
 
+/// D from an MSD: the least-squares slope of msd(t) over the lags
+/// t ≥ t_lo (less a rounding margin `eps`), over 2·dim.
+pub(crate) fn msd_slope(t: &[f64], msd: &[f64], t_lo: f64, eps: f64, dim: usize) -> f64 {
+    let pts: Vec<(f64, f64)> = t.iter().zip(msd).filter(|(x, _)| **x >= t_lo - eps).map(|(x, y)| (*x, *y)).collect();
+    crate::stats::ls_slope(&pts) / (2.0 * dim as f64)
+}
+
 /// Mean and standard error over segments, per index.
 pub(crate) fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     let k = rows.len();

@@ -64,7 +64,7 @@ mod viscosity;
 
 pub use body::BodyResult;
 pub use common::{DiffusionResult, Estimate, Results, Series};
-pub(crate) use common::{plateau, seg_stats};
+pub(crate) use common::{msd_slope, plateau, seg_stats};
 pub use configurational::ConfigurationalResult;
 pub use plan::{buffer_bytes, plan};
 pub use profile::{ProfileResult, ReversePoiseuilleResult};
