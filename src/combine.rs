@@ -277,10 +277,9 @@ fn combine_body_msd(dirs: &[PathBuf], out: &mut Combined, series: &mut Vec<Serie
     let Some((runs, t)) = read_runs(dirs, FILE)? else { return Ok(()) };
     let rows: Vec<Vec<f64>> =
         runs.iter().map(|(p, s)| column(s, "msd", p).map(|c| c.to_vec())).collect::<Result<_>>()?;
+    // Every run needs its summary's dimension; `check_same_system` has
+    // already refused runs whose dimensions differ.
     let dims: Vec<usize> = dirs.iter().map(|d| run_dimension(d)).collect::<Result<_>>()?;
-    if dims.iter().any(|&x| x != dims[0]) {
-        return Err(Error::input(out.runs.join(", "), "dimension", "the runs differ in dimension"));
-    }
     let (Some(&t_hi), true) = (t.last(), t.len() > 2) else {
         return Err(Error::input(runs[0].0.display().to_string(), "time", "fewer than 3 lags: nothing to fit"));
     };
