@@ -30,6 +30,7 @@ pub mod field;
 pub mod geom;
 pub mod integrate;
 pub mod io;
+pub mod lammps;
 pub mod memory;
 pub mod neighbour;
 pub mod noise;

@@ -52,14 +52,23 @@ pub enum Stream {
     /// Rigid bodies at set-up: random centres and random site templates
     /// (non-pair stream, seeded into xoshiro).
     BodyPlacement = 5,
+    /// The transverse DPD noise of a pair, the D-vector ξ_ij of
+    /// `dpd-ext` / `dpd-ext-tstat` ([`crate::pair::dpd_ext`]).
+    DpdTransverse = 6,
 }
 
 impl Stream {
     /// Every stream, in id order (a new stream is added here too).
-    pub const ALL: [Stream; 5] =
-        [Stream::DpdPair, Stream::InitialPositions, Stream::InitialVelocities, Stream::SdpdPair, Stream::BodyPlacement];
+    pub const ALL: [Stream; 6] = [
+        Stream::DpdPair,
+        Stream::InitialPositions,
+        Stream::InitialVelocities,
+        Stream::SdpdPair,
+        Stream::BodyPlacement,
+        Stream::DpdTransverse,
+    ];
     /// One more than the largest id.
-    pub const SLOTS: usize = 6;
+    pub const SLOTS: usize = 7;
 }
 
 /// Shape of the pair random variate θ_ij (zero mean, unit variance).

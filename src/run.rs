@@ -12,6 +12,7 @@
 use crate::case::ResolvedCase;
 use crate::checkpoint::Checkpoint;
 use crate::error::{Error, Result};
+use crate::io::dump::DumpWriter;
 use crate::io::h5md::TrajectoryWriter;
 use crate::io::outdir::OutputDir;
 use crate::io::summary::{DecayRate, Observables, Summary};
@@ -52,8 +53,9 @@ pub const SUMMARY: &str = "summary.json";
 pub const THERMO: &str = "thermo.csv";
 pub const CHECKPOINT: &str = "checkpoint.bin";
 pub const TRAJECTORY: &str = "trajectory.h5";
+pub const DUMP: &str = "trajectory.lammpstrj";
 /// The result files a run writes besides the observables' series.
-pub const RESULTS: [&str; 4] = [SUMMARY, THERMO, CHECKPOINT, TRAJECTORY];
+pub const RESULTS: [&str; 5] = [SUMMARY, THERMO, CHECKPOINT, TRAJECTORY, DUMP];
 
 /// The parts of the resolved case that determine the trajectory (a restart
 /// warns when they differ from the checkpoint's).
@@ -153,10 +155,8 @@ fn check_species(case: &ResolvedCase, ck: &Checkpoint, name: &str) -> Result<()>
         );
     }
     // Particles of each species, in tag order, as the case creates them.
-    let mut expected = Vec::with_capacity(n);
-    for s in 0..c.particles.len() {
-        expected.extend(std::iter::repeat_n(s as u16, case.species_count(s) as usize));
-    }
+    let expected = case.species_by_tag();
+    debug_assert_eq!(expected.len(), n);
     for (i, (&sp, &m)) in ck.species.iter().zip(&ck.mass).enumerate() {
         let t = ck.tag[i] as usize;
         match c.particles.get(sp as usize) {
@@ -330,6 +330,12 @@ fn run_in(
     {
         t.append(&engine.frame())?;
     }
+    if let Some(d) = w.dump.as_mut() {
+        if unstable.is_some() {
+            d.append(&engine.frame())?;
+        }
+        d.sync()?;
+    }
     let done = engine.step() - start_step;
     let mut summary = make_summary(case, engine.as_ref(), &samples, opts.threads, wall, done, unstable.as_ref());
     summary.restarted_from_step = restart.as_ref().map(|ck| ck.step);
@@ -401,6 +407,8 @@ struct Writers<'a> {
     traj: Option<TrajectoryWriter>,
     /// The step of the last frame written (none yet after a restart).
     last_traj: Option<u64>,
+    /// The LAMMPS dump (`output.dump_every`).
+    dump: Option<DumpWriter>,
     fingerprint: String,
     species_names: Vec<String>,
 }
@@ -422,10 +430,18 @@ impl<'a> Writers<'a> {
             (true, Some(ck)) => Some(TrajectoryWriter::open_append(&out.join(TRAJECTORY), engine, ck.step)?),
             (true, None) => Some(TrajectoryWriter::create(&out.join(TRAJECTORY), engine)?),
         };
+        let mut dump = match (c.output.dump_every > 0, restart) {
+            (false, _) => None,
+            (true, Some(ck)) => Some(DumpWriter::open_append(&out.join(DUMP), engine, case, ck.step)?),
+            (true, None) => Some(DumpWriter::create(&out.join(DUMP), engine, case)?),
+        };
         if restart.is_none() {
             thermo.write(&engine.thermo())?;
             if let Some(t) = traj.as_mut() {
                 t.append(&engine.frame())?;
+            }
+            if let Some(d) = dump.as_mut() {
+                d.append(&engine.frame())?;
             }
         }
         Ok(Writers {
@@ -433,6 +449,7 @@ impl<'a> Writers<'a> {
             thermo,
             traj,
             last_traj: restart.is_none().then_some(0),
+            dump,
             fingerprint,
             species_names: c.particles.iter().map(|p| p.species.clone()).collect(),
         })
@@ -473,11 +490,19 @@ impl<'a> Writers<'a> {
             t.append(&e.frame())?;
             self.last_traj = Some(s);
         }
+        if let Some(d) = self.dump.as_mut()
+            && every(out.dump_every)
+        {
+            d.append(&e.frame())?;
+        }
         if every(out.checkpoint_every) {
             self.checkpoint(e, o, samples)?;
             // As durable as the checkpoint: frames are not synced one by one.
             if let Some(t) = self.traj.as_ref() {
                 t.sync()?;
+            }
+            if let Some(d) = self.dump.as_ref() {
+                d.sync()?;
             }
         }
         Ok(th)

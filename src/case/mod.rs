@@ -8,6 +8,7 @@
 //! `models/` plus inline overrides), integrator and outputs. The key names are a
 //! contract (see the README); new keys may be added, none renamed.
 
+pub mod from_data;
 pub mod models;
 pub mod pairs;
 pub mod scene;
@@ -53,6 +54,9 @@ pub struct ResolvedCase {
     /// Particles per species as the scene places them (cases with bodies,
     /// where carving makes the count a matter of placement; computed once).
     pub(crate) census: std::sync::OnceLock<Vec<u64>>,
+    /// The LAMMPS data file of each species that has `from` (None for
+    /// placed species; empty when none has).
+    pub data: Vec<Option<std::sync::Arc<crate::lammps::data::DataFile>>>,
 }
 
 impl ResolvedCase {
@@ -89,6 +93,57 @@ impl ResolvedCase {
         v.insert("pair".into(), toml::Value::Array(pairs));
         head + &toml::to_string(&v).unwrap_or_default()
     }
+    /// The data file of species `s`, with its LAMMPS type, if it has `from`.
+    pub fn data_of(&self, s: usize) -> Option<(&crate::lammps::data::DataFile, u32)> {
+        let d = self.data.get(s)?.as_deref()?;
+        Some((d, self.case.particles[s].lammps_type.unwrap_or(1)))
+    }
+    /// The LAMMPS atom id of every particle, by tag: a data file's ids for
+    /// its atoms (tags 0..M in id order), then one past the largest for
+    /// each placed particle; 1..N without a data file.
+    pub fn atom_ids(&self) -> Vec<u64> {
+        let n = self.particle_count() as usize;
+        let mut ids: Vec<u64> =
+            self.data.iter().flatten().next().map(|d| d.atoms.iter().map(|a| a.id).collect()).unwrap_or_default();
+        let mut next = ids.last().copied().unwrap_or(0);
+        while ids.len() < n {
+            next += 1;
+            ids.push(next);
+        }
+        ids
+    }
+    /// The LAMMPS atom type of each species: its data file's `type`, else
+    /// one past the largest such type, in case order (1, 2, … without a
+    /// data file).
+    pub fn atom_types(&self) -> Vec<u32> {
+        let ns = self.case.particles.len();
+        let mut next = (0..ns).filter_map(|s| self.data_of(s).map(|d| d.1)).max().unwrap_or(0);
+        (0..ns)
+            .map(|s| match self.data_of(s) {
+                Some((_, t)) => t,
+                None => {
+                    next += 1;
+                    next
+                }
+            })
+            .collect()
+    }
+    /// The species of every tag as the scene creates them: a data file's
+    /// atoms first (id order), then the placed species in case order.
+    pub fn species_by_tag(&self) -> Vec<u16> {
+        let ns = self.case.particles.len();
+        let mut out = Vec::with_capacity(self.particle_count() as usize);
+        if let Some(d) = self.data.iter().flatten().next() {
+            let of_type: Vec<Option<u16>> = (0..=d.types)
+                .map(|t| (0..ns).find(|&s| self.data_of(s).is_some_and(|(_, k)| k == t)).map(|s| s as u16))
+                .collect();
+            out.extend(d.atoms.iter().filter_map(|a| of_type[a.kind as usize]));
+        }
+        for s in (0..ns).filter(|&s| self.data_of(s).is_none()) {
+            out.extend(std::iter::repeat_n(s as u16, self.species_count(s) as usize));
+        }
+        out
+    }
     /// Total particle count the case creates.
     pub fn particle_count(&self) -> u64 {
         (0..self.case.particles.len()).map(|s| self.species_count(s)).sum()
@@ -100,6 +155,9 @@ impl ResolvedCase {
         if !self.case.body.is_empty() {
             let n = self.census.get_or_init(|| scene::census(self).unwrap_or_default());
             return n.get(s).copied().unwrap_or(0);
+        }
+        if let Some(Some(d)) = self.data.get(s) {
+            return d.count_of(self.case.particles[s].lammps_type.unwrap_or(1)) as u64;
         }
         let l = &self.case.system.box_;
         let vol: f64 = l.iter().product();
@@ -140,6 +198,7 @@ pub fn load_edited(
         apply_set(&mut table, s)?;
     }
     edit(&mut table)?;
+    let data = from_data::read(&mut table, path, &file)?;
     let case: Case = typed(toml::Value::Table(table), &file, "")?;
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
     let model_dirs = model_search_path(path);
@@ -147,7 +206,7 @@ pub fn load_edited(
     for (n, raw) in case.pair.iter().enumerate() {
         pairs.push(resolve_pair(raw, n, &file, &model_dirs)?);
     }
-    let rc = ResolvedCase { file, name, case, pairs, census: Default::default() };
+    let rc = ResolvedCase { file, name, case, pairs, census: Default::default(), data };
     validate::validate(&rc)?;
     Ok(rc)
 }

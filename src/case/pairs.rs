@@ -21,6 +21,7 @@
 use super::set::typed;
 use crate::error::Result;
 use crate::pair::dpd::{DpdSpec, TstatSpec};
+use crate::pair::dpd_ext::{DpdExtSpec, DpdExtTstatSpec};
 use crate::pair::lj::{LjSpec, WcaSpec};
 use crate::pair::spec::{Checker, PairSpec, Part};
 use crate::sph::spec::SphSpec;
@@ -99,6 +100,10 @@ pair_kinds! {
     Dpd(DpdSpec) = "dpd",
     /// DPD thermostat only (dissipative + random), as LAMMPS dpd/tstat.
     DpdTstat(TstatSpec) = "dpd-tstat",
+    /// DPD with parallel and perpendicular friction (LAMMPS dpd/ext).
+    DpdExt(DpdExtSpec) = "dpd-ext",
+    /// Its two thermostats alone (LAMMPS dpd/ext/tstat).
+    DpdExtTstat(DpdExtTstatSpec) = "dpd-ext-tstat",
     /// Lennard-Jones, truncated (and shifted when `shift`).
     Lj(LjSpec) = "lj",
     /// Weeks–Chandler–Andersen: LJ cut at 2^{1/6} σ and shifted.
@@ -115,7 +120,12 @@ impl PairPhysics {
         match self {
             PairPhysics::Sdpd(p) => Some((p, true)),
             PairPhysics::Sph(p) => Some((p, false)),
-            PairPhysics::Dpd(_) | PairPhysics::DpdTstat(_) | PairPhysics::Lj(_) | PairPhysics::Wca(_) => None,
+            PairPhysics::Dpd(_)
+            | PairPhysics::DpdTstat(_)
+            | PairPhysics::DpdExt(_)
+            | PairPhysics::DpdExtTstat(_)
+            | PairPhysics::Lj(_)
+            | PairPhysics::Wca(_) => None,
         }
     }
     /// The neighbour skin used when the case gives none: 0 for DPD-like
@@ -132,6 +142,8 @@ impl PairPhysics {
         match self {
             PairPhysics::Dpd(p) => Some(p.gamma),
             PairPhysics::DpdTstat(p) => Some(p.gamma),
+            PairPhysics::DpdExt(p) => Some(p.gamma_parallel.max(p.gamma_perpendicular)),
+            PairPhysics::DpdExtTstat(p) => Some(p.gamma_parallel.max(p.gamma_perpendicular)),
             PairPhysics::Lj(_) | PairPhysics::Wca(_) | PairPhysics::Sdpd(_) | PairPhysics::Sph(_) => None,
         }
     }
@@ -140,7 +152,12 @@ impl PairPhysics {
         match self {
             PairPhysics::Lj(p) => Some((p.epsilon, p.sigma)),
             PairPhysics::Wca(p) => Some((p.epsilon, p.sigma)),
-            PairPhysics::Dpd(_) | PairPhysics::DpdTstat(_) | PairPhysics::Sdpd(_) | PairPhysics::Sph(_) => None,
+            PairPhysics::Dpd(_)
+            | PairPhysics::DpdTstat(_)
+            | PairPhysics::DpdExt(_)
+            | PairPhysics::DpdExtTstat(_)
+            | PairPhysics::Sdpd(_)
+            | PairPhysics::Sph(_) => None,
         }
     }
 }

@@ -36,6 +36,9 @@ pub struct Scene<const D: usize> {
     pub bodies: Vec<PlacedBody<D>>,
     /// Site offsets from the centre, one template per `[[body]]` entry.
     pub templates: Vec<Vec<Vector<D>>>,
+    /// The atoms of a LAMMPS data file (`from`), tags 0..M: their image
+    /// flags and velocities (None when the file has none).
+    pub given: Vec<([i32; D], Option<Vector<D>>)>,
 }
 
 impl<const D: usize> Scene<D> {
@@ -233,7 +236,28 @@ pub fn place<const D: usize>(rc: &ResolvedCase) -> Result<Scene<D>, String> {
     let free_vol =
         vol - c.body.iter().filter(|b| b.carve).map(|b| b.volume(&c.system.box_) * b.bodies() as f64).sum::<f64>();
     let mut sc = Scene { templates, ..Default::default() };
+    // A data file's atoms first, in id order (`from`, [`super::from_data`]).
+    if let Some(d) = rc.data.iter().flatten().next() {
+        let species_of: Vec<Option<usize>> = (0..=d.types)
+            .map(|t| (0..c.particles.len()).find(|&s| rc.data_of(s).is_some_and(|(_, k)| k == t)))
+            .collect();
+        for a in &d.atoms {
+            let Some(s) = species_of[a.kind as usize] else { continue };
+            let mut x = Vector::<D>::from_fn(|k, _| a.x[k] - d.lo[k]);
+            let mut img: [i32; D] = std::array::from_fn(|k| a.image[k]);
+            sim_box.wrap(&mut x, &mut img);
+            sc.x.push(x);
+            sc.species.push(s as u16);
+            if has_bodies {
+                sc.body.push(NO_BODY);
+            }
+            sc.given.push((img, a.v.map(|v| Vector::<D>::from_fn(|k, _| v[k]))));
+        }
+    }
     for (s, spec) in c.particles.iter().enumerate() {
+        if spec.from.is_some() {
+            continue;
+        }
         let push = |sc: &mut Scene<D>, x: Vector<D>, body: u32| {
             sc.x.push(x);
             sc.species.push(s as u16);

@@ -545,6 +545,19 @@ pub struct ParticleSpec {
     /// U of `initial_flow`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flow_amplitude: Option<f64>,
+    /// A LAMMPS data file (path relative to the case file) whose atoms of
+    /// LAMMPS type `type` are this species: positions, image flags,
+    /// velocities (when the file has them), and the mass and box when the
+    /// case gives none ([`super::from_data`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<String>,
+    /// The LAMMPS atom type of `from` (default 1 when the file has one type).
+    #[serde(rename = "type", default, skip_serializing_if = "Option::is_none")]
+    pub lammps_type: Option<u32>,
+    /// The atom style of `from` when its `Atoms` line has no `# style`
+    /// hint: `atomic` (default), `sph` or `meso`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub atom_style: Option<String>,
 }
 
 fn one() -> f64 {
@@ -647,6 +660,15 @@ pub struct OutputSpec {
     pub trajectory_every: u64,
     #[serde(default)]
     pub checkpoint_every: u64,
+    /// Every this many steps a frame of `trajectory.lammpstrj`, a LAMMPS
+    /// text dump (`id type x y z vx vy vz ix iy iz`) for OVITO and
+    /// MDAnalysis ([`crate::io::dump`]); 0 (default) writes none.
+    #[serde(default, skip_serializing_if = "is_zero_u64")]
+    pub dump_every: u64,
+}
+
+fn is_zero_u64(v: &u64) -> bool {
+    *v == 0
 }
 
 fn hundred() -> u64 {
@@ -655,7 +677,7 @@ fn hundred() -> u64 {
 
 impl Default for OutputSpec {
     fn default() -> Self {
-        OutputSpec { thermo_every: 100, trajectory_every: 0, checkpoint_every: 0 }
+        OutputSpec { thermo_every: 100, trajectory_every: 0, checkpoint_every: 0, dump_every: 0 }
     }
 }
 

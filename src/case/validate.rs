@@ -114,12 +114,25 @@ fn particles(rc: &ResolvedCase) -> Result<()> {
         if !(p.mass.is_finite() && p.mass > 0.0) {
             return err(&k("mass"), format!("must be > 0 (got {})", p.mass));
         }
-        let ways = p.number_density.is_some() as u8 + p.count.is_some() as u8 + p.lattice.is_some() as u8;
+        let ways = p.number_density.is_some() as u8
+            + p.count.is_some() as u8
+            + p.lattice.is_some() as u8
+            + p.from.is_some() as u8;
         if ways != 1 {
             return err(
                 &k("number_density"),
-                "give exactly one of number_density, count, or lattice (with spacing)".into(),
+                "give exactly one of number_density, count, lattice (with spacing), or from (a LAMMPS data file)"
+                    .into(),
             );
+        }
+        if p.from.is_none() && (p.lammps_type.is_some() || p.atom_style.is_some()) {
+            return err(
+                &k(if p.lammps_type.is_some() { "type" } else { "atom_style" }),
+                "only allowed with from".into(),
+            );
+        }
+        if p.from.is_some() && scene::body_entry_of(rc, n).is_some() {
+            return err(&k("from"), "the sites of a body are placed by the body, not read from a data file".into());
         }
         if let Some(rho) = p.number_density
             && !(rho.is_finite() && rho > 0.0)
@@ -363,7 +376,8 @@ fn bodies(rc: &ResolvedCase) -> Result<()> {
         .iter()
         .enumerate()
         .filter(|(s, _)| scene::body_entry_of(rc, *s).is_none())
-        .map(|(_, p)| match (p.count, p.number_density) {
+        .map(|(s, p)| match (p.count, p.number_density) {
+            _ if p.from.is_some() => rc.species_count(s) as f64,
             (Some(n), _) => n as f64,
             (None, Some(rho)) => rho * vol,
             (None, None) => lattice_cells(&c.system.box_, p.spacing.unwrap_or(1.0)).iter().map(|&x| x as f64).product(),
@@ -647,6 +661,19 @@ fn integrator(rc: &ResolvedCase) -> Result<()> {
             format!(
                 "\"{kind}\" applies a pairwise DPD thermostat (models dpd and dpd-tstat) in sweeps of its own, but pair.{n} is SPH/SDPD, \
                  whose friction and noise act on the whole relative velocity as part of its force: use \"vv\" or \"gw-vv\""
+            ),
+        );
+    }
+    if it.integrator().sweeps_pairs()
+        && let Some(n) = rc.pairs.iter().position(|p| p.physics.parts().contains(&crate::pair::spec::Part::TRANSVERSE))
+    {
+        let kind = serde_json::to_value(it.kind).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        return err(
+            "integrator.kind",
+            format!(
+                "\"{kind}\" applies a central pairwise DPD thermostat in sweeps of its own, but pair.{n} ({}) has a transverse \
+                 friction (gamma_perpendicular), which no splitting scheme here integrates: use \"vv\" or \"gw-vv\"",
+                rc.pairs[n].physics.kind()
             ),
         );
     }

@@ -1,5 +1,6 @@
-//! Output files: `thermo.csv`, `summary.json`, H5MD trajectories, the
+//! Output files: `thermo.csv`, `summary.json`, H5MD trajectories, LAMMPS dumps, the
 //! observables' series (CSV, PNG).
+pub mod dump;
 pub mod h5md;
 pub mod outdir;
 pub mod series;

@@ -21,6 +21,7 @@
 //! its line in the registry, its table in `src/setup/forces.rs`.
 
 pub mod dpd;
+pub mod dpd_ext;
 pub mod lj;
 pub mod spec;
 

@@ -17,6 +17,7 @@ pub struct Part(pub &'static str);
 impl Part {
     pub const SOFT: Part = Part("soft repulsion");
     pub const THERMOSTAT: Part = Part("DPD thermostat");
+    pub const TRANSVERSE: Part = Part("transverse DPD thermostat");
     pub const LJ: Part = Part("Lennard-Jones");
     pub const SPH: Part = Part("SPH");
 }

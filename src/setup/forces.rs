@@ -10,6 +10,7 @@ use crate::field::Pairwise;
 use crate::noise::NoiseKind;
 use crate::pair::PairTable;
 use crate::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
+use crate::pair::dpd_ext::{TransverseParams, TransverseThermostat};
 use crate::pair::lj::{LennardJones, LjParams};
 use crate::pair::{FrictionOnly, PairEvaluator, Sum};
 use crate::sim::Engine;
@@ -19,6 +20,8 @@ use crate::sim::Engine;
 pub struct Parts {
     pub soft: Option<SoftRepulsion>,
     pub tstat: Option<DpdThermostat>,
+    /// The transverse thermostat of `dpd-ext` / `dpd-ext-tstat`.
+    pub transverse: Option<TransverseThermostat>,
     pub lj: Option<LennardJones>,
 }
 
@@ -29,7 +32,9 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
     let mut tstat = PairTable::new(ns, ThermostatParams::default());
     let mut tstat_noise = PairTable::new(ns, NoiseKind::Gaussian);
     let mut lj = PairTable::new(ns, LjParams::default());
-    let (mut has_soft, mut has_tstat, mut has_lj) = (false, false, false);
+    let mut transverse = PairTable::new(ns, TransverseParams::default());
+    let mut transverse_noise = PairTable::new(ns, NoiseKind::Gaussian);
+    let (mut has_soft, mut has_tstat, mut has_lj, mut has_transverse) = (false, false, false, false);
     for p in &case.pairs {
         let a = case.species_index(&p.between[0]).unwrap_or(0);
         let b = case.species_index(&p.between[1]).unwrap_or(0);
@@ -46,6 +51,23 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
                 tstat_noise.set(a, b, d.noise);
                 has_tstat = true;
             }
+            PairPhysics::DpdExt(_) | PairPhysics::DpdExtTstat(_) => {
+                let t = match &p.physics {
+                    PairPhysics::DpdExt(d) => {
+                        soft.set(a, b, SoftParams::new(d.a, d.cutoff));
+                        has_soft = true;
+                        d.thermostats()
+                    }
+                    PairPhysics::DpdExtTstat(d) => d.thermostats(),
+                    _ => unreachable!("matched above"),
+                };
+                tstat.set(a, b, t.parallel(kt));
+                tstat_noise.set(a, b, t.noise);
+                transverse.set(a, b, t.transverse(kt));
+                transverse_noise.set(a, b, t.noise);
+                has_tstat = true;
+                has_transverse = true;
+            }
             PairPhysics::Lj(d) => {
                 lj.set(a, b, LjParams::new(d.epsilon, d.sigma, d.cutoff, d.shift));
                 has_lj = true;
@@ -61,6 +83,7 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
     Parts {
         soft: has_soft.then_some(SoftRepulsion { table: soft }),
         tstat: has_tstat.then(|| DpdThermostat::new(tstat, tstat_noise)),
+        transverse: has_transverse.then_some(TransverseThermostat { table: transverse, noise: transverse_noise }),
         lj: has_lj.then_some(LennardJones { table: lj }),
     }
 }
@@ -69,11 +92,14 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
 /// of the parts the case names (physics it does not name is absent from the
 /// inner loop), fresh or from a checkpoint.
 pub fn pair_engine<const D: usize>(case: &ResolvedCase, restart: Option<&Checkpoint>) -> Result<Box<dyn Engine>> {
-    let Parts { soft, tstat, lj } = build_parts(case);
+    let Parts { soft, tstat, transverse, lj } = build_parts(case);
     // A splitting integrator applies the thermostat in pair sweeps of its
-    // own: the force sweep leaves it out.
+    // own: the force sweep leaves it out. (The transverse thermostat is not
+    // a central pair friction: the case validation refuses it there.)
     if case.case.integrator.integrator().sweeps_pairs() {
         assemble::<D, _>(soft, tstat.map(FrictionOnly), lj, case, restart)
+    } else if let Some(t) = transverse {
+        assemble::<D, _>(soft, tstat.map(|p| Sum(p, t)), lj, case, restart)
     } else {
         assemble::<D, _>(soft, tstat, lj, case, restart)
     }

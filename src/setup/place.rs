@@ -48,17 +48,28 @@ pub fn initial_state<const D: usize>(case: &ResolvedCase) -> Result<(Particles<D
             Vector::<D>::from_fn(|_, _| s * Distribution::<f64>::sample(&StandardNormal, &mut rng_v))
         })
         .collect();
-    let mtot: f64 = p.mass.iter().sum();
-    let pcm: Vector<D> = p.v.iter().zip(&p.mass).map(|(v, m)| v * *m).sum();
-    let vcm = pcm / mtot;
-    for v in p.v.iter_mut() {
-        *v -= vcm;
+    // A data file's velocities are kept as given; the particles without
+    // one share the thermal draw's zero momentum and exact kT.
+    let given = |i: usize| scene.given.get(i).and_then(|g| g.1);
+    let drawn: Vec<usize> = (0..n).filter(|&i| given(i).is_none()).collect();
+    for i in 0..n {
+        if let Some(v) = given(i) {
+            p.v[i] = v;
+        }
     }
-    if kt > 0.0 {
-        let mv2: f64 = p.v.iter().zip(&p.mass).map(|(v, m)| m * v.norm_squared()).sum();
-        let scale = (equipartition_mv2(kt, D, n) / mv2).sqrt();
-        for v in p.v.iter_mut() {
-            *v *= scale;
+    if !drawn.is_empty() {
+        let mtot: f64 = drawn.iter().map(|&i| p.mass[i]).sum();
+        let pcm: Vector<D> = drawn.iter().map(|&i| p.v[i] * p.mass[i]).sum();
+        let vcm = pcm / mtot;
+        for &i in &drawn {
+            p.v[i] -= vcm;
+        }
+        if kt > 0.0 {
+            let mv2: f64 = drawn.iter().map(|&i| p.mass[i] * p.v[i].norm_squared()).sum();
+            let scale = (equipartition_mv2(kt, D, drawn.len()) / mv2).sqrt();
+            for &i in &drawn {
+                p.v[i] *= scale;
+            }
         }
     }
     for (s, spec) in c.particles.iter().enumerate() {
@@ -80,6 +91,9 @@ pub fn initial_state<const D: usize>(case: &ResolvedCase) -> Result<(Particles<D
     p.inv_mass = p.mass.iter().map(|m| 1.0 / m).collect();
     p.f = vec![Vector::<D>::zeros(); n];
     p.img = vec![[0; D]; n];
+    for (i, g) in scene.given.iter().enumerate() {
+        p.img[i] = g.0;
+    }
     let bodies = bodies_of(case, &scene, &p);
     Ok((p, bodies))
 }

@@ -1,0 +1,246 @@
+//! Working beside LAMMPS: a data file as the initial state, the LAMMPS text
+//! dump (bit for bit its positions and velocities, truncated and continued
+//! on a restart, read by MDAnalysis), and the refusals of bad data files.
+
+mod common;
+
+use common::{case_from, run_on, temp_dir};
+use fluctus::lammps::data::DataFile;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A two-type data file, box [0, L)³ (or from `lo`): ids 7 + 3k written in a
+/// scrambled order, some image flags, velocities, masses 1 and 2.
+fn data_text(l: f64, lo: f64, n: usize) -> String {
+    let mut s = format!("test data\n\n{n} atoms\n2 atom types\n\n");
+    for a in ["x", "y", "z"] {
+        let _ = writeln!(s, "{lo} {} {a}lo {a}hi", lo + l);
+    }
+    s += "\nMasses\n\n1 1.0\n2 2.0\n\nAtoms # atomic\n\n";
+    let order: Vec<usize> = (0..n).map(|k| (k * 37) % n).collect();
+    // A hash of (k, d) to [0, 1) (SplitMix64's finaliser).
+    let u = |k: usize, d: usize| {
+        let mut z = (k as u64 * 8 + d as u64).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for &k in &order {
+        let x: Vec<f64> = (0..3).map(|d| lo + l * u(k, d)).collect();
+        let img = [(k % 3) as i32 - 1, 0, (k % 2) as i32];
+        let _ = writeln!(
+            s,
+            "{} {} {:?} {:?} {:?} {} {} {}",
+            7 + 3 * k,
+            1 + k % 2,
+            x[0],
+            x[1],
+            x[2],
+            img[0],
+            img[1],
+            img[2]
+        );
+    }
+    s += "\nVelocities\n\n";
+    for &k in &order {
+        let _ = writeln!(s, "{} {:?} {:?} {:?}", 7 + 3 * k, u(k, 3) - 0.5, u(k, 4) - 0.5, 0.25 * (u(k, 5) - 0.5));
+    }
+    s
+}
+
+const CASE: &str = r#"
+[system]
+dimension = 3
+kT = 1.0
+seed = 3
+
+[[particles]]
+species = "light"
+from = "start.data"
+type = 1
+
+[[particles]]
+species = "heavy"
+from = "start.data"
+type = 2
+
+[[pair]]
+between = ["light", "light"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["light", "heavy"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[[pair]]
+between = ["heavy", "heavy"]
+model = "dpd"
+a = 25.0
+gamma = 4.5
+cutoff = 1.0
+
+[integrator]
+kind = "vv"
+dt = 0.02
+steps = STEPS
+
+[output]
+thermo_every = 0
+dump_every = 2
+checkpoint_every = 0
+"#;
+
+/// The frames of a dump: (step, rows of `id type x y z vx vy vz ix iy iz`).
+fn frames(path: &Path) -> Vec<(u64, Vec<Vec<String>>)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < lines.len() {
+        assert_eq!(lines[k], "ITEM: TIMESTEP");
+        let step = lines[k + 1].parse().unwrap();
+        assert_eq!(lines[k + 2], "ITEM: NUMBER OF ATOMS");
+        let n: usize = lines[k + 3].parse().unwrap();
+        assert_eq!(lines[k + 4], "ITEM: BOX BOUNDS pp pp pp");
+        assert_eq!(lines[k + 8], "ITEM: ATOMS id type x y z vx vy vz ix iy iz");
+        let rows = lines[k + 9..k + 9 + n].iter().map(|l| l.split(' ').map(String::from).collect()).collect();
+        out.push((step, rows));
+        k += 9 + n;
+    }
+    out
+}
+
+/// Data file → run → dump: frame 0 holds the file's ids, types, positions,
+/// velocities and image flags bit for bit (the shortest exact decimal form),
+/// in id order; masses and box came from the file; the run goes on.
+#[test]
+fn data_file_to_dump_round_trip_is_exact() {
+    let dir = temp_dir("lammps-round-trip");
+    let n = 500;
+    std::fs::write(dir.join("start.data"), data_text(5.0, 0.0, n)).unwrap();
+    let case = case_from(&dir, &CASE.replace("STEPS", "6"), &[]);
+    assert_eq!(case.case.system.box_, vec![5.0, 5.0, 5.0]);
+    assert_eq!((case.case.particles[0].mass, case.case.particles[1].mass), (1.0, 2.0));
+    let out = dir.join("out");
+    run_on(&case, &out, 1, None).expect("run");
+    let f = frames(&out.join("trajectory.lammpstrj"));
+    assert_eq!(f.iter().map(|x| x.0).collect::<Vec<_>>(), vec![0, 2, 4, 6]);
+    let data = DataFile::read(&dir.join("start.data"), None).unwrap();
+    for (row, a) in f[0].1.iter().zip(&data.atoms) {
+        assert_eq!(row[0].parse::<u64>().unwrap(), a.id);
+        assert_eq!(row[1].parse::<u32>().unwrap(), a.kind);
+        for k in 0..3 {
+            assert_eq!(row[2 + k].parse::<f64>().unwrap().to_bits(), a.x[k].to_bits(), "x of {}", a.id);
+            assert_eq!(row[5 + k].parse::<f64>().unwrap().to_bits(), a.v.unwrap()[k].to_bits(), "v of {}", a.id);
+            assert_eq!(row[8 + k].parse::<i32>().unwrap(), a.image[k]);
+        }
+    }
+    // Later frames moved, ids stay in the same order.
+    assert_ne!(f[3].1[0][2], f[0].1[0][2]);
+    assert!(f[3].1.iter().zip(&f[0].1).all(|(a, b)| a[0] == b[0] && a[1] == b[1]));
+    // A box from lo = −2.5 is shifted to [0, L): x − lo.
+    let dir2 = temp_dir("lammps-shifted");
+    std::fs::write(dir2.join("start.data"), data_text(5.0, -2.5, n)).unwrap();
+    let c2 = case_from(&dir2, &CASE.replace("STEPS", "0"), &[]);
+    run_on(&c2, &dir2.join("out"), 1, None).expect("run");
+    let g = frames(&dir2.join("out/trajectory.lammpstrj"));
+    let shifted = DataFile::read(&dir2.join("start.data"), None).unwrap();
+    for (row, a) in g[0].1.iter().zip(&shifted.atoms) {
+        for k in 0..3 {
+            let x: f64 = row[2 + k].parse().unwrap();
+            assert!((x - (a.x[k] + 2.5)).abs() < 1e-12 && (0.0..5.0).contains(&x));
+        }
+    }
+    // MDAnalysis reads the dump (positions to its float32).
+    py_check(&out.join("trajectory.lammpstrj"), 4, n, 5.0, &f[0].1[0]);
+}
+
+/// A restart drops the frames after its checkpoint's step (and a frame a
+/// crash left half-written) and continues: the file is then byte for byte
+/// the straight run's.
+#[test]
+fn restart_truncates_and_continues_the_dump() {
+    let dir = temp_dir("lammps-dump-restart");
+    std::fs::write(dir.join("start.data"), data_text(5.0, 0.0, 400)).unwrap();
+    let straight = dir.join("straight");
+    run_on(&case_from(&dir, &CASE.replace("STEPS", "12"), &[]), &straight, 1, None).expect("run");
+    let part = dir.join("part");
+    run_on(&case_from(&dir, &CASE.replace("STEPS", "8"), &[]), &part, 1, None).expect("run");
+    let ck8 = dir.join("ck8.bin");
+    std::fs::copy(part.join("checkpoint.bin"), &ck8).unwrap();
+    let long = case_from(&dir, &CASE.replace("STEPS", "12"), &[]);
+    run_on(&long, &part, 1, Some(part.join("checkpoint.bin"))).expect("restart");
+    // A torn frame at the end, then a restart from step 8: frames 10, 12 and
+    // the torn one go, 10 and 12 come back.
+    let dump = part.join("trajectory.lammpstrj");
+    let mut text = std::fs::read_to_string(&dump).unwrap();
+    text += "ITEM: TIMESTEP\n14\nITEM: NUMBER OF ATOMS\n400\nITEM: BOX BOUNDS pp pp pp\n0 5.0\n";
+    std::fs::write(&dump, text).unwrap();
+    run_on(&long, &part, 1, Some(ck8)).expect("restart from 8");
+    assert_eq!(std::fs::read(&dump).unwrap(), std::fs::read(straight.join("trajectory.lammpstrj")).unwrap());
+}
+
+/// Bad data files and `from` entries are refused naming the file, the line
+/// or key, and why.
+#[test]
+fn bad_data_and_from_entries_are_refused_by_name() {
+    let dir = temp_dir("lammps-data-refusals");
+    let good = data_text(5.0, 0.0, 50);
+    let case_text = CASE.replace("STEPS", "2");
+    let p = dir.join("case.toml");
+    std::fs::write(&p, &case_text).unwrap();
+    let load = |data: &str, sets: &[&str]| {
+        std::fs::write(dir.join("start.data"), data).unwrap();
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        fluctus::case::load(&p, &sets).err().map(|e| (e.to_string(), e.exit_code()))
+    };
+    for (data, sets, want) in [
+        (good.replace("zlo zhi\n", "zlo zhi\n0.0 0.0 0.0 xy xz yz\n"), vec![], "triclinic"),
+        (good.clone(), vec!["system.box=[5,5,6]"], "system.box"),
+        (good.clone(), vec!["particles.1.mass=3.0"], "particles.1.mass"),
+        (good.clone(), vec!["particles.1.type=3"], "particles.1.type"),
+        (good.clone(), vec!["particles.1.type=1"], "two species take type 1"),
+        (good.replace("2 2.0\n", ""), vec![], "particles.1.mass"),
+        (good.clone(), vec!["particles.0.count=5"], "particles.0.number_density"),
+        (good.replace("Atoms # atomic", "Atoms # full"), vec![], "full"),
+        (good.clone(), vec!["particles.0.from=\"missing.data\""], "particles.0.from"),
+    ] {
+        let (msg, code) = load(&data, &sets).unwrap_or_else(|| panic!("accepted: {sets:?}"));
+        assert!(msg.contains(want), "{sets:?}: {msg}");
+        assert_eq!(code, 2, "{msg}");
+    }
+    assert!(load(&good, &[]).is_none());
+}
+
+fn py_check(file: &Path, frames: usize, n: usize, l: f64, first: &[String]) {
+    let py = std::env::var_os("FLUCTUS_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
+    if !py.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but there is no Python with MDAnalysis ({})",
+            py.display()
+        );
+        use std::io::Write as _;
+        let _ =
+            writeln!(std::io::stderr(), "NOTICE: skipping the MDAnalysis dump check: {} does not exist", py.display());
+        return;
+    }
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_dump.py");
+    let out = std::process::Command::new(&py)
+        .arg(&script)
+        .arg(file)
+        .args([frames.to_string(), n.to_string(), l.to_string()])
+        .args(&first[0..1])
+        .args(&first[2..5])
+        .output()
+        .expect("python");
+    assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+}
