@@ -1,4 +1,4 @@
-//! The `fluctus` command line: `run`, `check`, `combine`, `sweep`.
+//! The `fluctus` command line: `run`, `check`, `combine`, `sweep`, `compare`.
 
 use clap::{Parser, Subcommand};
 use fluctus::case::{self, PairPhysics, ResolvedCase};
@@ -96,6 +96,23 @@ enum Cmd {
         #[arg(long, default_value_t = 20.0)]
         stability_time: f64,
     },
+    /// Compare a LAMMPS log's thermo table with a fluctus run: means with
+    /// block-averaged errors, the difference in combined σ.
+    Compare {
+        /// The LAMMPS log (`log.lammps`).
+        lammps_log: PathBuf,
+        /// The fluctus run's output folder (with summary.json).
+        run_dir: PathBuf,
+        /// Which thermo table of the log (1 = the first run; default: the last).
+        #[arg(long)]
+        run: Option<usize>,
+        /// Use only the rows from this step on (besides dropping the first row).
+        #[arg(long)]
+        from_step: Option<f64>,
+        /// Print the comparison as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Validate a case; print it resolved, with derived quantities.
     Check {
         case: PathBuf,
@@ -133,6 +150,15 @@ fn dispatch(cli: Cli) -> Result<()> {
                 for line in derived(&rc).lines() {
                     if line.starts_with('#') { println!("{line}") } else { println!("#   {line}") }
                 }
+            }
+            Ok(())
+        }
+        Cmd::Compare { lammps_log, run_dir, run, from_step, json } => {
+            let c = fluctus::lammps::log::compare(&lammps_log, &run_dir, run, from_step)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&c).map_err(|e| Error::Other(e.to_string()))?);
+            } else {
+                print!("{}", c.table());
             }
             Ok(())
         }

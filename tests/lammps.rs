@@ -244,3 +244,78 @@ fn py_check(file: &Path, frames: usize, n: usize, l: f64, first: &[String]) {
         .expect("python");
     assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
 }
+
+/// The LAMMPS binary: `FLUCTUS_LMP`, else the venv `../shared/lammps.md`
+/// installs (`~/.cache/lammps-venv/bin/lmp`). None (with a notice) when
+/// neither exists, unless `CI` is set: CI must run LAMMPS.
+fn lammps() -> Option<(std::path::PathBuf, std::path::PathBuf)> {
+    let lmp = std::env::var_os("FLUCTUS_LMP")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(&std::env::var_os("HOME").unwrap_or_default()).join(".cache/lammps-venv/bin/lmp"));
+    if !lmp.exists() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI is set but there is no LAMMPS at {} (FLUCTUS_LMP)",
+            lmp.display()
+        );
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), "NOTICE: skipping the LAMMPS run: {} does not exist", lmp.display());
+        return None;
+    }
+    // The venv's lib holds the MPI library lmp links.
+    let lib = lmp.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
+    Some((lmp, lib))
+}
+
+/// LAMMPS and fluctus run the standard DPD fluid (ρ 3, a 25, γ 4.5, kT 1,
+/// L = 5, Δt 0.02, 1000 steps after 200) and `fluctus compare` puts
+/// LAMMPS's log beside the fluctus run: a row for kT and one for P with
+/// finite z-scores, the same in `--json`; a log without a thermo table and
+/// a missing run folder are refused (exit 2) naming the file.
+#[test]
+fn compare_a_lammps_log_with_a_fluctus_run() {
+    let dir = temp_dir("lammps-compare");
+    let Some((lmp, lib)) = lammps() else { return };
+    let deck = "units lj\natom_style atomic\ncomm_modify vel yes\nlattice none 1.0\nregion box block 0 5 0 5 0 5\n\
+                create_box 1 box\ncreate_atoms 1 random 375 4711 NULL\nmass 1 1.0\nvelocity all create 1.0 4712 loop geom\n\
+                pair_style dpd 1.0 1.0 4713\npair_coeff 1 1 25.0 4.5 1.0\nneighbor 0.5 bin\nneigh_modify every 1 delay 0 check yes\n\
+                timestep 0.02\nfix 1 all nve\nthermo_style custom step time temp press\nthermo 100\nrun 200\nthermo 5\nrun 1000\n";
+    std::fs::write(dir.join("in.dpd"), deck).unwrap();
+    let out = std::process::Command::new(&lmp)
+        .args(["-in", "in.dpd", "-log", "log.lammps", "-screen", "none"])
+        .current_dir(&dir)
+        .env("LD_LIBRARY_PATH", &lib)
+        .output()
+        .expect("run lmp");
+    assert!(out.status.success(), "lmp: {}", String::from_utf8_lossy(&out.stderr));
+    let case = common::standard_fluid(5.0, 0.02, 1200, 200, 9);
+    std::fs::write(dir.join("fluid.toml"), case).unwrap();
+    let (code, _, err) = common::fluctus(&["run", "fluid.toml", "--out", "run", "--threads", "1"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let (code, table, err) = common::fluctus(&["compare", "log.lammps", "run"], &dir);
+    assert_eq!(code, 0, "{err}");
+    for (name, lo, hi) in [("kT", 0.9, 1.1), ("P", 22.0, 25.0)] {
+        let row = table
+            .lines()
+            .find(|l| l.starts_with(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no {name} row:\n{table}"));
+        let cells: Vec<&str> = row.split_whitespace().collect();
+        // name, LAMMPS m ± e (n=…), fluctus m ± e (n=…), difference ± σ, z.
+        let lm: f64 = cells[1].parse().unwrap();
+        let fm: f64 = cells[5].parse().unwrap();
+        let z: f64 = cells.last().unwrap().parse().unwrap();
+        assert!((lo..hi).contains(&lm) && (lo..hi).contains(&fm) && z.is_finite(), "{row}");
+        assert!(row.contains("(n=200") && row.contains("(n=1000)"), "{row}");
+    }
+    let (code, json, err) = common::fluctus(&["compare", "log.lammps", "run", "--json"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["lammps_run"], 2);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r["z"].as_f64().is_some_and(f64::is_finite)));
+    let (code, _, err) = common::fluctus(&["compare", "fluid.toml", "run"], &dir);
+    assert!(code == 2 && err.contains("fluid.toml") && err.contains("thermo table"), "{code} {err}");
+    let (code, _, err) = common::fluctus(&["compare", "log.lammps", "nowhere"], &dir);
+    assert!(code == 2 && err.contains("summary.json"), "{code} {err}");
+}
