@@ -1,4 +1,5 @@
-//! The `fluctus` command line: `run`, `check`, `combine`, `sweep`, `compare`.
+//! The `fluctus` command line: `run`, `check`, `combine`, `sweep`,
+//! `import-lammps`, `export-lammps`, `compare`.
 
 use clap::{Parser, Subcommand};
 use fluctus::case::{self, PairPhysics, ResolvedCase};
@@ -96,6 +97,36 @@ enum Cmd {
         #[arg(long, default_value_t = 20.0)]
         stability_time: f64,
     },
+    /// Translate a LAMMPS input deck into a case (and a data file when the
+    /// deck places atoms on a lattice or by regions); refuses what it
+    /// cannot translate, naming the line and the command.
+    ImportLammps {
+        /// The LAMMPS input deck.
+        deck: PathBuf,
+        /// The case file to write (default: the deck's file name + .toml, here).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// A deck variable, as `lmp -var NAME VALUE` (repeatable).
+        #[arg(long = "var", num_args = 2, value_names = ["NAME", "VALUE"])]
+        var: Vec<String>,
+        /// Overwrite an existing case (and data) file.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Write a LAMMPS deck (and data file) that runs a case's physics in
+    /// LAMMPS; refuses what LAMMPS cannot run, naming the case key.
+    ExportLammps {
+        /// The case file (TOML).
+        case: PathBuf,
+        #[arg(long = "set", value_name = "PATH=VALUE")]
+        set: Vec<String>,
+        /// Output folder (default: <case-file-stem>-lammps).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite an existing deck (and data file).
+        #[arg(long)]
+        force: bool,
+    },
     /// Compare a LAMMPS log's thermo table with a fluctus run: means with
     /// block-averaged errors, the difference in combined σ.
     Compare {
@@ -153,6 +184,8 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Cmd::ImportLammps { deck, out, var, force } => import_lammps(&deck, out, &var, force),
+        Cmd::ExportLammps { case, set, out, force } => export_lammps(&case, &set, out, force),
         Cmd::Compare { lammps_log, run_dir, run, from_step, json } => {
             let c = fluctus::lammps::log::compare(&lammps_log, &run_dir, run, from_step)?;
             if json {
@@ -538,4 +571,87 @@ fn derived(rc: &ResolvedCase) -> String {
         }
     }
     s
+}
+
+/// `fluctus import-lammps`: translate, write the case (and data file)
+/// without overwriting unless `force`, then load it as `run` would; a case
+/// that does not load is removed again and its error returned.
+fn import_lammps(deck: &std::path::Path, out: Option<PathBuf>, var: &[String], force: bool) -> Result<()> {
+    let out = out.unwrap_or_else(|| {
+        let name = deck.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "deck".into());
+        PathBuf::from(format!("{name}.toml"))
+    });
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into());
+    let data_name = format!("{stem}.data");
+    let vars: Vec<(String, String)> =
+        var.chunks(2).map(|c| (c[0].clone(), c.get(1).cloned().unwrap_or_default())).collect();
+    let t = fluctus::lammps::deck::translate(deck, &vars, &data_name)?;
+    let data_path = out.with_file_name(&data_name);
+    let mut targets = vec![out.clone()];
+    if t.data.is_some() {
+        targets.push(data_path.clone());
+    }
+    for p in &targets {
+        if p.exists() && !force {
+            return Err(Error::input(
+                p.display().to_string(),
+                "(file)",
+                "exists; give another --out or --force to overwrite it",
+            ));
+        }
+    }
+    if let Some((_, text)) = &t.data {
+        std::fs::write(&data_path, text).map_err(|e| Error::io(&data_path, e))?;
+    }
+    std::fs::write(&out, &t.case).map_err(|e| Error::io(&out, e))?;
+    if let Err(e) = case::load(&out, &[]) {
+        for p in &targets {
+            let _ = std::fs::remove_file(p);
+        }
+        return Err(Error::input(
+            deck.display().to_string(),
+            "(translated case)",
+            format!("the case it translates into does not load ({e}); nothing written"),
+        ));
+    }
+    println!("written: {}", out.display());
+    if t.data.is_some() {
+        println!("written: {}", data_path.display());
+    }
+    for n in &t.notes {
+        println!("note: {n}");
+    }
+    Ok(())
+}
+
+/// `fluctus export-lammps`: the deck `in.<stem>` (and `<stem>.data`) in
+/// the output folder, not overwriting unless `force`.
+fn export_lammps(case_path: &std::path::Path, set: &[String], out: Option<PathBuf>, force: bool) -> Result<()> {
+    let rc = case::load(case_path, set)?;
+    let stem = rc.name.clone();
+    let dir = out.unwrap_or_else(|| PathBuf::from(format!("{stem}-lammps")));
+    let data_name = format!("{stem}.data");
+    let e = fluctus::lammps::export::export(&rc, &data_name)?;
+    let deck = dir.join(format!("in.{stem}"));
+    let data = dir.join(&data_name);
+    for p in std::iter::once(&deck).chain(e.data.as_ref().map(|_| &data)) {
+        if p.exists() && !force {
+            return Err(Error::input(
+                p.display().to_string(),
+                "(file)",
+                "exists; give another --out or --force to overwrite it",
+            ));
+        }
+    }
+    std::fs::create_dir_all(&dir).map_err(|err| Error::io(&dir, err))?;
+    if let Some(text) = &e.data {
+        std::fs::write(&data, text).map_err(|err| Error::io(&data, err))?;
+        println!("written: {}", data.display());
+    }
+    std::fs::write(&deck, &e.deck).map_err(|err| Error::io(&deck, err))?;
+    println!("written: {}", deck.display());
+    for n in &e.notes {
+        println!("note: {n}");
+    }
+    Ok(())
 }

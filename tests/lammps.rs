@@ -319,3 +319,256 @@ fn compare_a_lammps_log_with_a_fluctus_run() {
     let (code, _, err) = common::fluctus(&["compare", "log.lammps", "nowhere"], &dir);
     assert!(code == 2 && err.contains("summary.json"), "{code} {err}");
 }
+
+/// A DPD deck as the LAMMPS dpd-basic examples write it (variables, an fcc
+/// lattice in lj units, a region in lattice units, random atoms, dpd/ext
+/// coefficients with per-pair cutoffs and a trailing comment, two runs):
+/// translated into counts, the lattice-scaled box, the coefficients in
+/// LAMMPS's order, kT, the runs as equilibration + production; the case
+/// runs; `--var` overrides an index variable; an existing case is kept.
+#[test]
+fn import_a_dpd_deck() {
+    let dir = temp_dir("lammps-import-dpd");
+    let deck = "# two species\nvariable T equal 1.0\nvariable L index 5\nvariable rc equal 1.0\nunits lj\nboundary p p p\n\
+                atom_style atomic\ndimension 3\nnewton on\ncomm_modify vel yes\nlattice fcc 3.0\n\
+                region box block 0 ${L} 0 ${L} 0 $(v_L*1) \ncreate_box 2 box\ncreate_atoms 1 random 100 12456 box\n\
+                create_atoms 2 random 100 13245 NULL\nmass 1 1.0\nmass 2 2.0\npair_style dpd/ext ${T} ${rc} 3854262\n\
+                pair_coeff 1 1 25.0 4.5 4.53 0.5 0.53 1.2 #${undefined}\npair_coeff 1 2 25.1 4.51 4.54 0.51 0.54 &\n  1.21\n\
+                pair_coeff 2 2 25.2 4.52 4.55 0.52 0.55\ntimestep 0.01\nvelocity all create ${T} 68768932\n\
+                thermo_style custom step temp press\nthermo 10\nfix 1 all nve\nrun 100\nrun 300\n";
+    std::fs::write(dir.join("in.dpd"), deck).unwrap();
+    let (code, out, err) = common::fluctus(&["import-lammps", "in.dpd", "--out", "dpd.toml"], &dir);
+    assert_eq!(code, 0, "{out}{err}");
+    assert!(out.contains("written: dpd.toml") && out.contains("line 14") && out.contains("random positions"), "{out}");
+    let case = fluctus::case::load(&dir.join("dpd.toml"), &[]).expect("the case loads");
+    let c = &case.case;
+    let a = (4.0f64 / 3.0).powf(1.0 / 3.0);
+    assert!(c.system.box_.iter().all(|&l| (l - 5.0 * a).abs() < 1e-12), "{:?}", c.system.box_);
+    assert_eq!((c.system.kt, c.system.seed), (1.0, 3854262));
+    assert_eq!(
+        c.particles.iter().map(|p| (p.count, p.mass)).collect::<Vec<_>>(),
+        vec![(Some(100), 1.0), (Some(100), 2.0)]
+    );
+    assert_eq!((c.integrator.steps, c.integrator.equilibration, c.integrator.dt), (400, 100, 0.01));
+    assert_eq!(c.output.thermo_every, 10);
+    let want =
+        [(25.0, 4.5, 4.53, 0.5, 0.53, 1.2), (25.1, 4.51, 4.54, 0.51, 0.54, 1.21), (25.2, 4.52, 4.55, 0.52, 0.55, 1.0)];
+    for (p, w) in case.pairs.iter().zip(want) {
+        let fluctus::case::PairPhysics::DpdExt(e) = &p.physics else { panic!("{:?}", p.physics) };
+        assert_eq!((e.a, e.gamma_parallel, e.gamma_perpendicular, e.s_parallel, e.s_perpendicular, e.cutoff), w);
+    }
+    let (code, _, err) = common::fluctus(&["run", "dpd.toml", "--out", "run", "--threads", "1"], &dir);
+    assert_eq!(code, 0, "{err}");
+    // --var as lmp -var: the index variable L = 6.
+    let (code, _, err) = common::fluctus(&["import-lammps", "in.dpd", "--out", "dpd6.toml", "--var", "L", "6"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let c6 = fluctus::case::load(&dir.join("dpd6.toml"), &[]).unwrap();
+    assert!((c6.case.system.box_[0] - 6.0 * a).abs() < 1e-12);
+    // An existing case is not overwritten.
+    let before = std::fs::read(dir.join("dpd.toml")).unwrap();
+    let (code, _, err) = common::fluctus(&["import-lammps", "in.dpd", "--out", "dpd.toml", "--var", "L", "7"], &dir);
+    assert!(code == 2 && err.contains("dpd.toml") && err.contains("--force"), "{err}");
+    assert_eq!(std::fs::read(dir.join("dpd.toml")).unwrap(), before);
+}
+
+/// 2-D decks in micro units as the dpd-smooth examples write them: a
+/// square lattice in box units (its sites on the cell corners, so the atoms
+/// go to a data file), `mass *`, kT = k_B T of micro units. With SDPD (one
+/// type): the coefficients (ρ0 c0 h, μ) as the LAMMPS pair reads them, and
+/// the run starts at the file's positions. A disc region `set` to type 2
+/// (81 of 900 atoms, as LAMMPS's log of 2d-diffusion counts) with an
+/// lj/cut + dpd/tstat hybrid; the same with SDPD is refused (fluctus's
+/// continuity density is one species').
+#[test]
+fn import_2d_micro_decks_with_a_data_file() {
+    let dir = temp_dir("lammps-import-sdpd");
+    let head = "dimension 2\nunits micro\natom_style sph\nvariable R equal 0.5\nvariable a equal $R/5\nvariable L equal $R*3\n\
+                variable T equal 300.\nvariable h equal $a*4.5\nvariable mass equal $a*$a*$a*1.0\n\
+                region box block -$L $L -$L $L -0.5 0.5 units box\ncreate_box 2 box\nlattice sq $a\ncreate_atoms 1 box\n";
+    let sdpd = "mass * ${mass}\nset group all sph/rho 1.0\npair_style sdpd/taitwater/isothermal $T 1.0 76787\n\
+                pair_coeff * * 1.0 100.0 ${h}\nfix 1 all sph\nfix 2d all enforce2d\ntimestep 1e-3\nthermo 100\nrun 20\n";
+    std::fs::write(dir.join("in.sdpd"), format!("{head}{sdpd}")).unwrap();
+    let (code, out, err) = common::fluctus(&["import-lammps", "in.sdpd", "--out", "sdpd.toml"], &dir);
+    assert_eq!(code, 0, "{out}{err}");
+    let data = DataFile::read(&dir.join("sdpd.data"), None).unwrap();
+    assert_eq!(data.atoms.len(), 900);
+    // ${mass} substitutes as LAMMPS prints it (%.15g): 0.001, not 0.1³ = 0.0010000000000000002.
+    assert_eq!(data.masses[&1], 0.001);
+    let case = fluctus::case::load(&dir.join("sdpd.toml"), &[]).expect("loads");
+    let c = &case.case;
+    assert_eq!(c.system.box_, vec![3.0, 3.0]);
+    assert!((c.system.kt - 1.3806504e-8 * 300.0).abs() < 1e-20);
+    let (s, _) = case.pairs[0].physics.sph().unwrap();
+    assert_eq!((s.rho0, s.c0, s.h, s.eta), (1.0, 100.0, 0.45, 1.0));
+    assert_eq!(c.integrator.lambda, Some(1.0));
+    // Atom 1 sits at the box's lower corner (-1.5, -1.5), shifted to 0.
+    let (code, _, err) =
+        common::fluctus(&["run", "sdpd.toml", "--out", "run", "--threads", "1", "--set", "output.dump_every=20"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let f = frames(&dir.join("run/trajectory.lammpstrj"));
+    assert_eq!(&f[0].1[0][..5], &["1", "1", "0.0", "0.0", "0"]);
+    // A disc of type 2.
+    let disc = "region disc sphere 0 0 0 $R units box\nset region disc type 2\n";
+    std::fs::write(dir.join("in.two"), format!("{head}{disc}{sdpd}")).unwrap();
+    let (code, _, err) = common::fluctus(&["import-lammps", "in.two", "--out", "two.toml"], &dir);
+    assert!(
+        code == 2
+            && err.contains("in.two: `line 18`")
+            && err.contains("pair_style sdpd")
+            && err.contains("one species"),
+        "{err}"
+    );
+    let lj = "mass * ${mass}\npair_style hybrid/overlay lj/cut 0.2 dpd/tstat $T $T 0.3 5\npair_coeff * * lj/cut 1e-5 0.08\n\
+              pair_coeff * * dpd/tstat 1e-3\nfix 1 all nve\ntimestep 1e-3\nthermo 10\nrun 20\n";
+    std::fs::write(dir.join("in.lj"), format!("{head}{disc}{lj}")).unwrap();
+    let (code, out, err) = common::fluctus(&["import-lammps", "in.lj", "--out", "lj.toml"], &dir);
+    assert_eq!(code, 0, "{out}{err}");
+    let data = DataFile::read(&dir.join("lj.data"), None).unwrap();
+    assert_eq!((data.atoms.len(), data.count_of(2)), (900, 81));
+    let case = fluctus::case::load(&dir.join("lj.toml"), &[]).unwrap();
+    assert_eq!(case.pairs.len(), 6);
+    assert_eq!(case.pairs.iter().filter(|p| p.physics.kind() == "dpd-tstat").count(), 3);
+}
+
+/// What the translator cannot express is refused with exit 2, naming the
+/// deck, the line and the command, and why.
+#[test]
+fn import_refusals_name_the_deck_line_and_command() {
+    let dir = temp_dir("lammps-import-refusals");
+    let base = "units lj\natom_style atomic\nregion box block 0 5 0 5 0 5 units box\ncreate_box 1 box\n\
+                create_atoms 1 random 100 1 NULL\nmass 1 1.0\npair_style dpd 1.0 1.0 1\npair_coeff 1 1 25 4.5\n\
+                fix 1 all nve\nrun 10\n";
+    let tri = "x\n\n1 atoms\n1 atom types\n0 5 xlo xhi\n0 5 ylo yhi\n0 5 zlo zhi\n0.5 0 0 xy xz yz\n\nAtoms # atomic\n\n1 1 1 1 1\n";
+    std::fs::write(dir.join("tri.data"), tri).unwrap();
+    for (k, (from, to, line, why)) in [
+        ("units lj", "units fortnight", 1, "unknown unit system"),
+        ("units lj", "units lj\nboundary p f p", 2, "periodic"),
+        ("atom_style atomic", "atom_style full", 2, "atom style `full`"),
+        ("pair_style dpd 1.0 1.0 1", "pair_style table linear 100", 7, "pair style `table`"),
+        ("fix 1 all nve", "fix 1 all langevin 1 1 1 1", 9, "fix style `langevin`"),
+        ("fix 1 all nve", "fix 1 all nve\nkspace_style pppm 1e-4", 10, "long-range"),
+        ("fix 1 all nve", "fix 1 all nve\nfrobnicate 3", 10, "command `frobnicate`"),
+        ("pair_style dpd 1.0 1.0 1", "pair_style dpd/tstat 1.0 2.0 1.0 1", 7, "ramp"),
+        ("mass 1 1.0", "mass 1 1.0\nfix 2 all rigid/meso single", 7, "rigid"),
+        (
+            "region box block 0 5 0 5 0 5 units box\ncreate_box 1 box\ncreate_atoms 1 random 100 1 NULL",
+            "read_data tri.data",
+            3,
+            "triclinic",
+        ),
+        ("run 10", "run 10 upto", 10, "run options"),
+        ("pair_coeff 1 1 25 4.5", "pair_coeff 1 1 25 ${nothing}", 8, "nothing"),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let name = format!("in.bad{k}");
+        std::fs::write(dir.join(&name), base.replace(from, to)).unwrap();
+        let (code, _, err) = common::fluctus(&["import-lammps", &name, "--out", &format!("bad{k}.toml")], &dir);
+        let line_ok = err.contains(&format!("{name}: `line {line}`"));
+        assert!(
+            code == 2 && line_ok && err.contains(why) && err.contains(to.lines().last().unwrap()),
+            "{to}: {code} {err}"
+        );
+        assert!(!dir.join(format!("bad{k}.toml")).exists());
+    }
+}
+
+/// Case → export-lammps → import-lammps → the same case, for every shipped
+/// case LAMMPS can express: system, species (names by `labelmap`, masses,
+/// counts, lattice), every pair's resolved physics, integrator and outputs;
+/// LAMMPS runs each exported deck (20 steps). The others are refused
+/// naming the key LAMMPS lacks.
+#[test]
+fn shipped_cases_round_trip_through_lammps_decks() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = temp_dir("lammps-round-trip-cases");
+    let lmp = lammps();
+    let mut exported = Vec::new();
+    let mut names: Vec<_> = std::fs::read_dir(root.join("cases")).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    for path in names {
+        let rc = fluctus::case::load(&path, &[]).expect("shipped case loads");
+        let stem = rc.name.clone();
+        let e = match fluctus::lammps::export::export(&rc, &format!("{stem}.data")) {
+            Ok(e) => e,
+            Err(err) => {
+                let m = err.to_string();
+                assert!(m.contains("LAMMPS cannot run") && err.exit_code() == 2, "{stem}: {m}");
+                continue;
+            }
+        };
+        let sub = dir.join(&stem);
+        std::fs::create_dir_all(&sub).unwrap();
+        let deck = sub.join(format!("in.{stem}"));
+        std::fs::write(&deck, &e.deck).unwrap();
+        if let Some(d) = &e.data {
+            std::fs::write(sub.join(format!("{stem}.data")), d).unwrap();
+        }
+        let t = fluctus::lammps::deck::translate(&deck, &[], "back.data").unwrap_or_else(|e| panic!("{stem}: {e}"));
+        if let Some((n, text)) = &t.data {
+            std::fs::write(sub.join(n), text).unwrap();
+        }
+        std::fs::write(sub.join("back.toml"), &t.case).unwrap();
+        let back = fluctus::case::load(&sub.join("back.toml"), &[]).unwrap_or_else(|e| panic!("{stem}: {e}"));
+        let (a, b) = (&rc.case, &back.case);
+        assert_eq!(
+            (a.system.dimension, &a.system.box_, a.system.kt, a.system.seed),
+            (b.system.dimension, &b.system.box_, b.system.kt, b.system.seed),
+            "{stem}"
+        );
+        let species = |r: &fluctus::case::ResolvedCase| -> Vec<(String, f64, u64, Option<f64>)> {
+            r.case
+                .particles
+                .iter()
+                .enumerate()
+                .map(|(s, p)| (p.species.clone(), p.mass, r.species_count(s), p.spacing))
+                .collect()
+        };
+        assert_eq!(species(&rc), species(&back), "{stem}");
+        let pairs = |r: &fluctus::case::ResolvedCase| -> Vec<(Vec<String>, fluctus::case::PairPhysics)> {
+            let mut v: Vec<_> = r
+                .pairs
+                .iter()
+                .map(|p| {
+                    let mut b = p.between.to_vec();
+                    b.sort();
+                    (b, p.physics.clone())
+                })
+                .collect();
+            v.sort_by(|x, y| x.0.cmp(&y.0));
+            v
+        };
+        assert_eq!(pairs(&rc), pairs(&back), "{stem}");
+        let int = |c: &fluctus::case::Case| {
+            (
+                format!("{:?}", c.integrator.kind),
+                c.integrator.lambda,
+                c.integrator.dt,
+                c.integrator.steps,
+                c.integrator.equilibration,
+                c.output.thermo_every,
+                c.output.dump_every,
+            )
+        };
+        assert_eq!(int(a), int(b), "{stem}");
+        if let Some((lmp, lib)) = &lmp {
+            let short =
+                e.deck.lines().map(|l| if l.starts_with("run ") { "run 20" } else { l }).collect::<Vec<_>>().join("\n");
+            std::fs::write(sub.join("in.short"), short).unwrap();
+            let out = std::process::Command::new(lmp)
+                .args(["-in", "in.short", "-log", "log.short", "-screen", "none"])
+                .current_dir(&sub)
+                .env("LD_LIBRARY_PATH", lib)
+                .output()
+                .expect("lmp");
+            assert!(
+                out.status.success(),
+                "{stem}: LAMMPS: {}",
+                std::fs::read_to_string(sub.join("log.short")).unwrap_or_default()
+            );
+        }
+        exported.push(stem);
+    }
+    assert_eq!(exported, ["dpd-equilibrium", "dpd-ext-two-species", "dpd-viscosity", "sdpd-equilibrium"]);
+}

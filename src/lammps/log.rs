@@ -265,6 +265,13 @@ fn pm(m: f64, e: f64) -> String {
     if !(e.is_finite() && e > 0.0) {
         return format!("{m} ± {e}");
     }
+    if e < 1e-4 || m.abs() >= 1e7 {
+        // Small units (kT in micro units ≈ 4e-6): the same exponent for both.
+        let p = m.abs().max(e).log10().floor() as i32;
+        let scale = 10f64.powi(p);
+        let d = (1 + p - e.log10().floor() as i32).clamp(0, 15) as usize;
+        return format!("({:.d$} ± {:.d$})e{p}", m / scale, e / scale);
+    }
     let d = (1 - e.log10().floor() as i32).clamp(0, 15) as usize;
     format!("{m:.d$} ± {e:.d$}")
 }
