@@ -46,7 +46,7 @@ fn bad_input_exits_2_naming_file_key_and_what_is_allowed() {
         (
             "pair.0.model=\"no-such-model\"",
             "pair.0.model",
-            &["unknown model `no-such-model`", "dpd, dpd-tstat, lj, wca"],
+            &["unknown model `no-such-model`", "dpd, dpd-tstat, dpd-ext, dpd-ext-tstat, lj, wca"],
         ),
         ("pair.0.alpha=3", "pair.0.alpha", &["unknown key", "allowed are", "gamma"]),
         ("system.dimension=4", "system.dimension", &["must be 2 or 3"]),

@@ -245,8 +245,8 @@ fn py_check(file: &Path, frames: usize, n: usize, l: f64, first: &[String]) {
     assert!(out.status.success(), "{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
 }
 
-/// The LAMMPS binary: `FLUCTUS_LMP`, else the venv `../shared/lammps.md`
-/// installs (`~/.cache/lammps-venv/bin/lmp`). None (with a notice) when
+/// The LAMMPS binary: `FLUCTUS_LMP`, else the venv that `.ci/run` installs
+/// (`~/.cache/lammps-venv/bin/lmp`). None (with a notice) when
 /// neither exists, unless `CI` is set: CI must run LAMMPS.
 fn lammps() -> Option<(std::path::PathBuf, std::path::PathBuf)> {
     let lmp = std::env::var_os("FLUCTUS_LMP")
@@ -571,4 +571,38 @@ fn shipped_cases_round_trip_through_lammps_decks() {
         exported.push(stem);
     }
     assert_eq!(exported, ["dpd-equilibrium", "dpd-ext-two-species", "dpd-viscosity", "sdpd-equilibrium"]);
+}
+
+/// A restart refuses a dump whose frames are damaged (a frame header that is
+/// not `ITEM: TIMESTEP`) instead of truncating it, and keeps the file as it
+/// was; `compare` refuses a NaN in LAMMPS's table and a fluctus run with no
+/// samples, naming the file.
+#[test]
+fn damaged_dumps_and_empty_comparisons_are_refused() {
+    let dir = temp_dir("lammps-damage");
+    std::fs::write(dir.join("start.data"), data_text(5.0, 0.0, 300)).unwrap();
+    let case = case_from(&dir, &CASE.replace("STEPS", "8"), &[]);
+    let out = dir.join("out");
+    run_on(&case, &out, 1, None).expect("run");
+    let dump = out.join("trajectory.lammpstrj");
+    let text = std::fs::read_to_string(&dump).unwrap();
+    let damaged = text.replacen("ITEM: TIMESTEP\n4\n", "ITEM: TIMESTEQ\n4\n", 1);
+    assert_ne!(damaged, text);
+    std::fs::write(&dump, &damaged).unwrap();
+    let longer = case_from(&dir, &CASE.replace("STEPS", "12"), &[]);
+    let e = run_on(&longer, &out, 1, Some(out.join("checkpoint.bin"))).expect_err("a damaged dump is refused");
+    assert!(e.to_string().contains("damaged"), "{e}");
+    assert_eq!(std::fs::read_to_string(&dump).unwrap(), damaged);
+    // compare: a NaN row, and a run without samples.
+    let log = "units lj\n   Step Temp Press\n 0 1 2\n 10 1.0 7.0\n 20 nan 7.1\n 30 1.0 7.2\nLoop time of 1\n";
+    std::fs::write(dir.join("log.nan"), log).unwrap();
+    let (code, _, err) = common::fluctus(&["compare", "log.nan", "out"], &dir);
+    assert!(code == 2 && err.contains("log.nan") && err.contains("non-finite Temp"), "{err}");
+    let mut s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    s["observables"]["temperature"]["mean"] = serde_json::Value::Null;
+    std::fs::write(out.join("summary.json"), s.to_string()).unwrap();
+    std::fs::write(dir.join("log.ok"), log.replace("nan", "1.1")).unwrap();
+    let (code, _, err) = common::fluctus(&["compare", "log.ok", "out"], &dir);
+    assert!(code == 2 && err.contains("summary.json") && err.contains("no mean"), "{err}");
 }

@@ -139,6 +139,15 @@ pub fn read(table: &mut toml::Table, case_path: &Path, file: &str) -> Result<Vec
     }
     // The box.
     let dim = table.get("system").and_then(|s| s.get("dimension")).and_then(|d| d.as_integer()).unwrap_or(3) as usize;
+    if dim == 2
+        && let Some(a) = data.atoms.iter().find(|a| a.x[2] != 0.0 || a.v.is_some_and(|v| v[2] != 0.0))
+    {
+        return Err(Error::input(
+            file,
+            "system.dimension",
+            format!("is 2, but atom {} of {from} has z = {} or vz ≠ 0 (a 2-D data file has z = 0)", a.id, a.x[2]),
+        ));
+    }
     let edges: Vec<f64> = data.edges().iter().take(dim.clamp(1, 3)).copied().collect();
     let system = table.entry("system").or_insert_with(|| toml::Value::Table(Default::default()));
     if let Some(s) = system.as_table_mut() {

@@ -168,7 +168,14 @@ fn scan(path: &Path, n: usize, after: u64) -> Result<(u64, Option<u64>)> {
             offset += k as u64;
             let t = line.trim();
             match h {
-                0 if t != "ITEM: TIMESTEP" => break 'frames,
+                0 if t != "ITEM: TIMESTEP" => {
+                    // Not a torn end (that ends inside a frame): damage.
+                    return Err(Error::Other(format!(
+                        "{}: no frame starts at byte {start} (`{}`): the dump is damaged; move it away to start a new one",
+                        path.display(),
+                        t.chars().take(40).collect::<String>()
+                    )));
+                }
                 1 => step = t.parse::<u64>().ok(),
                 3 if t.parse::<usize>().ok() != Some(n) => {
                     return Err(Error::Other(format!(

@@ -29,6 +29,13 @@ use rand::{RngExt, SeedableRng};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// Most atoms a deck may create at random (the case's particle limit,
+/// half of u32), and on lattices or in regions, whose positions the
+/// translator holds and writes to a data file (≈ 60 B each in memory, ≈ 80 B
+/// of text).
+const MAX_ATOMS: u64 = (u32::MAX / 2) as u64;
+const MAX_PLACED: u64 = 50_000_000;
+
 /// The result of a translation.
 #[derive(Clone, Debug)]
 pub struct Translation {
@@ -211,6 +218,20 @@ impl Deck {
                 "lattice units with no lattice defined (LAMMPS refuses this too): add `units box` or a lattice command",
             )
         })
+    }
+    /// Refuses materialising the fills when they hold more atoms than a
+    /// data file takes.
+    fn check_placed(&self) -> Result<()> {
+        let fill = self
+            .lattice_fill
+            .map_or(0.0, |(_, a)| (0..self.dim).map(|k| ((self.hi[k] - self.lo[k]) / a).round()).product::<f64>());
+        let n = self.atoms.len() as f64 + fill + self.random.iter().map(|r| r.1 as f64).sum::<f64>();
+        if n > MAX_PLACED as f64 {
+            return Err(self.err(format!(
+                "this needs every atom's position ({n:.3e} atoms): the translator writes at most {MAX_PLACED} placed atoms to a data file"
+            )));
+        }
+        Ok(())
     }
     /// The sites of a `lattice_fill` as atoms ((i + ½) a, i over the box).
     fn place_lattice_fill(&mut self) {
@@ -558,6 +579,9 @@ fn command(d: &mut Deck, w: &[String]) -> Result<()> {
             match a(2) {
                 "random" => {
                     let n = d.int(d.arg(w, 3, "the number of atoms")?)?;
+                    if n > MAX_ATOMS {
+                        return Err(d.err(format!("{n} atoms: more than fluctus holds ({MAX_ATOMS})")));
+                    }
                     let seed = d.int(d.arg(w, 4, "the seed")?)?;
                     let rid = d.arg(w, 5, "the region (or NULL)")?;
                     if w.len() > 6 {
@@ -567,6 +591,9 @@ fn command(d: &mut Deck, w: &[String]) -> Result<()> {
                     if rid == "NULL" || d.regions.get(rid).is_some_and(|r| is_whole_box(r, d)) {
                         d.random.push((t, n, seed));
                     } else {
+                        if n + d.atoms.len() as u64 > MAX_PLACED {
+                            return Err(d.err(format!("{n} atoms in a region: the translator writes at most {MAX_PLACED} placed atoms to a data file")));
+                        }
                         d.place_lattice_fill();
                         let r = d.regions.get(rid).cloned().ok_or_else(|| d.err(format!("unknown region `{rid}`")))?;
                         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
@@ -630,6 +657,14 @@ fn command(d: &mut Deck, w: &[String]) -> Result<()> {
                     d.place_lattice_fill();
                     let n0: Vec<i64> = (0..3).map(|k| (d.lo[k] / lat.spacing[k]).floor() as i64 - 1).collect();
                     let n1: Vec<i64> = (0..3).map(|k| (d.hi[k] / lat.spacing[k]).ceil() as i64 + 1).collect();
+                    let sites: f64 =
+                        (0..d.dim).map(|k| (n1[k] - n0[k] + 1) as f64).product::<f64>() * lat.basis.len() as f64;
+                    if sites.is_nan() || sites + d.atoms.len() as f64 > MAX_PLACED as f64 {
+                        return Err(d.err(format!(
+                            "the lattice has ≈ {sites:.3e} sites in the box: the translator writes at most {MAX_PLACED} placed atoms \
+                             to a data file (give the species as lattice = \"sc\" or number_density in the case instead)"
+                        )));
+                    }
                     // 2-D: the z = 0 plane only.
                     let (k0, k1) = if d.dim == 2 { (0, 0) } else { (n0[2], n1[2]) };
                     let eps = 1e-10;
@@ -792,6 +827,7 @@ fn set(d: &mut Deck, w: &[String]) -> Result<()> {
                 return Err(d.err(format!("atom type {t} is outside 1..{}", d.types)));
             }
             // The fills get their positions now (the set needs them).
+            d.check_placed()?;
             d.place_lattice_fill();
             if !d.random.is_empty() {
                 let s = d.random[0].2;
@@ -1155,6 +1191,7 @@ fn finish(mut d: Deck, data_name: &str) -> Result<Translation> {
     // Particles: counts, a lattice, or a data file.
     let mut particles: Vec<toml::Table> = Vec::new();
     if !d.atoms.is_empty() {
+        d.check_placed()?;
         d.place_lattice_fill();
     }
     let use_data = !d.atoms.is_empty();

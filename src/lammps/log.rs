@@ -187,8 +187,24 @@ pub fn compare(log_path: &Path, run_dir: &Path, run: Option<usize>, from_step: O
     let mut out = Vec::new();
     for (col, q, scale) in pairs {
         let Some(c) = tab.columns.iter().position(|x| x == col) else { continue };
-        let Some(f) = estimate(q) else { continue };
+        let Some(f) = estimate(q) else {
+            return Err(Error::input(
+                &sf,
+                format!("observables.{q}"),
+                format!(
+                    "has no mean (status \"{}\"): the fluctus run has no samples to compare",
+                    summary.get("status").and_then(|v| v.as_str()).unwrap_or("?")
+                ),
+            ));
+        };
         let series: Vec<f64> = rows.iter().map(|r| r[c] * scale).collect();
+        if let Some(bad) = series.iter().position(|x| !x.is_finite()) {
+            return Err(Error::input(
+                &lf,
+                format!("line {}", tab.line),
+                format!("thermo table {k} has a non-finite {col} ({}) at step {}", rows[bad][c], rows[bad][step_col]),
+            ));
+        }
         let l = block_average(&series);
         let sigma = (l.stderr.powi(2) + f.stderr.powi(2)).sqrt();
         let difference = f.mean - l.mean;
