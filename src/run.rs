@@ -258,12 +258,16 @@ pub fn run(case: &ResolvedCase, opts: RunOptions<'_>) -> Result<Summary> {
     if let Some(m) = moved {
         log::warn!("{}: an earlier run's results were moved to {}", opts.out_dir.display(), m.display());
     }
+    let restarting = restart.is_some();
     let res = run_in(case, opts, dir.path(), restart, fingerprint);
     if let Err(e) = &res
         && !matches!(e, Error::Unstable { .. } | Error::Interrupted { .. })
     {
-        // Only the folder's owner writes here (we hold its lock).
-        let _ = crate::io::summary::write_error(&dir.path().join(SUMMARY), &case.file, &e.to_string());
+        // Only the folder's owner writes here (we hold its lock). A failed
+        // restart keeps the summary it replaces inside the new one.
+        let path = dir.path().join(SUMMARY);
+        let previous = if restarting { std::fs::read_to_string(&path).ok() } else { None };
+        let _ = crate::io::summary::write_error(&path, &case.file, &e.to_string(), previous.as_deref());
     }
     res
 }

@@ -584,6 +584,9 @@ fn damaged_dumps_and_empty_comparisons_are_refused() {
     let case = case_from(&dir, &CASE.replace("STEPS", "8"), &[]);
     let out = dir.join("out");
     run_on(&case, &out, 1, None).expect("run");
+    let before: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(before["status"], "ok");
     let dump = out.join("trajectory.lammpstrj");
     let text = std::fs::read_to_string(&dump).unwrap();
     let damaged = text.replacen("ITEM: TIMESTEP\n4\n", "ITEM: TIMESTEQ\n4\n", 1);
@@ -593,6 +596,12 @@ fn damaged_dumps_and_empty_comparisons_are_refused() {
     let e = run_on(&longer, &out, 1, Some(out.join("checkpoint.bin"))).expect_err("a damaged dump is refused");
     assert!(e.to_string().contains("damaged"), "{e}");
     assert_eq!(std::fs::read_to_string(&dump).unwrap(), damaged);
+    // The failed restart's summary says "error" and keeps the one it replaced.
+    let after: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(after["status"], "error");
+    assert!(after["message"].as_str().unwrap().contains("damaged"), "{after}");
+    assert_eq!(after["previous"], before);
     // compare: a NaN row, and a run without samples.
     let log = "units lj\n   Step Temp Press\n 0 1 2\n 10 1.0 7.0\n 20 nan 7.1\n 30 1.0 7.2\nLoop time of 1\n";
     std::fs::write(dir.join("log.nan"), log).unwrap();

@@ -109,13 +109,18 @@ pub(crate) fn write_atomic(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Writes a minimal summary with status "error" (for failures after the
-/// output folder exists).
-pub fn write_error(path: &Path, case: &str, message: &str) -> Result<()> {
-    let v = serde_json::json!({
+/// output folder exists). `previous` is the text of the summary this one
+/// replaces (a failed restart): it is kept under `"previous"` (parsed when
+/// it is JSON, else as the raw text), so nothing already written is lost.
+pub fn write_error(path: &Path, case: &str, message: &str, previous: Option<&str>) -> Result<()> {
+    let mut v = serde_json::json!({
         "fluctus_version": env!("CARGO_PKG_VERSION"),
         "case": case,
         "status": "error",
         "message": message,
     });
+    if let Some(text) = previous {
+        v["previous"] = serde_json::from_str(text).unwrap_or_else(|_| serde_json::Value::String(text.to_string()));
+    }
     write_atomic(path, &(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"))
 }

@@ -166,6 +166,29 @@ pub fn compare(log_path: &Path, run_dir: &Path, run: Option<usize>, from_step: O
             ),
         ));
     }
+    // (LAMMPS column, fluctus quantity, LAMMPS value → fluctus value).
+    let pairs: [(&str, &str, f64); 2] = [("Temp", "temperature", kb), ("Press", "pressure", 1.0 / nktv2p)];
+    // The log is checked whole before the summary is read: its series, column by column.
+    let mut series = Vec::new();
+    for (col, q, scale) in pairs {
+        let Some(c) = tab.columns.iter().position(|x| x == col) else { continue };
+        let values: Vec<f64> = rows.iter().map(|r| r[c] * scale).collect();
+        if let Some(bad) = values.iter().position(|x| !x.is_finite()) {
+            return Err(Error::input(
+                &lf,
+                format!("line {}", tab.line),
+                format!("thermo table {k} has a non-finite {col} ({}) at step {}", rows[bad][c], rows[bad][step_col]),
+            ));
+        }
+        series.push((col, q, values));
+    }
+    if series.is_empty() {
+        return Err(Error::input(
+            &lf,
+            format!("line {}", tab.line),
+            format!("thermo table {k} has neither Temp nor Press (columns: {})", tab.columns.join(" ")),
+        ));
+    }
     let summary_path = run_dir.join(crate::run::SUMMARY);
     let sf = summary_path.display().to_string();
     let text = std::fs::read_to_string(&summary_path)
@@ -182,11 +205,8 @@ pub fn compare(log_path: &Path, run_dir: &Path, run: Option<usize>, from_step: O
             converged: o.get("converged").and_then(|v| v.as_bool()).unwrap_or(false),
         })
     };
-    // (LAMMPS column, fluctus quantity, LAMMPS value → fluctus value).
-    let pairs: [(&str, &str, f64); 2] = [("Temp", "temperature", kb), ("Press", "pressure", 1.0 / nktv2p)];
     let mut out = Vec::new();
-    for (col, q, scale) in pairs {
-        let Some(c) = tab.columns.iter().position(|x| x == col) else { continue };
+    for (col, q, values) in series {
         let Some(f) = estimate(q) else {
             return Err(Error::input(
                 &sf,
@@ -197,15 +217,7 @@ pub fn compare(log_path: &Path, run_dir: &Path, run: Option<usize>, from_step: O
                 ),
             ));
         };
-        let series: Vec<f64> = rows.iter().map(|r| r[c] * scale).collect();
-        if let Some(bad) = series.iter().position(|x| !x.is_finite()) {
-            return Err(Error::input(
-                &lf,
-                format!("line {}", tab.line),
-                format!("thermo table {k} has a non-finite {col} ({}) at step {}", rows[bad][c], rows[bad][step_col]),
-            ));
-        }
-        let l = block_average(&series);
+        let l = block_average(&values);
         let sigma = (l.stderr.powi(2) + f.stderr.powi(2)).sqrt();
         let difference = f.mean - l.mean;
         out.push(Row {
@@ -217,13 +229,6 @@ pub fn compare(log_path: &Path, run_dir: &Path, run: Option<usize>, from_step: O
             sigma,
             z: difference / sigma,
         });
-    }
-    if out.is_empty() {
-        return Err(Error::input(
-            &lf,
-            format!("line {}", tab.line),
-            format!("thermo table {k} has neither Temp nor Press (columns: {})", tab.columns.join(" ")),
-        ));
     }
     Ok(Comparison {
         lammps_log: lf,
