@@ -241,7 +241,7 @@ def entries():
         e.append((f"sdpd 2d {name}", SDPD.format(model="sdpd-water", extra=extra, **sdpd2), [], 60))
     e.append(("sph 3d", SDPD.format(model="sph", extra='kernel = "lucy"\nh = 2.5\neta = 1.0\nc0 = 10.0',
               **sdpd3), ["neighbour.skin=0.4"], 40))
-    # The cases of tests/determinism.rs and tests/sph.rs, as they are there.
+    # The cases of tests/suite/determinism.rs and tests/suite/sph.rs, as they are there.
     test_mixture = MIXTURE.replace('noise = "uniform"\n', "").replace("equilibration = 50", "equilibration = 0")
     for skin in ["0", "0.3"]:
         e.append((f"test mixture skin {skin}", test_mixture, [f"neighbour.skin={skin}", "integrator.steps=300"], None))

@@ -248,6 +248,16 @@ fn stderr_name(name: &str) -> String {
 /// them over runs (module doc). Returns the estimates and the combined
 /// series (same file names and columns as one run's).
 pub fn combine(dirs: &[PathBuf]) -> Result<(Combined, Vec<Series>)> {
+    if dirs.len() < 2 {
+        return Err(Error::input(
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", "),
+            "(run folders)",
+            format!(
+                "combine needs at least 2 runs (other seeds of one case) to estimate an error from their spread; got {}",
+                dirs.len()
+            ),
+        ));
+    }
     check_distinct(dirs)?;
     check_same_system(dirs)?;
     let mut out =

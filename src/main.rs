@@ -42,8 +42,9 @@ enum Cmd {
     /// runs of one case (other seeds): each run counts as one sample, the
     /// error is the spread over runs.
     Combine {
-        /// Output folders of the runs (each with stress_acf.csv and/or vacf.csv).
-        #[arg(required = true, num_args = 2..)]
+        /// Output folders of the runs (each with stress_acf.csv and/or vacf.csv);
+        /// at least two (fewer is refused by fluctus with its reason).
+        #[arg(required = true)]
         runs: Vec<PathBuf>,
         /// Where to write combined.json and the combined series (default: print only).
         #[arg(long)]

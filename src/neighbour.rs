@@ -577,4 +577,45 @@ mod tests {
         check::<2>(11.0, 2000, 0.3);
         check::<3>(60.0, 50, 0.2); // dilute: coarsened grid
     }
+
+    /// The rebuild trigger is "some particle moved more than skin/2 since
+    /// the build", by the minimum image (a move across the periodic boundary
+    /// counts by its short way), and always without a skin: a move of
+    /// 0.49 skin keeps the list, 0.51 skin rebuilds it, along any axis and
+    /// for any one particle; a change of the particle count rebuilds.
+    #[test]
+    fn rebuild_exactly_past_half_the_skin() {
+        let (l, n, skin) = (6.0, 400, 0.3);
+        let b = SimBox::<3>::new(Vector::<3>::repeat(l));
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
+        let mut x: Vec<Vector<3>> = (0..n).map(|_| Vector::<3>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
+        // One particle near the x = 0 face, for the move across the boundary.
+        x[5] = Vector::<3>::new(0.01, 3.0, 3.0);
+        let mut nl = NeighbourList::new(1.0, skin, b, n);
+        let perm = nl.sort_permutation(&x);
+        let at_face = perm.iter().position(|&p| p == 5).unwrap();
+        x = perm.iter().map(|&p| x[p as usize]).collect();
+        nl.build(&x);
+        assert!(!nl.needs_rebuild(&x));
+        for (i, axis) in [(0, 0), (137, 1), (n - 1, 2)] {
+            for (frac, want) in [(0.49, false), (0.51, true), (-0.51, true)] {
+                let mut y = x.clone();
+                y[i][axis] += frac * skin;
+                assert_eq!(nl.needs_rebuild(&y), want, "particle {i} moved {frac} skin along {axis}");
+            }
+        }
+        // Across the boundary: a particle at 0.01 moved to L - 0.13 has moved
+        // 0.14 < skin/2 = 0.15 (no rebuild); to L - 0.15, 0.16 (rebuild).
+        let mut z = x.clone();
+        z[at_face][0] = l - 0.13;
+        assert!(!nl.needs_rebuild(&z));
+        z[at_face][0] = l - 0.15;
+        assert!(nl.needs_rebuild(&z));
+        assert!(nl.needs_rebuild(&x[..n - 1]));
+        let mut none = NeighbourList::new(1.0, 0.0, b, n);
+        let perm = none.sort_permutation(&x);
+        let xs: Vec<Vector<3>> = perm.iter().map(|&p| x[p as usize]).collect();
+        none.build(&xs);
+        assert!(none.needs_rebuild(&xs));
+    }
 }

@@ -108,9 +108,7 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
 
-    /// AR(1) series with known integrated correlation: the block error must
-    /// agree with the exact asymptotic standard error of the mean within its
-    /// own statistical uncertainty (here ~10 %), and the naive error must not.
+    /// Input that cannot give an error is flagged, never a made-up 0 ± 0.
     #[test]
     fn short_or_strongly_correlated_series_are_flagged() {
         assert!(!block_average(&[]).converged);
@@ -128,25 +126,114 @@ mod tests {
         assert!(!block_average(&drift).converged);
     }
 
-    #[test]
-    fn block_error_of_ar1_matches_theory() {
-        let phi: f64 = 0.9;
-        let n = 1 << 18;
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
-        let mut x = 0.0;
-        let data: Vec<f64> = (0..n)
+    /// A stationary AR(1) series x_t = φ x_{t−1} + z_t (σ² = 1/(1−φ²)).
+    fn ar1(phi: f64, n: usize, seed: u64) -> Vec<f64> {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let z0: f64 = StandardNormal.sample(&mut rng);
+        let mut x = z0 / (1.0 - phi * phi).sqrt();
+        (0..n)
             .map(|_| {
                 let z: f64 = StandardNormal.sample(&mut rng);
                 x = phi * x + z;
                 x
             })
-            .collect();
-        // Var(x) = 1/(1−φ²); τ_int factor (1+φ)/(1−φ).
-        let exact = ((1.0 / (1.0 - phi * phi)) * (1.0 + phi) / (1.0 - phi) / n as f64).sqrt();
+            .collect()
+    }
+
+    /// Var of the mean of b consecutive AR(1) values:
+    /// σ²/b² [b + 2 Σ_{d=1}^{b−1} (b − d) φ^d].
+    fn var_mean(phi: f64, b: usize) -> f64 {
+        let mut s = b as f64;
+        let mut p = 1.0;
+        for d in 1..b {
+            p *= phi;
+            s += 2.0 * (b - d) as f64 * p;
+        }
+        s / (1.0 - phi * phi) / (b * b) as f64
+    }
+
+    /// The expectation of s_k² at blocking level k of an AR(1) series of n
+    /// values (block length B = 2^k, n_k = n/B blocks Y_j, Ȳ = x̄):
+    /// E Σ (Y_j − Ȳ)² = n_k [Var Y − Var x̄], so
+    /// E s_k² = (Var Y − Var x̄)/(n_k − 1). Its square root against the exact
+    /// error √Var x̄ is the bias of reading the curve at level k.
+    fn expected_s(phi: f64, n: usize, k: u32) -> f64 {
+        let b = 1usize << k;
+        ((var_mean(phi, b) - var_mean(phi, n)) / ((n / b) as f64 - 1.0)).sqrt()
+    }
+
+    /// One long AR(1) series (φ = 0.9, τ_int = 19 steps, n = 2^18): the block
+    /// error lies within 3 of its own uncertainties (s_k/√(2(n_k − 1)) at the
+    /// level it was read, plus one for the cap the plateau rule may add) of
+    /// E s_k at that level, which is within 2 % below the exact error (the
+    /// bias of a finite block length, computed from the AR(1) correlations,
+    /// not assumed); the naive error is far below.
+    #[test]
+    fn block_error_of_ar1_matches_theory() {
+        let (phi, n) = (0.9, 1 << 18);
+        let data = ar1(phi, n, 3);
+        let exact = var_mean(phi, n).sqrt();
         let est = block_average(&data);
         assert!(est.converged);
-        assert!((est.stderr / exact - 1.0).abs() < 0.15, "block {} vs exact {}", est.stderr, exact);
+        let k = est.block_level;
+        let (nk, _, ds) = blocking_curve(&data).into_iter().filter(|l| l.0 >= MIN_BLOCKS).nth(k as usize).unwrap();
+        assert_eq!(nk, n >> k);
+        let want = expected_s(phi, n, k);
+        let bias = want / exact - 1.0;
+        assert!((-0.02..=0.0).contains(&bias), "level {k}: E s_k / exact − 1 = {bias}");
+        assert!(
+            est.stderr > want - 3.0 * ds && est.stderr < want + 4.0 * ds,
+            "block {} vs E s_k {want} ± {ds} (level {k}; exact {exact})",
+            est.stderr
+        );
         let naive = (1.0 / (1.0 - phi * phi) / n as f64).sqrt();
         assert!(est.stderr > 3.0 * naive);
+    }
+
+    /// The claim every "k σ" test leans on, over 48 independent series
+    /// (φ = 0.9, n = 2^15): the block errors are right on average (their
+    /// mean within 3 standard errors of the exact error: the plateau level's
+    /// s_k alone would be ≈ 5 % low, E s_k computed, and the rule's cap at
+    /// s_k + its uncertainty makes up for it), and the scatter of the means about the truth is what
+    /// the errors say: the pulls (x̄ − 0)/stderr have a standard deviation
+    /// within 1 ± 0.3 (3σ of an sd estimated from 48 values is ± 0.31). The
+    /// error bar's own scatter over seeds, measured 8.8 % of the exact error
+    /// at n/τ_int ≈ 1700, is about twice one level's s_k/√(2(n_k − 1))
+    /// (4.4 %): the level read varies from series to series. It must stay
+    /// below 12 % (the measured value + 3σ of an sd from 48 values).
+    #[test]
+    fn block_errors_cover_the_scatter_over_seeds() {
+        let (phi, n, seeds) = (0.9, 1 << 15, 48);
+        let exact = var_mean(phi, n).sqrt();
+        let mut pulls = Vec::new();
+        let mut errs = Vec::new();
+        let mut dss = Vec::new();
+        let mut biased = Vec::new();
+        for seed in 0..seeds {
+            let data = ar1(phi, n, 1000 + seed);
+            let est = block_average(&data);
+            let curve: Vec<_> = blocking_curve(&data).into_iter().filter(|l| l.0 >= MIN_BLOCKS).collect();
+            dss.push(curve[est.block_level as usize].2);
+            biased.push(expected_s(phi, n, est.block_level));
+            pulls.push(est.mean / est.stderr);
+            errs.push(est.stderr);
+        }
+        let m = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let sd = |v: &[f64]| {
+            let mu = m(v);
+            (v.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+        };
+        let (me, se) = (m(&errs), sd(&errs) / (seeds as f64).sqrt());
+        let level = m(&biased);
+        assert!((me - exact).abs() < 3.0 * se, "mean block error {me} ± {se} vs exact {exact} (E s_k {level})");
+        assert!(level / exact > 0.9 && level < exact, "E s_k / exact at the levels read: {}", level / exact);
+        let sp = sd(&pulls);
+        assert!((sp - 1.0).abs() < 0.3, "sd of the pulls {sp}");
+        let scatter = sd(&errs) / exact;
+        assert!(
+            scatter < 0.12,
+            "the block errors scatter by {scatter} of the exact error (one level's: {})",
+            m(&dss) / exact
+        );
     }
 }

@@ -445,6 +445,85 @@ mod tests {
         all::<Gaussian>();
     }
 
+    /// W(r) and dW/dr against the published closed forms, written here as
+    /// their sources print them (expanded polynomials, the sources' own
+    /// smoothing lengths and constants), at 40 radii inside the support and
+    /// beyond it, h = 1.7, in 2-D and 3-D; rel. 1e-12 (absolute near the
+    /// zeros of the polynomials).
+    /// * Lucy (1977), the LAMMPS SPH kernel: W = C (1 − 6q² + 8q³ − 3q⁴),
+    ///   C = 5/(πh²), 105/(16πh³).
+    /// * Wendland C2 (Dehnen & Aly 2012, Table 1): (1 − q)⁴(1 + 4q) with
+    ///   7/(πh²), 21/(2πh³); C4: (1 − q)⁶(1 + 6q + 35q²/3) with 9/(πh²),
+    ///   495/(32πh³).
+    /// * Monaghan & Lattanzio (1985) M4 with smoothing length ℓ = h/2 and
+    ///   t = r/ℓ: 1 − 3t²/2 + 3t³/4 (t < 1), (2 − t)³/4 (t < 2), with
+    ///   10/(7πℓ²), 1/(πℓ³).
+    /// * Morris, Fox & Zhu (1997) quintic with ℓ = h/3, s = r/ℓ:
+    ///   (3 − s)⁵ − 6(2 − s)⁵ + 15(1 − s)⁵ (terms while positive), with
+    ///   7/(478πℓ²), 1/(120πℓ³).
+    #[test]
+    fn shapes_are_the_published_closed_forms() {
+        fn pos(x: f64) -> f64 {
+            x.max(0.0)
+        }
+        type Closed = fn(f64, f64, usize) -> f64;
+        let lucy: Closed = |r, h, d| {
+            let q = r / h;
+            let c = if d == 2 { 5.0 / (PI * h * h) } else { 105.0 / (16.0 * PI * h.powi(3)) };
+            if q < 1.0 { c * (1.0 - 6.0 * q * q + 8.0 * q.powi(3) - 3.0 * q.powi(4)) } else { 0.0 }
+        };
+        let c2: Closed = |r, h, d| {
+            let q = r / h;
+            let c = if d == 2 { 7.0 / (PI * h * h) } else { 21.0 / (2.0 * PI * h.powi(3)) };
+            c * pos(1.0 - q).powi(4) * (1.0 + 4.0 * q)
+        };
+        let c4: Closed = |r, h, d| {
+            let q = r / h;
+            let c = if d == 2 { 9.0 / (PI * h * h) } else { 495.0 / (32.0 * PI * h.powi(3)) };
+            c * pos(1.0 - q).powi(6) * (1.0 + 6.0 * q + 35.0 * q * q / 3.0)
+        };
+        let m4: Closed = |r, h, d| {
+            let l = 0.5 * h;
+            let t = r / l;
+            let c = if d == 2 { 10.0 / (7.0 * PI * l * l) } else { 1.0 / (PI * l.powi(3)) };
+            c * if t < 1.0 { 1.0 - 1.5 * t * t + 0.75 * t.powi(3) } else { 0.25 * pos(2.0 - t).powi(3) }
+        };
+        let quintic: Closed = |r, h, d| {
+            let l = h / 3.0;
+            let s = r / l;
+            let c = if d == 2 { 7.0 / (478.0 * PI * l * l) } else { 1.0 / (120.0 * PI * l.powi(3)) };
+            c * (pos(3.0 - s).powi(5) - 6.0 * pos(2.0 - s).powi(5) + 15.0 * pos(1.0 - s).powi(5))
+        };
+        fn check<K: Kernel, const D: usize>(closed: Closed) {
+            let h = 1.7;
+            let k = Smoothing::<K, D>::new(h);
+            let scale = closed(0.0, h, D);
+            for j in 0..40 {
+                let r = h * (0.013 + j as f64 * 0.0273);
+                let (want, got) = (closed(r, h, D), k.w(r));
+                assert!((got - want).abs() <= 1e-12 * scale, "{} D={D} W({r}): {got} vs {want}", K::NAME);
+                let e = 1e-6 * h;
+                let dwant = (closed(r + e, h, D) - closed(r - e, h, D)) / (2.0 * e);
+                assert!(
+                    (k.dw(r) - dwant).abs() <= 1e-7 * scale / h,
+                    "{} D={D} dW({r}): {} vs {dwant}",
+                    K::NAME,
+                    k.dw(r)
+                );
+            }
+        }
+        check::<Lucy, 2>(lucy);
+        check::<Lucy, 3>(lucy);
+        check::<WendlandC2, 2>(c2);
+        check::<WendlandC2, 3>(c2);
+        check::<WendlandC4, 2>(c4);
+        check::<WendlandC4, 3>(c4);
+        check::<CubicSpline, 2>(m4);
+        check::<CubicSpline, 3>(m4);
+        check::<Quintic, 2>(quintic);
+        check::<Quintic, 3>(quintic);
+    }
+
     #[test]
     fn kernel_kinds_are_spelled_as_their_types_name_them() {
         for k in KernelKind::ALL {

@@ -6,8 +6,7 @@
 //! stale results, SIGINT/SIGTERM and the restart after them, runs without
 //! samples, `combine` of one run twice, `check --emit-case`.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -267,6 +266,28 @@ fn table() -> Vec<Hostile> {
             ..H
         },
         Hostile { what: "negative skin", sets: &["neighbour.skin=-1"], words: &["`neighbour.skin`"], ..H },
+        Hostile {
+            what: "a species defined twice",
+            sets: &[
+                "particles=[{species=\"fluid\", mass=1.0, number_density=3.0}, {species=\"fluid\", mass=2.0, count=10}]",
+            ],
+            words: &["`particles.1.species`", "species `fluid` is defined twice"],
+            ..H
+        },
+        Hostile {
+            what: "the same force part twice for one species pair",
+            sets: &[
+                "pair=[{between=[\"fluid\",\"fluid\"], model=\"groot-warren\"}, {between=[\"fluid\",\"fluid\"], model=\"dpd-tstat\", gamma=1.0, cutoff=1.0}]",
+            ],
+            words: &["`pair.1.model`", "already has this force part from pair.0"],
+            ..H
+        },
+        Hostile {
+            what: "count and number_density",
+            sets: &["particles.0.count=100"],
+            words: &["`particles.0.number_density`", "exactly one of number_density, count, lattice"],
+            ..H
+        },
         Hostile {
             what: "thermo_every a word",
             sets: &["output.thermo_every=\"often\""],

@@ -3,8 +3,7 @@
 //! every step), no spurious torque inside a body, determinism and restarts,
 //! refused set-ups.
 
-mod common;
-use common::*;
+use crate::common::*;
 
 use fluctus::body::{BodyDef, BodyReport, BodyState, Motion, NO_BODY, Surface};
 use fluctus::field::Pairwise;

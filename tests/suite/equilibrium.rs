@@ -8,8 +8,7 @@
 //! seed means agree with χ²/dof ≈ 1. Deck: `bench/lammps/in.dpd-stats`.
 //! LAMMPS's `press` includes the virial of all three force parts, as ours.
 
-mod common;
-use common::*;
+use crate::common::*;
 use fluctus::run::{RunOptions, run};
 use fluctus::setup::build_engine;
 use statrs::distribution::Normal;
@@ -20,13 +19,11 @@ struct Reference {
     dt: f64,
     kt: (f64, f64),
     p: (f64, f64),
-    /// The figure of a shorter LAMMPS run (docs/physics.md, "Reference figures").
-    kt_physics_md: (f64, f64),
 }
 
 const LAMMPS: [Reference; 2] = [
-    Reference { dt: 0.04, kt: (1.02808, 0.00018), p: (23.8417, 0.0006), kt_physics_md: (1.0250, 0.0013) },
-    Reference { dt: 0.01, kt: (1.00432, 0.00025), p: (23.6899, 0.0008), kt_physics_md: (1.0040, 0.0012) },
+    Reference { dt: 0.04, kt: (1.02808, 0.00018), p: (23.8417, 0.0006) },
+    Reference { dt: 0.01, kt: (1.00432, 0.00025), p: (23.6899, 0.0008) },
 ];
 
 /// kT and P agree with LAMMPS at the same Δt within 3 combined standard
@@ -54,9 +51,6 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     let st = (t.stderr.powi(2) + r.kt.1.powi(2)).sqrt();
     let sp = (p.stderr.powi(2) + r.p.1.powi(2)).sqrt();
     assert!((t.mean - r.kt.0).abs() < 3.0 * st, "kT {} vs {}: {:.1} σ", t.mean, r.kt.0, (t.mean - r.kt.0) / st);
-    let (m, e) = r.kt_physics_md;
-    let sm = (t.stderr.powi(2) + e * e).sqrt();
-    assert!((t.mean - m).abs() < 3.0 * sm, "kT {} vs physics.md {m}: {:.1} σ", t.mean, (t.mean - m) / sm);
     assert!((p.mean - r.p.0).abs() < 3.0 * sp, "P {} vs {}: {:.1} σ", p.mean, r.p.0, (p.mean - r.p.0) / sp);
     // The error bars must be small enough for the comparison to mean something.
     assert!(t.stderr < 0.002 && p.stderr < 0.01, "error bars too wide: {} {}", t.stderr, p.stderr);
@@ -72,14 +66,25 @@ fn standard_fluid_matches_lammps_at_dt_0_01() {
     compare(&LAMMPS[1], 64_000, 2000);
 }
 
-/// Velocity components of both species of an unequal-mass DPD mixture,
-/// scaled by √(m/kT), against the standard normal: Kolmogorov–Smirnov with
-/// statrs, α = 0.001. Frames 2 time units apart (the velocity autocorrelation
-/// of the standard fluid decays in ≈ 0.3). At Δt = 0.01 the kinetic
-/// temperature is ≈ 0.4 % high (LAMMPS 1.0043), a KS distance of ≈ 0.001,
-/// well below the test's resolution (≈ 0.004 for 2 × 10⁵ samples).
+/// Velocity components of both species of an unequal-mass DPD mixture
+/// (m = 1 and 3), at Δt = 0.01 and 0.04, 40 frames 2 time units apart (the
+/// velocity autocorrelation of the standard fluid decays in ≈ 0.3, so the
+/// frames are independent):
+/// * equipartition: the two species' kinetic temperatures T_s = m⟨v²⟩
+///   agree within 3 combined standard errors (from the 40 frames' scatter:
+///   ≈ 0.35 % and 0.5 %), so a mass handled wrongly by 2 % fails;
+/// * the shape: each species' components scaled by √(m/T_s) against the
+///   standard normal, Kolmogorov–Smirnov (statrs), α = 0.001 (the level is
+///   the temperature tests' business: at Δt = 0.04 T is ≈ 2.8 % high, which
+///   a KS test against kT alone could not tell from a wrong shape).
 #[test]
 fn velocities_are_maxwell_boltzmann() {
+    for (dt, every) in [(0.01, 200), (0.04, 50)] {
+        maxwell_boltzmann_at(dt, every);
+    }
+}
+
+fn maxwell_boltzmann_at(dt: f64, every: usize) {
     let dir = temp_dir("maxwell");
     let text = r#"
 [system]
@@ -110,37 +115,64 @@ model = "groot-warren"
 
 [integrator]
 kind = "vv"
-dt = 0.01
+dt = DT
 steps = 0
-"#;
-    let case = case_from(&dir, text, &[]);
+"#
+    .replace("DT", &dt.to_string());
+    let case = case_from(&dir, &text, &[]);
     let masses: [f64; 2] = [1.0, 3.0];
+    let frames = 40;
+    // Per species: the scaled components √m v, and each frame's T_s.
     let mut samples: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
+    let mut temps: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     with_threads(2, || {
         let mut e = build_engine(&case, None).expect("engine");
         let species = e.species_by_tag();
-        for _ in 0..500 {
+        for _ in 0..5 * every {
             e.advance().expect("stable");
         }
-        for _ in 0..40 {
-            for _ in 0..200 {
+        for _ in 0..frames {
+            for _ in 0..every {
                 e.advance().expect("stable");
             }
             let f = e.frame();
+            let mut sum = [(0.0, 0usize); 2];
             for (i, &s) in species.iter().enumerate() {
                 let scale = masses[s as usize].sqrt();
                 for k in 0..3 {
-                    samples[s as usize].push(f.velocities[3 * i + k] * scale);
+                    let u = f.velocities[3 * i + k] * scale;
+                    samples[s as usize].push(u);
+                    sum[s as usize].0 += u * u;
+                    sum[s as usize].1 += 1;
                 }
+            }
+            for s in 0..2 {
+                temps[s].push(sum[s].0 / sum[s].1 as f64);
             }
         }
     });
+    let stat = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt())
+    };
+    let (tl, el) = stat(&temps[0]);
+    let (th, eh) = stat(&temps[1]);
+    let sigma = (el * el + eh * eh).sqrt();
+    eprintln!("Δt = {dt}: T_light {tl:.5} ± {el:.5}, T_heavy {th:.5} ± {eh:.5}, {:.2} σ", (tl - th) / sigma);
+    assert!((tl - th).abs() < 3.0 * sigma, "Δt = {dt}: no equipartition: {tl} ± {el} vs {th} ± {eh}");
     for (s, data) in samples.into_iter().enumerate() {
         let n = data.len();
-        let (d, p) =
-            ks_onesample(data, &Normal::standard(), KSOneSampleAlternativeMethod::TwoSidedAsymptotic, NaNPolicy::Error)
-                .expect("ks");
-        eprintln!("species {s}: n = {n}, KS D = {d:.5}, p = {p:.4}");
-        assert!(p > 0.001, "species {s}: velocities not Maxwell–Boltzmann (D = {d}, p = {p})");
+        let t = [tl, th][s];
+        let scaled: Vec<f64> = data.iter().map(|u| u / t.sqrt()).collect();
+        let (d, p) = ks_onesample(
+            scaled,
+            &Normal::standard(),
+            KSOneSampleAlternativeMethod::TwoSidedAsymptotic,
+            NaNPolicy::Error,
+        )
+        .expect("ks");
+        eprintln!("Δt = {dt}, species {s}: n = {n}, KS D = {d:.5}, p = {p:.4}");
+        assert!(p > 0.001, "Δt = {dt}, species {s}: velocities not Gaussian (D = {d}, p = {p})");
     }
 }

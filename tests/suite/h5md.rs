@@ -9,17 +9,15 @@
 //! with a notice on stderr, unless the environment variable `CI` is set: then
 //! the test fails, because CI must check the files with the real readers.
 //!
-//! `cargo test --release --test h5md -- --ignored --nocapture append_cost`
+//! `cargo test --release --test suite -- h5md::append_cost --ignored --nocapture`
 //! times 1 000 appends at N = 24 000 (the README's figures).
 
-mod common;
-use common::temp_dir;
+use crate::common::temp_dir;
 use fluctus::case::{ResolvedCase, load};
 use fluctus::io::h5md::TrajectoryWriter;
 use fluctus::run::{CHECKPOINT, RunOptions, TRAJECTORY, run};
 use fluctus::setup::build_engine;
 use fluctus::sim::Frame;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -134,35 +132,9 @@ fn assert_last_frame_is(s: &Stored, f: &Frame) {
     assert_eq!(s.last_images, f.images, "images");
 }
 
-/// The Python to check files with, or `None` (after a notice) to skip.
-fn python() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("FLUCTUS_PYTHON") {
-        return Some(PathBuf::from(p));
-    }
-    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    if venv.exists() {
-        return Some(venv);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set but there is no Python for the H5MD checks: set FLUCTUS_PYTHON or create \
-         {} with h5py and MDAnalysis",
-        venv.display()
-    );
-    // Straight to the stderr stream (not eprintln!, which the test harness
-    // captures), so that the skip is visible in a plain `cargo test`.
-    let _ = writeln!(
-        std::io::stderr(),
-        "NOTICE: skipping the h5py/MDAnalysis checks: FLUCTUS_PYTHON is unset and {} does not \
-         exist (python3 -m venv .venv && .venv/bin/pip install h5py MDAnalysis)",
-        venv.display()
-    );
-    None
-}
-
 /// Runs `check_h5md.py` on `file`, failing the test if it fails.
 fn py_check(file: &Path, frames: usize, n: usize, extra: &[String]) {
-    let Some(py) = python() else { return };
+    let Some(py) = crate::common::python("the h5py/MDAnalysis checks") else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_h5md.py");
     let out = Command::new(&py)
         .arg(&script)
@@ -401,7 +373,7 @@ fn append_cost() {
 /// frame may be missing).
 #[test]
 fn sigkill_during_a_trajectory_leaves_every_completed_frame() {
-    let Some(py) = python() else { return };
+    let Some(py) = crate::common::python("the h5py/MDAnalysis checks") else { return };
     let dir = temp_dir("sigkill");
     let case = write_case(&dir, 3, 8.0);
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_killed.py");

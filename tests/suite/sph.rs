@@ -1,8 +1,7 @@
 //! SPH/SDPD runs: thread-count and restart determinism, SDPD at kT = 0 is
 //! SPH bit for bit, momentum conservation, and the Taylor–Green decay rate.
 
-mod common;
-use common::*;
+use crate::common::*;
 use fluctus::setup::build_engine;
 
 /// Several slabs each (N = 1728 in 3-D, 1024 in 2-D), both density modes,
@@ -91,7 +90,12 @@ fn momentum_is_conserved() {
 }
 
 /// Taylor–Green vortex (cases/taylor-green-2d.toml): the kinetic-energy
-/// decay rate within 5 % of 4νk² at the case's 32², and closer at 64².
+/// decay rate against 4νk². Deterministic (kT = 0), so the bounds are the
+/// measured discretisation errors plus the floor the method cannot go
+/// below, not a statistical band: 32² measured −1.01 %, bound 1.5 %; 64²
+/// measured −0.05 %, bound 0.3 % (the O(Mach²) compressibility and fit
+/// error, +0.14 % at 128², plus as much again). The rate is ∝ ν, so a
+/// viscous force off by 0.35 % fails at 64².
 #[test]
 fn taylor_green_decay_rate() {
     let dir = temp_dir("sph-tg");
@@ -119,6 +123,6 @@ fn taylor_green_decay_rate() {
         );
         errs.push(err);
     }
-    assert!(errs[0] < 0.05, "32²: {:.3} %", 100.0 * errs[0]);
-    assert!(errs[1] < errs[0], "the error did not shrink: {errs:?}");
+    assert!(errs[0] < 0.015, "32²: {:.3} %", 100.0 * errs[0]);
+    assert!(errs[1] < 0.003, "64²: {:.3} %", 100.0 * errs[1]);
 }

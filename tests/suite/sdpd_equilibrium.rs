@@ -13,8 +13,7 @@
 //! with newton on; the reference also records P_cons (kinetic + pressure-force
 //! virial), which is less noisy and is what is compared here.
 
-mod common;
-use common::*;
+use crate::common::*;
 use fluctus::setup::build_engine;
 use fluctus::stats::{MeanEstimate, block_average};
 
@@ -39,21 +38,27 @@ fn sample(case: &fluctus::case::ResolvedCase) -> (MeanEstimate, MeanEstimate) {
     })
 }
 
-/// |ours − reference| < 3 σ_combined + 1 % of the reference (the issue's
-/// tolerance: the 1 % bounds protocol differences such as the drifting
-/// density's sampling).
+/// |ours − reference| < 3 σ, σ² = σ_run² + σ_ref², no bias allowance (the
+/// same equations and scheme as LAMMPS, so the means agree in expectation).
+/// σ_ref is the reference's error from its 4 seeds' scatter; σ_run, the
+/// error of our one run, is the scatter of one LAMMPS run of the same
+/// protocol, 2 σ_ref (√4 × the error of the mean of 4), because the block
+/// error of a series that drifts (the continuity density, and P with it)
+/// is no error of its mean: 3-D P_cons drifts ≈ 0.56 across the window, and
+/// its block error (0.037) was 6 × the seed scatter (0.0062).
 fn agree(what: &str, ours: &MeanEstimate, reference: (f64, f64)) {
-    let s = (ours.stderr.powi(2) + reference.1.powi(2)).sqrt();
+    let run = 2.0 * reference.1;
+    let s = (run * run + reference.1.powi(2)).sqrt();
     let diff = (ours.mean - reference.0).abs();
     eprintln!(
-        "{what}: fluctus {:.5} ± {:.5}, LAMMPS {} ± {}: {:.1} σ",
+        "{what}: fluctus {:.5} (block error {:.5}; one-run scatter {run:.5}), LAMMPS {} ± {}: {:.2} σ",
         ours.mean,
         ours.stderr,
         reference.0,
         reference.1,
         diff / s
     );
-    assert!(diff < 3.0 * s + 0.01 * reference.0.abs(), "{what}: {} vs {}", ours.mean, reference.0);
+    assert!(diff < 3.0 * s, "{what}: {} vs {} ± {s} (3 σ)", ours.mean, reference.0);
 }
 
 fn shipped(name: &str) -> String {

@@ -5,9 +5,9 @@
 //! from the MSD of the standard fluid, bad input, and the observables of a
 //! checkpoint written by an earlier fluctus resumed by this one.
 
-mod common;
+use crate::common;
 
-use common::{case_from, run_on, standard_fluid, temp_dir};
+use crate::common::{case_from, run_on, standard_fluid, temp_dir};
 use fluctus::driver::ForceInput;
 use fluctus::eos::Eos;
 use fluctus::field::{ForceField, Pairwise};
@@ -216,7 +216,9 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
     assert_eq!(j(&b1), j(&b2), "observables differ between 1 and 2 threads");
     let o = &b2.observables;
     let v = o.viscosity.as_ref().expect("viscosity");
-    assert!(v.value.is_finite() && v.stderr > 0.0 && v.plateau_time > 0.0);
+    // (Its value against LAMMPS's is checked in `transport.rs`; here the
+    // bookkeeping.)
+    assert!(v.value > 0.0 && v.stderr > 0.0 && v.plateau_time > 0.0, "{v:?}");
     let parts: f64 = v.parts.values().map(|p| p.value).sum();
     assert!((parts - v.value).abs() < 1e-9 * v.value.abs(), "parts sum to {parts}, total {}", v.value);
     let k = v.segment_values.len();
@@ -262,8 +264,11 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
 /// (the hydrodynamic tail), so both are read at about the same time: the
 /// MSD slope on 1.25 … 5 averages D(t) around t ≈ 3, and the VACF window 6
 /// lets its plateau rule (t* ≤ window/2) reach t ≈ 3; the 1 % bounds what
-/// the different weighting of D(t) leaves. The configurational temperature
-/// is kT within 3σ + 1 % at this Δt.
+/// the different weighting of D(t) leaves (D itself is checked against
+/// LAMMPS in `transport.rs`). The configurational temperature is kT within
+/// 3σ + 0.5 %: the bias bound is the README's claim for Δt = 0.01, where
+/// the long run measures +0.35 ± 0.05 % (the time-step error of the
+/// sampled configurations).
 #[test]
 fn diffusion_from_vacf_and_msd_agree() {
     let dir = temp_dir("diffusion");
@@ -292,7 +297,7 @@ every = 20
     assert!((v.value - m.value).abs() < 3.0 * sigma + 0.01 * m.value, "{v:?} vs {m:?}");
     let c = s.observables.temperature_configurational.as_ref().unwrap();
     eprintln!("kT_conf {:.4} ± {:.4}", c.mean, c.stderr);
-    assert!((c.mean - 1.0).abs() < 3.0 * c.stderr + 0.01, "{c:?}");
+    assert!((c.mean - 1.0).abs() < 3.0 * c.stderr + 0.005, "{c:?}");
 }
 
 /// Bad `[[observe]]` input names the file, the key and what is allowed.
@@ -300,20 +305,40 @@ every = 20
 fn bad_observe_input_is_named() {
     let dir = temp_dir("observe-bad");
     let base = standard_fluid(5.0, 0.01, 1000, 100, 1);
-    let cases = [
-        ("[[observe]]\nkind = \"viscosity\"\n", "observe"),
-        ("[[observe]]\nkind = \"viscosity\"\nwindow = 100.0\n", "observe.0.window"),
-        ("[[observe]]\nkind = \"stress\"\n", "observe"),
-        ("[[observe]]\nkind = \"rdf\"\nr_max = 9.0\n", "observe.0.r_max"),
-        ("[[observe]]\nkind = \"vacf\"\nwindow = 0.5\nevery = 0\n", "observe.0.every"),
-        ("[[observe]]\nkind = \"rdf\"\n\n[[observe]]\nkind = \"rdf\"\n", "observe.1.kind"),
-        ("[[observe]]\nkind = \"msd\"\nwindow = 1.0\nwhat = 1\n", "observe"),
+    // (entry, the key named, the words that say what is allowed)
+    let cases: [(&str, &str, &[&str]); 7] = [
+        ("[[observe]]\nkind = \"viscosity\"\n", "`observe.0`", &["missing field `window`"]),
+        (
+            "[[observe]]\nkind = \"viscosity\"\nwindow = 100.0\n",
+            "`observe.0.window`",
+            &["more than half a segment", "at most 0.56"],
+        ),
+        (
+            "[[observe]]\nkind = \"stress\"\n",
+            "`observe.0.kind`",
+            &["unknown observable `stress`", "allowed are viscosity, vacf, msd, rdf"],
+        ),
+        (
+            "[[observe]]\nkind = \"rdf\"\nr_max = 9.0\n",
+            "`observe.0.r_max`",
+            &["at most half the shortest box edge, 2.5"],
+        ),
+        ("[[observe]]\nkind = \"vacf\"\nwindow = 0.5\nevery = 0\n", "`observe.0.every`", &["must be ≥ 1"]),
+        ("[[observe]]\nkind = \"rdf\"\n\n[[observe]]\nkind = \"rdf\"\n", "`observe.1.kind`", &["requested twice"]),
+        (
+            "[[observe]]\nkind = \"msd\"\nwindow = 1.0\nwhat = 1\n",
+            "`observe.0`",
+            &["unknown field `what`", "expected one of `window`, `every`, `segments`, `fit_from`"],
+        ),
     ];
-    for (extra, key) in cases {
+    for (extra, key, words) in cases {
         let p = dir.join("bad.toml");
         std::fs::write(&p, format!("{base}\n{extra}")).unwrap();
         let e = fluctus::case::load(&p, &[]).expect_err(extra).to_string();
         assert!(e.contains("bad.toml") && e.contains(key), "{extra}: {e}");
+        for w in words {
+            assert!(e.contains(w), "{extra}: `{w}` missing from: {e}");
+        }
     }
     let p = dir.join("sph.toml");
     std::fs::write(&p, common::sdpd_fluid(3, 8, "", 100) + "\n[[observe]]\nkind = \"configurational-temperature\"\n")
@@ -364,22 +389,7 @@ fn check_plans_each_observable() {
 fn observables_continue_across_a_restart() {
     let dir = temp_dir("observe-restart");
     let case = case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350"]);
-    let mid = dir.join("mid.bin");
-    let full = fluctus::run::run(
-        &case,
-        fluctus::run::RunOptions {
-            out_dir: dir.join("full"),
-            threads: 2,
-            restart: None,
-            progress: &mut |p| {
-                if p.step == 350 {
-                    std::fs::copy(dir.join("full/checkpoint.bin"), &mid).unwrap();
-                }
-            },
-            stop: None,
-        },
-    )
-    .unwrap();
+    let (full, mid) = run_keeping_checkpoint(&case, &dir, 350);
     let ck = fluctus::checkpoint::Checkpoint::read(&mid).unwrap();
     assert_eq!(ck.step, 350);
     assert!(!ck.observers.is_empty(), "no observables state in the checkpoint");
@@ -398,6 +408,26 @@ fn observables_continue_across_a_restart() {
     let e = obs.restore(&ck.observers).expect_err("a state laid out for 900 steps");
     assert!(e.contains("steps"), "{e}");
     assert!(obs.restore(&ck.observers[..ck.observers.len() / 2]).is_err());
+    // ... and the run does so: it says so once, and finishes every
+    // observable on the samples after step 350 (its 4 segments laid anew
+    // over the 950 steps left).
+    capture_log();
+    let s = run_on(&longer, &dir.join("longer"), 1, Some(mid.clone())).expect("a restart with other steps");
+    let said: Vec<String> =
+        logged_about(&dir.join("case.toml")).into_iter().filter(|m| m.contains("restart empty at step 350")).collect();
+    assert_eq!(said.len(), 1, "{said:?}");
+    let v = s.observables.viscosity.as_ref().expect("viscosity after an empty restart");
+    assert_eq!(v.segments, 4);
+    assert!(v.value > 0.0 && v.stderr > 0.0, "{v:?}");
+    assert_eq!(s.observables.diffusion.len(), 2);
+    assert!(s.observables.diffusion.iter().all(|d| d.segments == 4 && d.value > 0.0), "{:?}", s.observables.diffusion);
+    assert!(s.observables.temperature_configurational.is_some() && s.observables.velocity_distribution.is_some());
+    // A restart with other physics (γ 4.5 → 5) is allowed and warned about,
+    // naming the checkpoint; the same physics is not.
+    let other = case_from(&dir, &with_observers(5.0, 900, 100, 5).replace("gamma = 4.5", "gamma = 5.0"), &[]);
+    run_on(&other, &dir.join("other"), 1, Some(mid.clone())).expect("a restart with other physics");
+    let differs = |m: &String| m.contains("physics differs from the checkpoint's");
+    assert_eq!(logged_about(&mid).iter().filter(|m| differs(m)).count(), 1, "{:?}", logged_about(&mid));
 }
 
 /// The messages logged in this test binary (info and above), for the tests
@@ -487,4 +517,112 @@ fn assert_same_series(dir: &Path, a: &str, b: &str, when: &str) {
         let read = |d: &str| std::fs::read(dir.join(d).join(f)).unwrap();
         assert!(read(a) == read(b), "{f} differs {when}");
     }
+}
+
+/// 2-D (the standard parameters at areal density 3, L = 14, N = 588,
+/// Δt = 0.01, 20 000 production steps in 8 segments), every observable:
+/// * restarted from a mid-segment checkpoint on another thread count, the
+///   same observables and series bit for bit;
+/// * Green–Kubo over the 2-D traceless components (xy, (xx − yy)/2), the
+///   "symmetric-traceless" set, with a positive η;
+/// * D from the VACF (∫ over D = 2 components / 2) and from the MSD slope
+///   / (2D) agree within 3σ + 2 % (the different weighting of a D(t) that
+///   still rises, as log t in 2-D: measured 1.3 ± 0.7 % apart at L = 20);
+///   a factor of the dimension wrong would put them 33–50 % apart;
+/// * the configurational temperature, whose Laplacian has the (D − 1) u′/r
+///   term, equals the kinetic temperature of the same run within
+///   3σ + 0.5 % (both read the temperature the thermostat reaches; at this
+///   Δt their time-step errors differ by < 0.1 % in 3-D, 1.0043 against
+///   1.0035, and 0.09 % in 2-D at L = 20); a (D − 1) of 2 makes them ≫ 1 %
+///   apart.
+#[test]
+fn two_dimensional_observables_restart_and_agree() {
+    let dir = temp_dir("observe-2d");
+    let text = standard_fluid(14.0, 0.01, 22_000, 2000, 13)
+        .replace("dimension = 3", "dimension = 2")
+        .replace("box = [14, 14, 14]", "box = [14.0, 14.0]")
+        + r#"
+[[observe]]
+kind = "viscosity"
+window = 2.0
+segments = 8
+
+[[observe]]
+kind = "vacf"
+window = 4.0
+every = 2
+segments = 8
+
+[[observe]]
+kind = "msd"
+window = 4.0
+every = 10
+fit_from = 1.0
+segments = 8
+
+[[observe]]
+kind = "rdf"
+every = 500
+
+[[observe]]
+kind = "velocity-distribution"
+every = 500
+
+[[observe]]
+kind = "configurational-temperature"
+every = 10
+"#;
+    let case = case_from(&dir, &text, &["output.checkpoint_every=11000"]);
+    assert_eq!(case.case.system.dimension, 2);
+    let (full, mid) = run_keeping_checkpoint(&case, &dir, 11_000);
+    assert_eq!(fluctus::checkpoint::Checkpoint::read(&mid).unwrap().step, 11_000);
+    let second = run_on(&case, &dir.join("second"), 1, Some(mid.clone())).unwrap();
+    assert_eq!(full.state_digest, second.state_digest);
+    let j = |s: &fluctus::io::summary::Summary| serde_json::to_value(&s.observables).unwrap();
+    assert_eq!(j(&full), j(&second), "2-D observables differ after the restart");
+    assert_same_series(&dir, "full", "second", "after the 2-D restart");
+    let o = &full.observables;
+    let v = o.viscosity.as_ref().unwrap();
+    assert_eq!(v.components, "symmetric-traceless");
+    assert!(v.value > 0.0 && v.stderr < 0.1 * v.value, "{v:?}");
+    let (d_v, d_m) = (&o.diffusion[0], &o.diffusion[1]);
+    assert_eq!((d_v.method.as_str(), d_m.method.as_str()), ("vacf", "msd"));
+    let s = (d_v.stderr.powi(2) + d_m.stderr.powi(2)).sqrt();
+    eprintln!(
+        "2-D: D_vacf {:.4} ± {:.4} (t* {}), D_msd {:.4} ± {:.4}",
+        d_v.value, d_v.stderr, d_v.time, d_m.value, d_m.stderr
+    );
+    assert!((d_v.value - d_m.value).abs() < 3.0 * s + 0.02 * d_m.value, "{d_v:?} vs {d_m:?}");
+    let c = o.temperature_configurational.as_ref().unwrap();
+    let t = o.temperature;
+    let s = (c.stderr.powi(2) + t.stderr.powi(2)).sqrt();
+    eprintln!("2-D: kT_conf {:.4} ± {:.4}, kT {:.4} ± {:.4}", c.mean, c.stderr, t.mean, t.stderr);
+    assert!((c.mean - t.mean).abs() < 3.0 * s + 0.005, "T_conf {c:?} against T {t:?}");
+    assert_eq!(o.temperature_components.as_ref().map(|c| c.len()), Some(2));
+}
+
+/// Runs `case` into `dir/full` on 2 threads, copying the checkpoint written
+/// at step `at` to `dir/mid.bin`: (the summary, that copy's path).
+fn run_keeping_checkpoint(
+    case: &fluctus::case::ResolvedCase,
+    dir: &Path,
+    at: u64,
+) -> (fluctus::io::summary::Summary, std::path::PathBuf) {
+    let mid = dir.join("mid.bin");
+    let full = fluctus::run::run(
+        case,
+        fluctus::run::RunOptions {
+            out_dir: dir.join("full"),
+            threads: 2,
+            restart: None,
+            progress: &mut |p| {
+                if p.step == at {
+                    std::fs::copy(dir.join("full/checkpoint.bin"), &mid).unwrap();
+                }
+            },
+            stop: None,
+        },
+    )
+    .unwrap();
+    (full, mid)
 }

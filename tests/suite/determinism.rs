@@ -2,8 +2,7 @@
 //! The two promises: the same trajectory, bit for bit, for any thread count,
 //! and after a restart from a checkpoint.
 
-mod common;
-use common::*;
+use crate::common::*;
 use fluctus::integrate::Integrator;
 use fluctus::run::{RunOptions, run};
 use fluctus::setup::build_engine;
@@ -87,8 +86,12 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
             assert_eq!(d1, d3, "{skin}");
             assert_eq!((b1, b2), (b3, b3));
             if skin.ends_with("0.3") {
-                // Roughly every other step reuses the list at Δt = 0.02.
-                assert!(3 * b1 < 2 * case.case.integrator.steps, "the Verlet list was not reused: {b1} builds");
+                // Roughly every other step reuses the list at Δt = 0.02: fewer
+                // builds than ⅔ of the steps (it is reused), more than ¼ (it
+                // is rebuilt when particles have moved skin/2).
+                let steps = case.case.integrator.steps;
+                assert!(3 * b1 < 2 * steps, "the Verlet list was not reused: {b1} builds in {steps} steps");
+                assert!(4 * b1 > steps, "the Verlet list was rebuilt too rarely: {b1} builds in {steps} steps");
             }
         }
     }
@@ -189,7 +192,8 @@ fn restart_continues_bit_for_bit() {
             assert_eq!(second.steps, 400);
             assert_eq!(full.neighbour_builds, second.neighbour_builds);
             if skin.ends_with("0.3") {
-                assert!(3 * full.neighbour_builds < 2 * 400, "the Verlet list was not reused");
+                let b = full.neighbour_builds;
+                assert!(3 * b < 2 * 400 && 4 * b > 400, "the Verlet list was not reused or not rebuilt: {b} builds");
             }
             // The statistics cover the whole run, not only the second leg.
             let (ft, st) = (full.observables.temperature, second.observables.temperature);
@@ -259,6 +263,75 @@ fn forces_and_virials_match_a_brute_force_sum() {
         let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
         assert!((got - force[tag as usize]).norm() < 1e-10 * (1.0 + force[tag as usize].norm()), "force on {tag}");
     }
+}
+
+/// After steps that reused the Verlet list (skin 0.3, Δt = 0.02: the
+/// builds counter did not move), the force on every particle equals a
+/// brute-force sum of the soft repulsion over all pairs at the positions of
+/// that step (γ = 0: the force depends on the positions alone), for 1e-10;
+/// so does the conservative virial. Checked at the first five reuse steps
+/// of a 60-step run.
+#[test]
+fn forces_after_a_verlet_list_reuse_match_a_brute_force_sum() {
+    use fluctus::pair::dpd::{SoftParams, SoftRepulsion};
+    use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Vector};
+    let dir = temp_dir("brute-reuse");
+    let text = standard_fluid(5.0, 0.02, 0, 0, 3).replace("gamma = 4.5", "gamma = 0.0");
+    let case = case_from(&dir, &text, &["neighbour.skin=0.3"]);
+    let mut e = build_engine(&case, None).expect("engine");
+    let mut soft = PairTable::new(1, SoftParams::default());
+    soft.set(0, 0, SoftParams::new(25.0, 1.0));
+    let ev = SoftRepulsion { table: soft };
+    let ctx = StepContext::new(3, 0, 0.02);
+    let l = 5.0;
+    let mut checked = 0;
+    for _ in 0..60 {
+        let before = e.neighbour_builds();
+        e.advance().expect("stable");
+        if e.neighbour_builds() != before || checked == 5 {
+            continue;
+        }
+        checked += 1;
+        let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
+        let n = e.particles();
+        let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
+        let mut force = vec![Vector::<3>::zeros(); n];
+        let mut w = 0.0;
+        for i in 0..n {
+            for j in i + 1..n {
+                let mut d = pos(i) - pos(j);
+                for k in 0..3 {
+                    d[k] -= l * (d[k] / l).round();
+                }
+                let r2 = d.norm_squared();
+                if r2 >= 1.0 {
+                    continue;
+                }
+                let g = PairGeom {
+                    rij: d,
+                    r2,
+                    r: r2.sqrt(),
+                    inv_r: 1.0 / r2.sqrt(),
+                    vij: Vector::<3>::zeros(),
+                    tag_i: i as u32,
+                    tag_j: j as u32,
+                    kind: 0,
+                };
+                let pf = ev.eval(&g, &ctx);
+                w += d.dot(&pf.conservative);
+                force[i] += pf.conservative;
+                force[j] -= pf.conservative;
+            }
+        }
+        let step = e.step();
+        assert!((th.virial[0] - w).abs() < 1e-10 * w.abs().max(1.0), "step {step}: W_C {} vs {w}", th.virial[0]);
+        for (s, &tag) in ck.tag.iter().enumerate() {
+            let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
+            let want = force[tag as usize];
+            assert!((got - want).norm() < 1e-10 * (1.0 + want.norm()), "step {step}: force on {tag}: {got} vs {want}");
+        }
+    }
+    assert_eq!(checked, 5, "fewer than five steps reused the list");
 }
 
 /// Every integrator conserves the total momentum with unequal masses: the

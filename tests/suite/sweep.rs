@@ -4,8 +4,7 @@
 //! grids failing before any run, and the stability map halving below an
 //! explicit-friction limit.
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 /// L = 4 standard fluid (192 particles), 20 time units of which 2 equilibration.

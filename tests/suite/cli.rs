@@ -2,8 +2,7 @@
 //! file, the key and what is allowed) and on instability (exit code 3, summary
 //! status "unstable", a checkpoint of the last good step).
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::path::Path;
 
 const GOOD: &str = r#"
@@ -221,8 +220,11 @@ fn combine_takes_runs_as_samples() {
     for f in ["stress_acf.csv", "stress_acf.png", "vacf.csv", "vacf.png"] {
         assert!(dir.join("both").join(f).is_file(), "{f} missing");
     }
+    // One run: fluctus's own one-line refusal (not the argument parser's usage).
     let (code, _, err) = fluctus(&["combine", "s11"], &dir);
     assert_eq!(code, 2, "{err}");
+    assert!(err.contains("s11") && err.contains("at least 2 runs") && !err.contains("Usage"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
     std::fs::create_dir_all(dir.join("empty")).unwrap();
     let (code, _, err) = fluctus(&["combine", "s11", "empty"], &dir);
     assert_eq!(code, 2, "{err}");
@@ -265,9 +267,32 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
     assert!(ck.x.iter().chain(&ck.v).all(|x| x.is_finite()));
     let thermo = std::fs::read_to_string(dir.join("o/thermo.csv")).unwrap();
     assert!(thermo.starts_with("step,time,temperature"));
-    // The trajectory was written up to the last good step and is readable.
+    // The trajectory was written up to the last good step and is readable:
+    // one frame per step 0 … last good, finite, its last frame the
+    // checkpoint's state bit for bit.
     let traj = dir.join("o/trajectory.h5");
-    assert!(std::fs::metadata(&traj).map(|m| m.len() > 0).unwrap_or(false));
+    {
+        let f = rust_hdf5::H5File::open(&traj).expect("the trajectory after a blow-up opens");
+        let t = "particles/trajectory";
+        let steps = f.dataset(&format!("{t}/position/step")).unwrap().read_raw::<i64>().unwrap();
+        assert_eq!(steps, (0..=last_good as i64).collect::<Vec<_>>());
+        let pos = f.dataset(&format!("{t}/position/value")).unwrap();
+        let (nf, n, d) = (pos.shape()[0], pos.shape()[1], pos.shape()[2]);
+        assert_eq!(nf, steps.len());
+        let last_x = pos.read_slice::<f64>(&[nf - 1, 0, 0], &[1, n, d]).unwrap();
+        let last_v =
+            f.dataset(&format!("{t}/velocity/value")).unwrap().read_slice::<f64>(&[nf - 1, 0, 0], &[1, n, d]).unwrap();
+        let all = pos.read_raw::<f64>().unwrap();
+        assert!(all.iter().all(|x| x.is_finite()));
+        // The checkpoint is in storage order; the trajectory in tag order.
+        let mut by_tag: Vec<usize> = (0..n).collect();
+        by_tag.sort_by_key(|&i| ck.tag[i]);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let ck_x: Vec<f64> = by_tag.iter().flat_map(|&i| ck.x[i * d..(i + 1) * d].to_vec()).collect();
+        let ck_v: Vec<f64> = by_tag.iter().flat_map(|&i| ck.v[i * d..(i + 1) * d].to_vec()).collect();
+        assert_eq!(bits(&last_x), bits(&ck_x), "last frame positions against the checkpoint");
+        assert_eq!(bits(&last_v), bits(&ck_v), "last frame velocities against the checkpoint");
+    }
     // The checkpoint restarts at a sane Δt and runs to the end.
     let (code, _out, err) = fluctus(
         &[
@@ -291,6 +316,38 @@ fn a_run_that_blows_up_stops_with_exit_3_and_keeps_its_outputs() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "ok");
     assert_eq!(summary["steps"], 60);
+}
+
+/// An I/O failure (not bad input) exits 1 with one line naming the file,
+/// and the summary says status "error" with the message, keeping the
+/// summary it replaced under `previous`: here a restart whose `thermo.csv`
+/// has become a folder.
+#[test]
+fn an_io_failure_exits_1_and_the_summary_says_error() {
+    let dir = temp_dir("cli-io");
+    std::fs::write(
+        dir.join("case.toml"),
+        GOOD.replace("steps = 20", "steps = 20\n\n[output]\nthermo_every = 5\ncheckpoint_every = 10"),
+    )
+    .unwrap();
+    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let before: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
+    std::fs::remove_file(dir.join("o/thermo.csv")).unwrap();
+    std::fs::create_dir(dir.join("o/thermo.csv")).unwrap();
+    let (code, _, err) = fluctus(
+        &["run", "case.toml", "--set", "integrator.steps=30", "--out", "o", "--restart", "o/checkpoint.bin"],
+        &dir,
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("thermo.csv"), "{err}");
+    assert_eq!(err.trim().lines().filter(|l| l.starts_with("error")).count(), 1, "{err}");
+    let after: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(after["status"], "error");
+    assert!(after["message"].as_str().unwrap().contains("thermo.csv"), "{after}");
+    assert_eq!(after["previous"], before);
 }
 
 #[test]

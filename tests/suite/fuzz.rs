@@ -6,10 +6,9 @@
 //!
 //! `FLUCTUS_FUZZ_INPUTS` sets the number of inputs of each reader (default
 //! 1 200 + 1 200 = 2 400 in CI); the README gives the figures of a longer run
-//! (`FLUCTUS_FUZZ_INPUTS=60000 cargo test --release --test fuzz -- --nocapture`).
+//! (`FLUCTUS_FUZZ_INPUTS=60000 cargo test --release --test suite -- fuzz:: --nocapture`).
 
-mod common;
-use common::*;
+use crate::common::*;
 use fluctus::Error;
 use fluctus::case::{self, ResolvedCase};
 use fluctus::checkpoint::Checkpoint;

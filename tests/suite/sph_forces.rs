@@ -93,22 +93,32 @@ fn forces_at_zero_temperature_are_the_equations() {
     }
 }
 
-/// ⟨f_R f_Rᵀ⟩ Δt = 2 kT F′ (a 1 + b e eᵀ) for every form, 2-D and 3-D,
-/// Gaussian and uniform increments alternating over the forms:
-/// each of the D² entries within 4 standard errors of its estimator
-/// (n = 200 000 steps of one pair).
+/// The fluctuation–dissipation theorem pair by pair, ⟨f_R f_Rᵀ⟩ Δt = 2 kT Γ,
+/// with Γ the friction the dissipative force actually applies
+/// (f_D = −Γ v_ij, its columns probed with unit relative velocities — not
+/// the code's own coefficients), for every form, 2-D and 3-D, Gaussian and
+/// uniform increments alternating over the forms: each of the D² entries
+/// within 4 standard errors of its estimator (n = 200 000 steps of one
+/// pair). (The coefficients themselves are pinned to the closed forms of
+/// Español & Revenga 2003 in `src/sph`'s unit tests.)
 fn fdt<const D: usize>() {
     let (kt, eta, dt, n) = (0.7, 1.1, 0.01, 200_000u64);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
     let rij = Vector::<D>::from_fn(|_, _| rng.random::<f64>() - 0.5);
     let vij = Vector::<D>::zeros();
     let (pi, pj) = (point(&mut rng), point(&mut rng));
-    let e = rij / rij.norm();
     for ((form, zeta), noise) in forms().into_iter().zip([NoiseKind::Gaussian, NoiseKind::Uniform].into_iter().cycle())
     {
         let s = Sdpd::<Lucy, D>::new(2.0, form, eta, zeta, kt).with_noise(noise);
-        let (a, b) = s.coefficients();
-        let fp = s.kernel.f(rij.norm()) * pi.mass * pj.mass * pi.inv_rho * pj.inv_rho;
+        let mut gamma = [[0.0; D]; D];
+        for y in 0..D {
+            let unit = Vector::<D>::from_fn(|k, _| (k == y) as u8 as f64);
+            let fd = s.eval(&geom(rij, unit, 11, 4), &pi, &pj, &ctx(0, dt)).force.dissipative;
+            for x in 0..D {
+                gamma[x][y] = -fd[x];
+            }
+        }
+        assert!(gamma[0][0] > 0.0, "{form:?}: no friction");
         let mut sum = [[0.0; D]; D];
         let mut sum2 = [[0.0; D]; D];
         for step in 0..n {
@@ -124,7 +134,7 @@ fn fdt<const D: usize>() {
             for y in 0..D {
                 let mean = sum[x][y] / n as f64;
                 let se = ((sum2[x][y] / n as f64 - mean * mean) / n as f64).sqrt();
-                let want = 2.0 * kt * fp * (a * (x == y) as u8 as f64 + b * e[x] * e[y]);
+                let want = 2.0 * kt * gamma[x][y];
                 assert!(
                     (mean - want).abs() < 4.0 * se,
                     "{D}-D {form:?} zeta {zeta} {noise:?}: <f{x} f{y}> dt = {mean:.5} ± {se:.5}, want {want:.5}"

@@ -4,9 +4,12 @@
 use fluctus::case::{self, ResolvedCase};
 use std::path::PathBuf;
 
-/// A fresh temporary folder for one test.
+/// A fresh temporary folder for one test: unique to this process and this
+/// call (all tests share one binary, so a name may come twice).
 pub fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fluctus-test-{}-{name}", std::process::id()));
+    static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let d = std::env::temp_dir().join(format!("fluctus-test-{}-{k}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp dir");
     d
@@ -141,4 +144,34 @@ pub fn fluctus(args: &[&str], cwd: &std::path::Path) -> (i32, String, String) {
         String::from_utf8_lossy(&out.stdout).into_owned(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
+}
+
+/// The Python that checks files with the real readers (h5py, MDAnalysis):
+/// `FLUCTUS_PYTHON`, else the repository's `.venv` (what `.ci/run`
+/// installs). `None`, after a notice on stderr naming `what` is skipped,
+/// when neither exists, unless the environment variable `CI` is set: then
+/// the test fails, because CI must check the files with those readers.
+pub fn python(what: &str) -> Option<PathBuf> {
+    if let Some(p) = std::env::var_os("FLUCTUS_PYTHON") {
+        return Some(PathBuf::from(p));
+    }
+    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    if venv.exists() {
+        return Some(venv);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI is set but there is no Python for {what}: set FLUCTUS_PYTHON or create {} with h5py and MDAnalysis",
+        venv.display()
+    );
+    // Straight to the stderr stream (not eprintln!, which the test harness
+    // captures), so that the skip is visible in a plain `cargo test`.
+    use std::io::Write as _;
+    let _ = writeln!(
+        std::io::stderr(),
+        "NOTICE: skipping {what}: FLUCTUS_PYTHON is unset and {} does not exist \
+         (python3 -m venv .venv && .venv/bin/pip install h5py MDAnalysis)",
+        venv.display()
+    );
+    None
 }

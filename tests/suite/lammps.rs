@@ -2,9 +2,9 @@
 //! dump (bit for bit its positions and velocities, truncated and continued
 //! on a restart, read by MDAnalysis), and the refusals of bad data files.
 
-mod common;
+use crate::common;
 
-use common::{case_from, run_on, temp_dir};
+use crate::common::{case_from, run_on, temp_dir};
 use fluctus::lammps::data::DataFile;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -219,20 +219,7 @@ fn bad_data_and_from_entries_are_refused_by_name() {
 }
 
 fn py_check(file: &Path, frames: usize, n: usize, l: f64, first: &[String]) {
-    let py = std::env::var_os("FLUCTUS_PYTHON")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python"));
-    if !py.exists() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI is set but there is no Python with MDAnalysis ({})",
-            py.display()
-        );
-        use std::io::Write as _;
-        let _ =
-            writeln!(std::io::stderr(), "NOTICE: skipping the MDAnalysis dump check: {} does not exist", py.display());
-        return;
-    }
+    let Some(py) = crate::common::python("the MDAnalysis dump check") else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/py/check_dump.py");
     let out = std::process::Command::new(&py)
         .arg(&script)

@@ -3,7 +3,7 @@
 //! forces, exact antisymmetry, the random force's covariance against 2kT
 //! times the friction tensor, and `dpd` recovered bit for bit at γ⊥ = 0.
 
-mod common;
+use crate::common;
 
 use fluctus::pair::{PairEvaluator, PairForce, PairGeom, StepContext, Vector};
 use fluctus::setup::forces::{Parts, build_parts};
