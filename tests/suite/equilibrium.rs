@@ -2,10 +2,12 @@
 //! code, and the velocity distribution against Maxwell–Boltzmann.
 //!
 //! Reference: LAMMPS 2025.7.22 (PyPI build), `pair_style dpd 1.0 1.0 SEED`,
-//! `fix nve` (λ = ½), L = 10, N = 3000, ρ = 3, a = 25, γ = 4.5, kT = 1,
-//! neighbour skin 0.5; four seeds, 2000 time units (Δt = 0.04) and 1000 time
-//! units (Δt = 0.01) each, every step sampled, Flyvbjerg–Petersen errors; the
-//! seed means agree with χ²/dof ≈ 1. Deck: `bench/lammps/in.dpd-stats`.
+//! `fix nve` (λ = ½), ρ = 3, a = 25, γ = 4.5, kT = 1, neighbour skin 0.5;
+//! 3-D L = 10 (N = 3000), 400 time units per seed at Δt = 0.04 and 0.01;
+//! 2-D L = 20 (N = 1200), 1000 time units per seed at Δt = 0.04; 16 seeds
+//! each, every step sampled, Flyvbjerg–Petersen errors. Decks
+//! `bench/lammps/in.dpd-stats`, `in.dpd-stats-2d`; runner
+//! `run-dpd-stats.sh`; per-seed tables `dpd-reference.md`.
 //! LAMMPS's `press` includes the virial of all three force parts, as ours.
 
 use crate::common::*;
@@ -16,15 +18,29 @@ use statrs::stats_tests::NaNPolicy;
 use statrs::stats_tests::ks_test::{KSOneSampleAlternativeMethod, ks_onesample};
 
 struct Reference {
+    dim: usize,
     dt: f64,
     kt: (f64, f64),
     p: (f64, f64),
 }
 
-const LAMMPS: [Reference; 2] = [
-    Reference { dt: 0.04, kt: (1.02808, 0.00018), p: (23.8417, 0.0006) },
-    Reference { dt: 0.01, kt: (1.00432, 0.00025), p: (23.6899, 0.0008) },
-];
+/// LAMMPS's kT and P for (dimension, Δt), from
+/// `tests/data/lammps-dpd-equilibrium.json` (written by
+/// `bench/lammps/dpd-stats-table.py`; per-seed tables in
+/// `bench/lammps/dpd-reference.md`): the weighted mean over the seeds and
+/// the larger of its error and the seed scatter's.
+fn lammps(dim: usize, dt: f64) -> Reference {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/lammps-dpd-equilibrium.json");
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let g = doc["groups"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["dim"] == dim && (g["dt"].as_f64().unwrap() - dt).abs() < 1e-12)
+        .unwrap_or_else(|| panic!("{}: no {dim}-D, Δt = {dt} entry", path.display()));
+    let q = |k: &str| (g[k]["value"].as_f64().unwrap(), g[k]["stderr"].as_f64().unwrap());
+    Reference { dim, dt, kt: q("kT"), p: q("P") }
+}
 
 /// kT and P agree with LAMMPS at the same Δt within 3 combined standard
 /// errors. The runs are long enough for the blocking curves to plateau (the
@@ -32,8 +48,15 @@ const LAMMPS: [Reference; 2] = [
 /// at Δt = 0.01; 16 blocks past that are needed). (No bias allowance: the two codes integrate the same equations
 /// with the same scheme, so their means must agree exactly in expectation.)
 fn compare(r: &Reference, steps: u64, equilibration: u64) {
-    let dir = temp_dir(&format!("lammps-{}", r.dt));
-    let case = case_from(&dir, &standard_fluid(10.0, r.dt, steps, equilibration, 2024), &[]);
+    let dir = temp_dir(&format!("lammps-{}d-{}", r.dim, r.dt));
+    let text = match r.dim {
+        3 => standard_fluid(10.0, r.dt, steps, equilibration, 2024),
+        _ => standard_fluid(20.0, r.dt, steps, equilibration, 2024)
+            .replace("dimension = 3", "dimension = 2")
+            .replace("box = [20, 20, 20]", "box = [20.0, 20.0]"),
+    };
+    let case = case_from(&dir, &text, &[]);
+    assert_eq!(case.case.system.dimension, r.dim);
     let s = with_threads(2, || {
         run(
             &case,
@@ -44,8 +67,8 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     let t = s.observables.temperature;
     let p = s.observables.pressure;
     eprintln!(
-        "Δt = {}: kT {:.5} ± {:.5} (LAMMPS {} ± {}), P {:.4} ± {:.4} (LAMMPS {} ± {}), {} samples",
-        r.dt, t.mean, t.stderr, r.kt.0, r.kt.1, p.mean, p.stderr, r.p.0, r.p.1, t.samples
+        "{}-D, Δt = {}: kT {:.5} ± {:.5} (LAMMPS {} ± {}), P {:.4} ± {:.4} (LAMMPS {} ± {}), {} samples",
+        r.dim, r.dt, t.mean, t.stderr, r.kt.0, r.kt.1, p.mean, p.stderr, r.p.0, r.p.1, t.samples
     );
     assert!(t.converged && p.converged, "blocking did not reach a plateau");
     let st = (t.stderr.powi(2) + r.kt.1.powi(2)).sqrt();
@@ -58,12 +81,18 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
 
 #[test]
 fn standard_fluid_matches_lammps_at_dt_0_04() {
-    compare(&LAMMPS[0], 40_000, 500);
+    compare(&lammps(3, 0.04), 40_000, 500);
 }
 
 #[test]
 fn standard_fluid_matches_lammps_at_dt_0_01() {
-    compare(&LAMMPS[1], 64_000, 2000);
+    compare(&lammps(3, 0.01), 64_000, 2000);
+}
+
+/// 2-D: the same parameters at areal density 3, L = 20, 1000 time units.
+#[test]
+fn standard_fluid_matches_lammps_in_2d() {
+    compare(&lammps(2, 0.04), 26_000, 1000);
 }
 
 /// Velocity components of both species of an unequal-mass DPD mixture

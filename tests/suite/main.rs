@@ -20,3 +20,4 @@ mod sdpd_equilibrium;
 mod sph;
 mod sph_forces;
 mod sweep;
+mod transport;

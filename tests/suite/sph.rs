@@ -26,12 +26,13 @@ fn state_digest_is_the_same_for_1_2_and_3_threads() {
 
 /// The run interrupted at step 70 and continued on another thread count
 /// ends where the uninterrupted run ends (the density state is in the
-/// checkpoint), with the same statistics.
+/// checkpoint), with the same statistics: 3-D with continuity and summation
+/// density, and 2-D (L = 24, N = 576) with continuity density.
 #[test]
 fn restart_continues_bit_for_bit() {
     let dir = temp_dir("sph-restart");
-    for (k, extra) in ["", "density = \"summation\""].iter().enumerate() {
-        let text = sdpd_fluid(3, 12, extra, 150).replace("[output]", "[output]\ncheckpoint_every = 0");
+    for (k, (dim, l, extra)) in [(3, 12, ""), (3, 12, "density = \"summation\""), (2, 24, "")].into_iter().enumerate() {
+        let text = sdpd_fluid(dim, l, extra, 150).replace("[output]", "[output]\ncheckpoint_every = 0");
         let full_dir = dir.join(format!("full{k}"));
         let part_dir = dir.join(format!("part{k}"));
         let case = case_from(&dir, &text, &["integrator.equilibration=20"]);
@@ -86,6 +87,31 @@ fn momentum_is_conserved() {
             println!("{form}: |dP_{k}| / sum m|v| = {rel:.2e}");
             assert!(rel < 1e-12, "{form}: momentum drift {rel:e}");
         }
+    }
+}
+
+/// Every viscous form holds the temperature in a full run: 3-D SDPD water
+/// (L = 8, N = 512, h = 2.5), summation density, velocity-Verlet
+/// (λ = ½, the scheme with the smallest temperature error, README),
+/// Δt = 0.01, 500 + 12 000 steps (the temperature is correlated over a few
+/// hundred steps; 4000 did not reach a blocking plateau): the kinetic
+/// temperature is 1 within 3σ + 0.5 %, the bias bound being the time-step
+/// error of these forms (measured here: general 0.9989(16), morris
+/// 1.0020(21), central 1.0017(14); at λ = 1 they run 1.1–1.9 % cold at
+/// this Δt, README). A noise amplitude off by 1 % (kT by 2 %) fails.
+#[test]
+fn every_viscous_form_holds_its_temperature() {
+    let dir = temp_dir("sph-forms-kt");
+    for form in ["general", "morris", "central"] {
+        let text = sdpd_fluid(3, 8, &format!("viscous_form = \"{form}\"\ndensity = \"summation\""), 12_500)
+            .replace("kind = \"gw-vv\"\nlambda = 1.0", "kind = \"vv\"")
+            .replace("dt = 0.01", "dt = 0.01\nequilibration = 500");
+        let case = case_from(&dir, &text, &[]);
+        let s = run_on(&case, &dir.join(form), 2, None).expect("run");
+        let t = s.observables.temperature;
+        eprintln!("{form}: kT {:.4} ± {:.4}", t.mean, t.stderr);
+        assert!(t.converged, "{form}: {t:?}");
+        assert!((t.mean - 1.0).abs() < 3.0 * t.stderr + 0.005, "{form}: kT {} ± {}", t.mean, t.stderr);
     }
 }
 
