@@ -210,19 +210,39 @@ fn restart_continues_bit_for_bit() {
 fn forces_and_virials_match_a_brute_force_sum() {
     use fluctus::noise::NoiseKind;
     use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
-    use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Sum, Vector};
+    use fluctus::pair::{PairTable, StepContext, Sum, Vector};
     let dir = temp_dir("brute");
     let case = case_from(&dir, &standard_fluid(5.0, 0.04, 0, 0, 3), &[]);
     let e = build_engine(&case, None).expect("engine");
     let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
-    let n = e.particles();
     let mut soft = PairTable::new(1, SoftParams::default());
     soft.set(0, 0, SoftParams::new(25.0, 1.0));
     let mut t = PairTable::new(1, ThermostatParams::default());
     t.set(0, 0, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
     let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)));
     let ctx = StepContext::new(3, 0, 0.04);
-    let l = 5.0;
+    let (force, w) = brute_force(&f, 5.0, &ev, &ctx);
+    for k in 0..3 {
+        let scale = w[k].abs().max(1.0);
+        assert!((th.virial[k] - w[k]).abs() < 1e-10 * scale, "virial part {k}: {} vs {}", th.virial[k], w[k]);
+    }
+    for (s, &tag) in ck.tag.iter().enumerate() {
+        let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
+        assert!((got - force[tag as usize]).norm() < 1e-10 * (1.0 + force[tag as usize].norm()), "force on {tag}");
+    }
+}
+
+/// Forces on every particle (in tag order) and the virial of each part,
+/// Σ_{i<j} r_ij · F_ij^part, by a sum over all pairs of a cubic box L with
+/// the minimum image, the frame's positions and velocities, tags = indices.
+fn brute_force<E: fluctus::pair::PairEvaluator<3>>(
+    f: &fluctus::sim::Frame,
+    l: f64,
+    ev: &E,
+    ctx: &fluctus::pair::StepContext,
+) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
+    use fluctus::pair::{PairGeom, Vector};
+    let n = f.positions.len() / 3;
     let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
     let vel = |i: usize| Vector::<3>::from_column_slice(&f.velocities[3 * i..3 * i + 3]);
     let mut w = [0.0; 3];
@@ -247,7 +267,7 @@ fn forces_and_virials_match_a_brute_force_sum() {
                 tag_j: j as u32,
                 kind: 0,
             };
-            let pf = ev.eval(&g, &ctx);
+            let pf = ev.eval(&g, ctx);
             w[0] += d.dot(&pf.conservative);
             w[1] += d.dot(&pf.dissipative);
             w[2] += d.dot(&pf.random);
@@ -255,14 +275,7 @@ fn forces_and_virials_match_a_brute_force_sum() {
             force[j] -= pf.total();
         }
     }
-    for k in 0..3 {
-        let scale = w[k].abs().max(1.0);
-        assert!((th.virial[k] - w[k]).abs() < 1e-10 * scale, "virial part {k}: {} vs {}", th.virial[k], w[k]);
-    }
-    for (s, &tag) in ck.tag.iter().enumerate() {
-        let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
-        assert!((got - force[tag as usize]).norm() < 1e-10 * (1.0 + force[tag as usize].norm()), "force on {tag}");
-    }
+    (force, w)
 }
 
 /// After steps that reused the Verlet list (skin 0.3, Δt = 0.02: the
@@ -274,7 +287,7 @@ fn forces_and_virials_match_a_brute_force_sum() {
 #[test]
 fn forces_after_a_verlet_list_reuse_match_a_brute_force_sum() {
     use fluctus::pair::dpd::{SoftParams, SoftRepulsion};
-    use fluctus::pair::{PairEvaluator, PairGeom, PairTable, StepContext, Vector};
+    use fluctus::pair::{PairTable, StepContext, Vector};
     let dir = temp_dir("brute-reuse");
     let text = standard_fluid(5.0, 0.02, 0, 0, 3).replace("gamma = 4.5", "gamma = 0.0");
     let case = case_from(&dir, &text, &["neighbour.skin=0.3"]);
@@ -293,36 +306,8 @@ fn forces_after_a_verlet_list_reuse_match_a_brute_force_sum() {
         }
         checked += 1;
         let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
-        let n = e.particles();
-        let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
-        let mut force = vec![Vector::<3>::zeros(); n];
-        let mut w = 0.0;
-        for i in 0..n {
-            for j in i + 1..n {
-                let mut d = pos(i) - pos(j);
-                for k in 0..3 {
-                    d[k] -= l * (d[k] / l).round();
-                }
-                let r2 = d.norm_squared();
-                if r2 >= 1.0 {
-                    continue;
-                }
-                let g = PairGeom {
-                    rij: d,
-                    r2,
-                    r: r2.sqrt(),
-                    inv_r: 1.0 / r2.sqrt(),
-                    vij: Vector::<3>::zeros(),
-                    tag_i: i as u32,
-                    tag_j: j as u32,
-                    kind: 0,
-                };
-                let pf = ev.eval(&g, &ctx);
-                w += d.dot(&pf.conservative);
-                force[i] += pf.conservative;
-                force[j] -= pf.conservative;
-            }
-        }
+        let (force, w) = brute_force(&f, l, &ev, &ctx);
+        let w = w[0];
         let step = e.step();
         assert!((th.virial[0] - w).abs() < 1e-10 * w.abs().max(1.0), "step {step}: W_C {} vs {w}", th.virial[0]);
         for (s, &tag) in ck.tag.iter().enumerate() {
