@@ -97,6 +97,16 @@ def jonsson(x):
     return math.sqrt(s[k] / 2 ** (d - k) * 2 ** d / n0), k
 
 
+def json_arg(args):
+    """Removes `--json OUT` from args (a list) and returns OUT, or None."""
+    if "--json" not in args:
+        return None
+    i = args.index("--json")
+    out = args[i + 1]
+    del args[i:i + 2]
+    return out
+
+
 def main(argv):
     show = "--curve" in argv
     argv = [a for a in argv if a != "--curve"]

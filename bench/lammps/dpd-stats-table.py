@@ -19,7 +19,7 @@ import sys
 from collections import defaultdict
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from blocking import fp_curve, fp_plateau, mean, read  # noqa: E402
+from blocking import fp_curve, fp_plateau, json_arg, mean, read  # noqa: E402
 
 
 def main(d, json_out):
@@ -66,9 +66,5 @@ def main(d, json_out):
 
 if __name__ == "__main__":
     args = sys.argv[1:]
-    out = None
-    if "--json" in args:
-        i = args.index("--json")
-        out = args[i + 1]
-        del args[i:i + 2]
+    out = json_arg(args)
     main(args[0], out)

@@ -31,18 +31,8 @@ fn reference() -> Value {
 
 /// The value and error of column `col` at the row whose time is `t`.
 fn series_at(path: &Path, col: &str, t: f64) -> (f64, f64) {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let c = header.iter().position(|h| *h == col).unwrap();
-    let e = header.iter().position(|h| *h == format!("{col}_stderr")).unwrap();
-    for l in lines {
-        let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
-        if (v[0] - t).abs() < 1e-9 {
-            return (v[c], v[e]);
-        }
-    }
-    panic!("{}: no row at t = {t}", path.display());
+    let (_, cols) = csv(path);
+    (at_time(&cols, col, t), at_time(&cols, &format!("{col}_stderr"), t))
 }
 
 struct Check {

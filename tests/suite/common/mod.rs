@@ -175,3 +175,32 @@ pub fn python(what: &str) -> Option<PathBuf> {
     );
     None
 }
+
+/// A CSV file as a script reads it: the header's names, then the columns.
+pub fn csv(path: &std::path::Path) -> (Vec<String>, std::collections::HashMap<String, Vec<f64>>) {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    let mut cols: std::collections::HashMap<String, Vec<f64>> = header.iter().map(|h| (h.clone(), vec![])).collect();
+    for l in lines {
+        let v: Vec<&str> = l.split(',').collect();
+        assert_eq!(
+            v.len(),
+            header.len(),
+            "{}: a row of {} fields under {} names",
+            path.display(),
+            v.len(),
+            header.len()
+        );
+        for (h, x) in header.iter().zip(v) {
+            cols.get_mut(h).unwrap().push(x.parse().unwrap_or_else(|_| panic!("{}: `{x}` under {h}", path.display())));
+        }
+    }
+    (header, cols)
+}
+
+/// The value of `col` at the row whose `time` is `t`.
+pub fn at_time(cols: &std::collections::HashMap<String, Vec<f64>>, col: &str, t: f64) -> f64 {
+    let k = cols["time"].iter().position(|&x| (x - t).abs() < 1e-9).unwrap_or_else(|| panic!("no row at t = {t}"));
+    cols[col][k]
+}
