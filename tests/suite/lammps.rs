@@ -4,7 +4,7 @@
 
 use crate::common;
 
-use crate::common::{case_from, run_on, temp_dir};
+use crate::common::{case_from, frames, run_on, temp_dir};
 use fluctus::lammps::data::DataFile;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -95,26 +95,6 @@ thermo_every = 0
 dump_every = 2
 checkpoint_every = 0
 "#;
-
-/// The frames of a dump: (step, rows of `id type x y z vx vy vz ix iy iz`).
-fn frames(path: &Path) -> Vec<(u64, Vec<Vec<String>>)> {
-    let text = std::fs::read_to_string(path).unwrap();
-    let lines: Vec<&str> = text.lines().collect();
-    let mut out = Vec::new();
-    let mut k = 0;
-    while k < lines.len() {
-        assert_eq!(lines[k], "ITEM: TIMESTEP");
-        let step = lines[k + 1].parse().unwrap();
-        assert_eq!(lines[k + 2], "ITEM: NUMBER OF ATOMS");
-        let n: usize = lines[k + 3].parse().unwrap();
-        assert_eq!(lines[k + 4], "ITEM: BOX BOUNDS pp pp pp");
-        assert_eq!(lines[k + 8], "ITEM: ATOMS id type x y z vx vy vz ix iy iz");
-        let rows = lines[k + 9..k + 9 + n].iter().map(|l| l.split(' ').map(String::from).collect()).collect();
-        out.push((step, rows));
-        k += 9 + n;
-    }
-    out
-}
 
 /// Data file → run → dump: frame 0 holds the file's ids, types, positions,
 /// velocities and image flags bit for bit (the shortest exact decimal form),

@@ -152,3 +152,167 @@ fn taylor_green_decay_rate() {
     assert!(errs[0] < 0.015, "32²: {:.3} %", 100.0 * errs[0]);
     assert!(errs[1] < 0.003, "64²: {:.3} %", 100.0 * errs[1]);
 }
+
+/// The continuum decay rate of a transverse shear wave u_x = U sin(kz)
+/// under the `general` SDPD viscous force with ζ = 0 and number density n,
+/// mass m (sph/mod.rs: f_D = −F′[a v_ij + b (e·v_ij) e], F′ = F/(d_i d_j),
+/// a = b = 5η/3 in 3-D): the sum over neighbours becomes n ∫ d³r, so
+/// Γ(k) = [a I₁(k) + b I₂(k)]/(m n) with I₁ = ∫ F(r)(1 − cos kz) d³r and
+/// I₂ = ∫ F(r)(x/r)²(1 − cos kz) d³r. With the Lucy kernel's
+/// F = 315 (1 − r/h)²/(4π h⁵) (Lucy 1977; W = 105 (1 + 3r/h)(1 − r/h)³/(16π h³))
+/// the angles integrate in closed form: I₁ = 4π ∫ F r² (1 − sin a/a) dr,
+/// I₂ = π ∫ F r² [4/3 − 4(sin a − a cos a)/a³] dr with a = kr (Simpson
+/// here). As k → 0, Γ → ηk²/(mn) = νk² (the Navier–Stokes rate).
+fn shear_wave_rate(eta: f64, h: f64, k: f64, m: f64, n: f64) -> f64 {
+    let f = |r: f64| 315.0 * (1.0 - r / h).powi(2) / (4.0 * std::f64::consts::PI * h.powi(5));
+    let (mut i1, mut i2) = (0.0, 0.0);
+    let steps = 4000;
+    for s in 0..=steps {
+        let r = h * s as f64 / steps as f64;
+        let w = if s == 0 || s == steps {
+            1.0
+        } else if s % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
+        let a = k * r;
+        let (g1, g2) = if a < 1e-3 {
+            (a * a / 6.0, 4.0 / 3.0 - 4.0 * (1.0 / 3.0 - a * a / 30.0))
+        } else {
+            (1.0 - a.sin() / a, 4.0 / 3.0 - 4.0 * (a.sin() - a * a.cos()) / a.powi(3))
+        };
+        i1 += w * f(r) * r * r * 4.0 * std::f64::consts::PI * g1;
+        i2 += w * f(r) * r * r * std::f64::consts::PI * g2;
+    }
+    let dr = h / steps as f64 / 3.0;
+    5.0 * eta / 3.0 * (i1 + i2) * dr / (m * n)
+}
+
+/// Projection of v_x on sin(kz) of one dump frame: Σ v_x sin kz / Σ sin² kz.
+fn sine_amplitude(rows: &[Vec<String>], k: f64) -> f64 {
+    let (mut num, mut den) = (0.0, 0.0);
+    for r in rows {
+        let z: f64 = r[4].parse().unwrap();
+        let vx: f64 = r[5].parse().unwrap();
+        let s = (k * z).sin();
+        num += vx * s;
+        den += s * s;
+    }
+    num / den
+}
+
+/// SDPD viscosity against its input at a resolved state (h = 5 on a unit
+/// lattice, ≈ 520 neighbours; η = 1, kT = 0.03, `general`, summation,
+/// `vv` at Δt = 0.01 — `cases/sdpd-viscosity.toml`'s fluid): a transverse
+/// shear wave u_x = ±U sin(kz) (U = 0.1, k = 2π/16; an exact solution of
+/// Navier–Stokes, so no advection) laid on Maxwell–Boltzmann velocities
+/// (a data file) decays as exp(−Γt). The two runs share their thermal
+/// velocities and, through the counter-based noise, every random force, so
+/// (A₊ − A₋)/2 is the wave without the thermal mode's own fluctuation
+/// (≈ 5 % of U in one run). Γ is fitted to ln of it on t = 0 … 3 and
+/// compared with the continuum rate of the input η at this k
+/// ([`shear_wave_rate`]: 0.927 νk² here, kh = 1.96).
+///
+/// Bounds: at kT = 0 (one deterministic run, so no σ) the particles' sum
+/// against the continuum integral: measured +0.13 %, bound 0.5 % (a
+/// viscous force off by 0.65 % either way fails). At kT = 0.03 the fluid also carries
+/// momentum by its particles' own motion and by the disorder of the
+/// pressure force: the kinetic and pressure parts of the Green–Kubo η,
+/// ≈ 0.019 + 0.011 here (README "SDPD viscosity"), both ≥ 0. Over six
+/// independent runs (this seed and five others, same protocol) Γ/Γ_η − 1
+/// = +2.39, +2.09, +2.77, +1.41, +2.68, +0.69 %: mean +2.00 ± 0.33 %,
+/// σ = 0.81 % per run. So one run must lie in [−0.5 % − 3σ, +3 % + 3σ] =
+/// [−2.9 %, +5.4 %]: the noise on adds no spurious viscosity beyond the
+/// model's own parts, and the resolved fluid's η is its input.
+#[test]
+fn sdpd_shear_wave_decays_at_the_input_viscosity() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    let dir = temp_dir("sdpd-shear-wave");
+    let (lx, lz, u) = (11usize, 16usize, 0.1);
+    let k = 2.0 * std::f64::consts::PI / lz as f64;
+    let n = lx * lx * lz;
+    let data = |kt: f64, sign: f64| -> String {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(2024);
+        let normal = Normal::new(0.0, kt.sqrt()).unwrap();
+        let mut v: Vec<[f64; 3]> = (0..n).map(|_| [0; 3].map(|_| normal.sample(&mut rng))).collect();
+        for d in 0..3 {
+            let mean = v.iter().map(|x| x[d]).sum::<f64>() / n as f64;
+            v.iter_mut().for_each(|x| x[d] -= mean);
+        }
+        let mut s =
+            format!("shear wave\n\n{n} atoms\n1 atom types\n\n0 {lx} xlo xhi\n0 {lx} ylo yhi\n0 {lz} zlo zhi\n\n");
+        s += "Masses\n\n1 1.0\n\nAtoms # atomic\n\n";
+        let site = |i: usize| [(i % lx) as f64 + 0.5, ((i / lx) % lx) as f64 + 0.5, (i / (lx * lx)) as f64 + 0.5];
+        for i in 0..n {
+            let x = site(i);
+            s += &format!("{} 1 {} {} {}\n", i + 1, x[0], x[1], x[2]);
+        }
+        s += "\nVelocities\n\n";
+        for (i, vi) in v.iter().enumerate() {
+            let wave = sign * u * (k * site(i)[2]).sin();
+            s += &format!("{} {:?} {:?} {:?}\n", i + 1, vi[0] + wave, vi[1], vi[2]);
+        }
+        s
+    };
+    let run = |kt: f64, sign: f64, name: &str| -> Vec<f64> {
+        std::fs::write(dir.join(format!("{name}.data")), data(kt, sign)).unwrap();
+        let text = format!(
+            r#"
+[system]
+dimension = 3
+kT = {kt:?}
+seed = 77
+
+[[particles]]
+species = "fluid"
+from = "{name}.data"
+
+[[pair]]
+between = ["fluid", "fluid"]
+model = "sdpd-water"
+h = 5.0
+density = "summation"
+
+[integrator]
+kind = "vv"
+dt = 0.01
+steps = 300
+
+[output]
+thermo_every = 0
+dump_every = 20
+checkpoint_every = 0
+"#
+        );
+        let case = case_from(&dir, &text, &[]);
+        run_on(&case, &dir.join(name), 2, None).expect("run");
+        frames(&dir.join(name).join("trajectory.lammpstrj")).iter().map(|(_, rows)| sine_amplitude(rows, k)).collect()
+    };
+    let fit = |a: &[f64]| -> f64 {
+        let t: Vec<f64> = (0..a.len()).map(|j| 0.2 * j as f64).collect();
+        let y: Vec<f64> = a.iter().map(|x| x.ln()).collect();
+        let (tm, ym) = (t.iter().sum::<f64>() / t.len() as f64, y.iter().sum::<f64>() / y.len() as f64);
+        let sxy: f64 = t.iter().zip(&y).map(|(t, y)| (t - tm) * (y - ym)).sum();
+        let sxx: f64 = t.iter().map(|t| (t - tm).powi(2)).sum();
+        -sxy / sxx
+    };
+    let predicted = shear_wave_rate(1.0, 5.0, k, 1.0, 1.0);
+    println!("continuum rate {predicted:.6} (nu k^2 = {:.6})", k * k);
+    let cold = fit(&run(0.0, 1.0, "cold"));
+    let plus = run(0.03, 1.0, "plus");
+    let minus = run(0.03, -1.0, "minus");
+    let wave: Vec<f64> = plus.iter().zip(&minus).map(|(p, m)| 0.5 * (p - m)).collect();
+    let thermal: Vec<f64> = plus.iter().zip(&minus).map(|(p, m)| 0.5 * (p + m)).collect();
+    let warm = fit(&wave);
+    println!("kT = 0: rate {cold:.6}, ratio {:.5}", cold / predicted);
+    println!("kT = 0.03: rate {warm:.6}, ratio {:.5}; thermal mode {thermal:.4?}", warm / predicted);
+    assert!((cold / predicted - 1.0).abs() < 0.005, "kT = 0: {:.5}", cold / predicted);
+    let sigma = 0.0081;
+    assert!(
+        (-0.005 - 3.0 * sigma..0.03 + 3.0 * sigma).contains(&(warm / predicted - 1.0)),
+        "kT = 0.03: {:.5}",
+        warm / predicted
+    );
+}

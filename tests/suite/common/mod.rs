@@ -204,3 +204,23 @@ pub fn at_time(cols: &std::collections::HashMap<String, Vec<f64>>, col: &str, t:
     let k = cols["time"].iter().position(|&x| (x - t).abs() < 1e-9).unwrap_or_else(|| panic!("no row at t = {t}"));
     cols[col][k]
 }
+
+/// The frames of a dump: (step, rows of `id type x y z vx vy vz ix iy iz`).
+pub fn frames(path: &std::path::Path) -> Vec<(u64, Vec<Vec<String>>)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut out = Vec::new();
+    let mut k = 0;
+    while k < lines.len() {
+        assert_eq!(lines[k], "ITEM: TIMESTEP");
+        let step = lines[k + 1].parse().unwrap();
+        assert_eq!(lines[k + 2], "ITEM: NUMBER OF ATOMS");
+        let n: usize = lines[k + 3].parse().unwrap();
+        assert_eq!(lines[k + 4], "ITEM: BOX BOUNDS pp pp pp");
+        assert_eq!(lines[k + 8], "ITEM: ATOMS id type x y z vx vy vz ix iy iz");
+        let rows = lines[k + 9..k + 9 + n].iter().map(|l| l.split(' ').map(String::from).collect()).collect();
+        out.push((step, rows));
+        k += 9 + n;
+    }
+    out
+}
