@@ -210,7 +210,7 @@ fn restart_continues_bit_for_bit() {
 fn forces_and_virials_match_a_brute_force_sum() {
     use fluctus::noise::NoiseKind;
     use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
-    use fluctus::pair::{PairTable, StepContext, Sum, Vector};
+    use fluctus::pair::{PairTable, StepContext, Sum};
     let dir = temp_dir("brute");
     let case = case_from(&dir, &standard_fluid(5.0, 0.04, 0, 0, 3), &[]);
     let e = build_engine(&case, None).expect("engine");
@@ -222,6 +222,18 @@ fn forces_and_virials_match_a_brute_force_sum() {
     let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(1, NoiseKind::Gaussian)));
     let ctx = StepContext::new(3, 0, 0.04);
     let (force, w) = brute_force(&f, 5.0, &ev, &ctx);
+    assert_matches_brute_force(&th, &ck, &force, &w);
+}
+
+/// The engine's virial of each part and the force on every particle (by
+/// tag) equal a brute-force sum's, for 1e-10 relative.
+fn assert_matches_brute_force(
+    th: &fluctus::sim::Thermo,
+    ck: &fluctus::checkpoint::Checkpoint,
+    force: &[fluctus::pair::Vector<3>],
+    w: &[f64; 3],
+) {
+    use fluctus::pair::Vector;
     for k in 0..3 {
         let scale = w[k].abs().max(1.0);
         assert!((th.virial[k] - w[k]).abs() < 1e-10 * scale, "virial part {k}: {} vs {}", th.virial[k], w[k]);
@@ -240,6 +252,19 @@ fn brute_force<E: fluctus::pair::PairEvaluator<3>>(
     l: f64,
     ev: &E,
     ctx: &fluctus::pair::StepContext,
+) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
+    brute_force_species(f, l, ev, ctx, &vec![0; f.positions.len() / 3], 1)
+}
+
+/// [`brute_force`] for several species: the pair kind of (i, j) is
+/// s_i × n_species + s_j, `species` in tag order.
+fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
+    f: &fluctus::sim::Frame,
+    l: f64,
+    ev: &E,
+    ctx: &fluctus::pair::StepContext,
+    species: &[i32],
+    n_species: usize,
 ) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
     use fluctus::pair::{PairGeom, Vector};
     let n = f.positions.len() / 3;
@@ -265,7 +290,7 @@ fn brute_force<E: fluctus::pair::PairEvaluator<3>>(
                 vij: vel(i) - vel(j),
                 tag_i: i as u32,
                 tag_j: j as u32,
-                kind: 0,
+                kind: species[i] as usize * n_species + species[j] as usize,
             };
             let pf = ev.eval(&g, ctx);
             w[0] += d.dot(&pf.conservative);
@@ -276,6 +301,45 @@ fn brute_force<E: fluctus::pair::PairEvaluator<3>>(
         }
     }
     (force, w)
+}
+
+/// Two species with their own soft repulsion (a_AA 25, a_AB 40, a_BB 15;
+/// γ = 4.5, kT = 1): the force on every particle and the virial of each
+/// part equal the brute-force sum with the pair parameters looked up by
+/// (s_i, s_j), for 1e-10 — the driver's species-pair index, which a
+/// one-species test cannot see.
+#[test]
+fn two_species_forces_match_a_brute_force_sum() {
+    use fluctus::noise::NoiseKind;
+    use fluctus::pair::dpd::{DpdThermostat, SoftParams, SoftRepulsion, ThermostatParams};
+    use fluctus::pair::{PairTable, StepContext, Sum};
+    let dir = temp_dir("brute-species");
+    let pair = |a: &str, b: &str, aa: f64| {
+        format!("[[pair]]\nbetween = [\"{a}\", \"{b}\"]\nmodel = \"dpd\"\na = {aa:?}\ngamma = 4.5\ncutoff = 1.0\n\n")
+    };
+    let text = format!(
+        "[system]\ndimension = 3\nbox = [5.0, 5.0, 5.0]\nkT = 1.0\nseed = 5\n\n\
+         [[particles]]\nspecies = \"A\"\nmass = 1.0\ncount = 200\n\n\
+         [[particles]]\nspecies = \"B\"\nmass = 1.0\ncount = 175\n\n{}{}{}\
+         [integrator]\nkind = \"vv\"\ndt = 0.04\nsteps = 0\n\n[output]\nthermo_every = 0\n",
+        pair("A", "A", 25.0),
+        pair("A", "B", 40.0),
+        pair("B", "B", 15.0)
+    );
+    let case = case_from(&dir, &text, &[]);
+    let e = build_engine(&case, None).expect("engine");
+    let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
+    let species = e.species_by_tag();
+    assert!(species.contains(&0) && species.contains(&1));
+    let mut soft = PairTable::new(2, SoftParams::default());
+    soft.set(0, 0, SoftParams::new(25.0, 1.0));
+    soft.set(0, 1, SoftParams::new(40.0, 1.0));
+    soft.set(1, 1, SoftParams::new(15.0, 1.0));
+    let t = PairTable::new(2, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
+    let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(2, NoiseKind::Gaussian)));
+    let ctx = StepContext::new(5, 0, 0.04);
+    let (force, w) = brute_force_species(&f, 5.0, &ev, &ctx, &species, 2);
+    assert_matches_brute_force(&th, &ck, &force, &w);
 }
 
 /// After steps that reused the Verlet list (skin 0.3, Δt = 0.02: the
