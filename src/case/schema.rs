@@ -363,6 +363,19 @@ pub enum ObserveSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         segments: Option<u64>,
     },
+    /// Transverse-current autocorrelation C⊥(k, t) at the box's smallest
+    /// wave vectors (n = 1 … `modes` along each axis, default 2) and the
+    /// shear viscosity from its decay, extrapolated to k → 0
+    /// (`src/observe/transverse_current.rs`).
+    TransverseCurrent {
+        window: f64,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        every: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        segments: Option<u64>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        modes: Option<u64>,
+    },
 }
 
 impl ObserveSpec {
@@ -370,6 +383,7 @@ impl ObserveSpec {
         match self {
             ObserveSpec::Viscosity { .. } => "viscosity",
             ObserveSpec::Vacf { .. } => "vacf",
+            ObserveSpec::TransverseCurrent { .. } => "transverse-current",
             ObserveSpec::Msd { .. } => "msd",
             ObserveSpec::Rdf { .. } => "rdf",
             ObserveSpec::VelocityDistribution { .. } => "velocity-distribution",
@@ -383,6 +397,7 @@ impl ObserveSpec {
         match self {
             ObserveSpec::Viscosity { .. } => 1,
             ObserveSpec::Vacf { every, .. } => every.unwrap_or(1),
+            ObserveSpec::TransverseCurrent { every, .. } => every.unwrap_or(10),
             ObserveSpec::Msd { every, .. } => every.unwrap_or(10),
             ObserveSpec::Rdf { every, .. } => every.unwrap_or(100),
             ObserveSpec::VelocityDistribution { every, .. } => every.unwrap_or(100),
@@ -395,6 +410,7 @@ impl ObserveSpec {
         match self {
             ObserveSpec::Viscosity { segments, .. }
             | ObserveSpec::Vacf { segments, .. }
+            | ObserveSpec::TransverseCurrent { segments, .. }
             | ObserveSpec::Msd { segments, .. }
             | ObserveSpec::Profile { segments, .. } => segments.unwrap_or(8),
             ObserveSpec::Body { window: Some(_), segments, .. } => segments.unwrap_or(8),
@@ -408,6 +424,7 @@ impl ObserveSpec {
         match self {
             ObserveSpec::Viscosity { window, .. }
             | ObserveSpec::Vacf { window, .. }
+            | ObserveSpec::TransverseCurrent { window, .. }
             | ObserveSpec::Msd { window, .. } => Some(*window),
             ObserveSpec::Body { window, .. } => *window,
             ObserveSpec::Rdf { .. }
@@ -506,6 +523,19 @@ impl ObserveSpec {
                         "segments",
                         "only with a window (the bodies' VACF and MSD are what is segmented)".into(),
                     );
+                }
+            }
+            ObserveSpec::TransverseCurrent { modes, segments, .. } => {
+                if *segments == Some(1) {
+                    return err("segments", "must be ≥ 2 (the errors are the jackknife over segments)".into());
+                }
+                if let Some(m) = modes
+                    && !(1..=16).contains(m)
+                {
+                    return err("modes", format!("must be 1 … 16 wave numbers per axis (got {m})"));
+                }
+                if c.system.dimension < 2 {
+                    return err("kind", "a transverse current needs at least 2 dimensions".into());
                 }
             }
             ObserveSpec::Viscosity { .. } | ObserveSpec::Vacf { .. } => {}

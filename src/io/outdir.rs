@@ -23,8 +23,8 @@ use std::path::{Path, PathBuf};
 pub const LOCK: &str = "fluctus.lock";
 
 /// Names of the series the observables write (each as `.csv` and `.png`).
-pub const SERIES: [&str; 6] =
-    ["stress_acf", "vacf", "msd", "rdf", "velocity_distribution", "configurational_temperature"];
+pub const SERIES: [&str; 7] =
+    ["stress_acf", "vacf", "msd", "rdf", "velocity_distribution", "configurational_temperature", "transverse_current"];
 
 /// A locked output folder; the lock is released on drop.
 #[derive(Debug)]

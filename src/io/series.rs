@@ -2,7 +2,8 @@
 //! (`<name>.csv`, a header line of column names, then one row per point) and
 //! PNG plots (plotters' bitmap backend; text from a bundled DejaVu Sans
 //! subset, so no system font library is needed) of the VACF, the MSD, the
-//! Green–Kubo running integral, g(r) and the velocity distribution.
+//! Green–Kubo running integral, g(r), the velocity distribution and the
+//! transverse currents.
 //!
 //! A plot that cannot be drawn is a warning, never a failed run: the numbers
 //! are in the CSV.
@@ -125,6 +126,11 @@ fn plot(path: &Path, s: &Series) -> std::result::Result<bool, String> {
                 }
             }
             ("Green–Kubo running integral", "t", "η(t) = (V/kT) ∫ C dt".into(), c)
+        }
+        "transverse_current" => {
+            let t = col("time")?;
+            let c = prefixed("acf").into_iter().map(|(n, y)| (format!("k{}", &n[3..]), t, y)).collect();
+            ("transverse current, Ĉ(k, t) = C⊥(k, t)/C⊥(k, 0)", "t", "Ĉ(k, t)".into(), c)
         }
         "rdf" => {
             let r = col("r")?;

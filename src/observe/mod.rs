@@ -58,6 +58,7 @@ mod plan;
 mod profile;
 mod rdf;
 pub mod samples;
+mod transverse_current;
 mod vacf;
 mod velocity_distribution;
 mod viscosity;
@@ -68,6 +69,7 @@ pub(crate) use common::{msd_slope, plateau, seg_stats};
 pub use configurational::ConfigurationalResult;
 pub use plan::{buffer_bytes, plan};
 pub use profile::{ProfileResult, ReversePoiseuilleResult};
+pub use transverse_current::{ModeResult, TransverseCurrentResult};
 pub use velocity_distribution::{KsResult, VelocityDistributionResult, ks_pvalue, ks_statistic_normal};
 pub(crate) use viscosity::PART_NAMES;
 pub use viscosity::ViscosityResult;
@@ -82,6 +84,7 @@ use msd::Msd;
 use profile::Profile;
 use rdf::RadialDistribution;
 use serde::{Deserialize, Serialize};
+use transverse_current::TransverseCurrent;
 use vacf::Vacf;
 use velocity_distribution::VelocityDistribution;
 use viscosity::Viscosity;
@@ -151,6 +154,7 @@ fn plan_of(spec: &ObserveSpec, p: &plan::PlanInput) -> (String, f64) {
     match spec {
         ObserveSpec::Viscosity { .. } => viscosity::plan(p),
         ObserveSpec::Vacf { .. } => vacf::plan(p),
+        ObserveSpec::TransverseCurrent { modes, .. } => transverse_current::plan(modes.unwrap_or(2), p),
         ObserveSpec::Msd { window, fit_from, .. } => msd::plan(*window, fit_from.unwrap_or(0.25 * window), p),
         ObserveSpec::Rdf { r_max, bins, .. } => rdf::plan(*r_max, *bins, p),
         ObserveSpec::VelocityDistribution { bins, .. } => velocity_distribution::plan(*bins, p),
@@ -172,6 +176,7 @@ enum Observer {
     Configurational(Configurational),
     Body(BodyObserver),
     Profile(Profile),
+    TransverseCurrent(TransverseCurrent),
 }
 
 impl Observer {
@@ -181,6 +186,9 @@ impl Observer {
         match spec {
             ObserveSpec::Viscosity { .. } => Observer::Viscosity(Viscosity::new(spec, ctx)),
             ObserveSpec::Vacf { .. } => Observer::Vacf(Vacf::new(spec, ctx)),
+            ObserveSpec::TransverseCurrent { modes, .. } => {
+                Observer::TransverseCurrent(TransverseCurrent::new(spec, modes.unwrap_or(2), ctx))
+            }
             ObserveSpec::Msd { window, fit_from, .. } => {
                 Observer::Msd(Msd::new(spec, fit_from.unwrap_or(0.25 * window), ctx))
             }
@@ -224,6 +232,7 @@ impl Observer {
             Observer::Configurational(_) => 5,
             Observer::Body(_) => 6,
             Observer::Profile(_) => 7,
+            Observer::TransverseCurrent(_) => 8,
         }
     }
 
@@ -238,6 +247,7 @@ impl Observer {
             Observer::Configurational(c) => c.due(step),
             Observer::Body(b) => b.due(step),
             Observer::Profile(p) => p.due(step),
+            Observer::TransverseCurrent(t) => t.due(step),
         }
     }
 
@@ -275,6 +285,7 @@ impl Observer {
             }
             (Observer::Body(b), _) => b.sample(step, &e.bodies()),
             (Observer::Profile(p), Some(f)) => p.sample(step, f, ctx),
+            (Observer::TransverseCurrent(t), Some(f)) => t.sample(step, f),
             // Not reached: a frame is made for every observer that needs one.
             (_, None) => {}
         }
@@ -293,6 +304,7 @@ impl Observer {
             Observer::Configurational(c) => c.finish(res),
             Observer::Body(b) => b.finish(ctx, res),
             Observer::Profile(p) => p.finish(res),
+            Observer::TransverseCurrent(t) => t.finish(ctx, res),
         }
     }
 }
@@ -348,6 +360,19 @@ struct SavedMore {
 struct SavedMoreRef<'a> {
     body: Option<&'a BodyObserver>,
     profile: Option<&'a Profile>,
+}
+
+/// The states of observables newer than [`SavedMore`]'s layout, written
+/// last (after the profile's kinetic sums) and only when one is present;
+/// [`SavedMore`] is then written too, even with neither of its fields.
+#[derive(Deserialize)]
+struct SavedNewer {
+    transverse_current: Option<TransverseCurrent>,
+}
+
+#[derive(Serialize)]
+struct SavedNewerRef<'a> {
+    transverse_current: Option<&'a TransverseCurrent>,
 }
 
 /// [`Saved`] borrowed from the live state (no copy of its buffers): the
@@ -416,6 +441,7 @@ impl Observers {
             layout: &self.layout,
         };
         let mut more = SavedMoreRef { body: None, profile: None };
+        let mut newer = SavedNewerRef { transverse_current: None };
         for o in &self.list {
             match o {
                 Observer::Viscosity(v) => s.viscosity = Some(v),
@@ -426,15 +452,20 @@ impl Observers {
                 Observer::Configurational(c) => s.conf = Some(c),
                 Observer::Body(b) => more.body = Some(b),
                 Observer::Profile(p) => more.profile = Some(p),
+                Observer::TransverseCurrent(t) => newer.transverse_current = Some(t),
             }
         }
         let mut bytes = postcard::to_allocvec(&s).unwrap_or_default();
-        if more.body.is_some() || more.profile.is_some() {
+        let has_newer = newer.transverse_current.is_some();
+        if more.body.is_some() || more.profile.is_some() || has_newer {
             bytes.extend(postcard::to_allocvec(&more).unwrap_or_default());
         }
         // The profile's kinetic sums, newer than its state: after it.
         if let Some(p) = more.profile {
             bytes.extend(postcard::to_allocvec(&p.kinetic).unwrap_or_default());
+        }
+        if has_newer {
+            bytes.extend(postcard::to_allocvec(&newer).unwrap_or_default());
         }
         bytes
     }
@@ -452,20 +483,31 @@ impl Observers {
         } else {
             postcard::take_from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
         };
+        let mut rest = rest;
         if let Some(p) = &mut more.profile {
             // A checkpoint from before the kinetic sums: the segments already
             // begun go without the profile's kT, the later ones have it.
             p.kinetic = if rest.is_empty() {
                 p.fresh_kinetic()
             } else {
-                postcard::from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?
+                let (k, r) =
+                    postcard::take_from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?;
+                rest = r;
+                k
             };
             if !p.kinetic_fits() {
                 return Err("unreadable observables state: the profile's kinetic sums do not fit its bins".into());
             }
-        } else if !rest.is_empty() {
-            return Err("unreadable observables state: trailing bytes".into());
         }
+        let newer: SavedNewer = if rest.is_empty() {
+            SavedNewer { transverse_current: None }
+        } else {
+            let (n, r) = postcard::take_from_bytes(rest).map_err(|e| format!("unreadable observables state: {e}"))?;
+            if !r.is_empty() {
+                return Err("unreadable observables state: trailing bytes".into());
+            }
+            n
+        };
         if s.layout != self.layout {
             return Err("the checkpoint's observables were laid out for other [[observe]] entries, dt, \
                         equilibration or steps"
@@ -483,6 +525,7 @@ impl Observers {
             s.conf.map(Observer::Configurational),
             more.body.map(Observer::Body),
             more.profile.map(Observer::Profile),
+            newer.transverse_current.map(Observer::TransverseCurrent),
         ]
         .into_iter()
         .flatten()

@@ -23,6 +23,8 @@ pub(super) struct PlanInput {
     pub(super) central: bool,
     /// Half the shortest box edge.
     pub(super) half_edge: f64,
+    /// The box edges.
+    pub(super) edges: Vec<f64>,
 }
 
 impl PlanInput {
@@ -41,6 +43,7 @@ impl PlanInput {
             reach: ((TAU_P - 1) as u64) * (TAU_M as u64).pow(levels as u32 - 1),
             central: central_forces(case),
             half_edge: crate::geom::half_shortest_edge(&c.system.box_),
+            edges: c.system.box_.clone(),
         }
     }
     /// The numbers of N × D values each.

@@ -129,6 +129,13 @@ every = 50
 [[observe]]
 kind = \"configurational-temperature\"
 every = 10
+
+[[observe]]
+kind = \"transverse-current\"
+window = 0.6
+every = 2
+segments = 4
+modes = 3
 "
     )
 }
@@ -179,7 +186,7 @@ fn a_runs_files_have_the_documented_keys_and_columns() {
         }
     }
     let headers = documented_headers(&text);
-    assert_eq!(headers.len(), 7);
+    assert_eq!(headers.len(), 8);
     for (file, header) in &headers {
         let got = std::fs::read_to_string(o.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         assert_eq!(got.lines().next().unwrap(), header, "{file}'s header against the README");

@@ -200,13 +200,27 @@ every = 10
 "#
 }
 
+/// [`with_observers`] and the transverse current (in a window of 1, k = 2π/5
+/// and 4π/5 do not decay to Ĉ = 0.25: null with a warning; 6π/5 is fitted).
+fn with_all_observers(l: f64, steps: u64, eq: u64, seed: u64) -> String {
+    with_observers(l, steps, eq, seed)
+        + r#"
+[[observe]]
+kind = "transverse-current"
+window = 1.0
+every = 2
+segments = 4
+modes = 3
+"#
+}
+
 /// Observables leave the trajectory bit for bit as it is without them, give
 /// the same numbers on 1 and 2 threads, and write every promised output.
 #[test]
 fn observables_are_free_of_side_effects_and_write_their_outputs() {
     let dir = temp_dir("observe");
     let plain = case_from(&dir, &standard_fluid(5.0, 0.01, 900, 100, 5), &[]);
-    let with = case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.trajectory_every=300"]);
+    let with = case_from(&dir, &with_all_observers(5.0, 900, 100, 5), &["output.trajectory_every=300"]);
     let a = run_on(&plain, &dir.join("plain"), 2, None).unwrap();
     let b1 = run_on(&with, &dir.join("one"), 1, None).unwrap();
     let b2 = run_on(&with, &dir.join("two"), 2, None).unwrap();
@@ -242,6 +256,8 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
         "rdf.png",
         "velocity_distribution.csv",
         "configurational_temperature.csv",
+        "transverse_current.csv",
+        "transverse_current.png",
     ] {
         assert!(dir.join("two").join(f).is_file(), "{f} missing");
         assert!(b2.files.iter().any(|x| x == f), "{f} not listed in the summary");
@@ -306,7 +322,7 @@ fn bad_observe_input_is_named() {
     let dir = temp_dir("observe-bad");
     let base = standard_fluid(5.0, 0.01, 1000, 100, 1);
     // (entry, the key named, the words that say what is allowed)
-    let cases: [(&str, &str, &[&str]); 7] = [
+    let cases: [(&str, &str, &[&str]); 9] = [
         ("[[observe]]\nkind = \"viscosity\"\n", "`observe.0`", &["missing field `window`"]),
         (
             "[[observe]]\nkind = \"viscosity\"\nwindow = 100.0\n",
@@ -324,6 +340,16 @@ fn bad_observe_input_is_named() {
             &["at most half the shortest box edge, 2.5"],
         ),
         ("[[observe]]\nkind = \"vacf\"\nwindow = 0.5\nevery = 0\n", "`observe.0.every`", &["must be ≥ 1"]),
+        (
+            "[[observe]]\nkind = \"transverse-current\"\nwindow = 0.5\nsegments = 1\n",
+            "`observe.0.segments`",
+            &["must be ≥ 2", "jackknife"],
+        ),
+        (
+            "[[observe]]\nkind = \"transverse-current\"\nwindow = 0.5\nmodes = 0\n",
+            "`observe.0.modes`",
+            &["must be 1 … 16"],
+        ),
         ("[[observe]]\nkind = \"rdf\"\n\n[[observe]]\nkind = \"rdf\"\n", "`observe.1.kind`", &["requested twice"]),
         (
             "[[observe]]\nkind = \"msd\"\nwindow = 1.0\nwhat = 1\n",
@@ -388,7 +414,7 @@ fn check_plans_each_observable() {
 #[test]
 fn observables_continue_across_a_restart() {
     let dir = temp_dir("observe-restart");
-    let case = case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350"]);
+    let case = case_from(&dir, &with_all_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350"]);
     let (full, mid) = run_keeping_checkpoint(&case, &dir, 350);
     let ck = fluctus::checkpoint::Checkpoint::read(&mid).unwrap();
     assert_eq!(ck.step, 350);
@@ -398,12 +424,18 @@ fn observables_continue_across_a_restart() {
     let j = |s: &fluctus::io::summary::Summary| serde_json::to_value(&s.observables).unwrap();
     assert_eq!(j(&full), j(&second), "observables differ after the restart");
     assert!(second.observables.viscosity.is_some());
+    assert!(second.observables.extra.contains_key("transverse_current"));
     assert_eq!(full.warnings, second.warnings);
     assert_same_series(&dir, "full", "second", "after the restart");
+    let tc = |d: &str| std::fs::read(dir.join(d).join("transverse_current.csv")).unwrap();
+    assert!(tc("full") == tc("second"), "transverse_current.csv differs after the restart");
     // Other steps, other segments: the saved state is refused, the
     // observables restart empty and still finish (on the samples after it).
-    let longer =
-        case_from(&dir, &with_observers(5.0, 900, 100, 5), &["output.checkpoint_every=350", "integrator.steps=1300"]);
+    let longer = case_from(
+        &dir,
+        &with_all_observers(5.0, 900, 100, 5),
+        &["output.checkpoint_every=350", "integrator.steps=1300"],
+    );
     let mut obs = fluctus::observe::Observers::new(&longer, build_engine(&longer, None).unwrap().as_mut());
     let e = obs.restore(&ck.observers).expect_err("a state laid out for 900 steps");
     assert!(e.contains("steps"), "{e}");
@@ -424,7 +456,7 @@ fn observables_continue_across_a_restart() {
     assert!(s.observables.temperature_configurational.is_some() && s.observables.velocity_distribution.is_some());
     // A restart with other physics (γ 4.5 → 5) is allowed and warned about,
     // naming the checkpoint; the same physics is not.
-    let other = case_from(&dir, &with_observers(5.0, 900, 100, 5).replace("gamma = 4.5", "gamma = 5.0"), &[]);
+    let other = case_from(&dir, &with_all_observers(5.0, 900, 100, 5).replace("gamma = 4.5", "gamma = 5.0"), &[]);
     run_on(&other, &dir.join("other"), 1, Some(mid.clone())).expect("a restart with other physics");
     let differs = |m: &String| m.contains("physics differs from the checkpoint's");
     assert_eq!(logged_about(&mid).iter().filter(|m| differs(m)).count(), 1, "{:?}", logged_about(&mid));

@@ -1,0 +1,430 @@
+//! Shear viscosity from the decay of transverse momentum fluctuations
+//! (`kind = "transverse-current"`), an equilibrium estimate that needs no
+//! stress tensor: it checks the Green–Kubo stress sum, every part of it,
+//! independently.
+//!
+//! # The method (Hansen & McDonald, *Theory of Simple Liquids*, 4th ed.,
+//! §8.3–8.4; Palmer, Phys. Rev. E 49, 359 (1994); Hess, J. Chem. Phys. 116,
+//! 209 (2002))
+//! The transverse current of wave vector k = k ê_α, velocity component
+//! β ⊥ α, is j_β(k, t) = Σ_i m_i v_iβ e^{−i k x_iα}. Linearised
+//! hydrodynamics gives ∂_t j_β = −(η/ρ) k² j_β, so its autocorrelation
+//! C⊥(k, t) = ⟨j_β(k, t) j_β(k, 0)*⟩ decays as C⊥(k, 0) e^{−ν k² t}, ν = η/ρ
+//! with ρ the mass density (C⊥(k, 0) = Σ m_i kT by equipartition). At finite k
+//! the decay is that of a wave-vector-dependent η(k), which falls with k (the
+//! stress relaxes over a finite time and range); η = lim_{k→0} η(k).
+//!
+//! # What is computed
+//! The wave numbers k_n = 2πn/L along each box axis, n = 1 … `modes` (axes of
+//! equal edge share a k and are averaged), both transverse components, real
+//! and imaginary parts, all correlated by the multiple-tau correlator per
+//! segment. Per k, on the segments' mean Ĉ(t) = C⊥(t)/C⊥(0):
+//! * the decay rate λ(k): the least-squares slope of −ln Ĉ(t), weighted by
+//!   Ĉ² (the noise of Ĉ is about the same at every lag, so that of ln Ĉ
+//!   goes as 1/Ĉ), over the lags where FIT_HIGH ≥ Ĉ ≥ FIT_LOW before Ĉ
+//!   first falls below FIT_LOW: past the fast start (the stress's own
+//!   relaxation, where Ĉ is not yet exponential) and before the noise
+//!   dominates. The intercept is free, so an initial non-exponential part
+//!   does not bias the rate;
+//! * η(k) = ρ λ(k)/k²;
+//! * η: the k → 0 limit of the Lorentzian η(k) = η₀/(1 + a k²), i.e. the
+//!   least-squares line of 1/η(k) against k² through the fitted modes (with
+//!   one fitted mode, its η(k) itself).
+//!
+//! Every error is the jackknife over segments: the whole estimate (the
+//! normalisation, the fit range, the fit, the extrapolation) redone with
+//! each segment left out, σ² = (K−1)/K Σ (θ_j − θ̄)².
+
+use super::ObserveContext;
+use super::common::{Estimate, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, window_lags};
+use super::plan::{PlanInput, mb};
+use crate::case::ObserveSpec;
+use crate::correlator::MultiTau;
+use crate::sim::Frame;
+use serde::{Deserialize, Serialize};
+
+/// The fit range of ln Ĉ (module doc).
+pub(crate) const FIT_HIGH: f64 = 0.75;
+pub(crate) const FIT_LOW: f64 = 0.25;
+
+/// One wave vector's result in `summary.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeResult {
+    /// |k| = 2πn/L.
+    pub k: f64,
+    /// n and the axes it runs along ("x", "xyz", …).
+    pub n: u64,
+    pub axes: String,
+    /// λ(k), the decay rate of Ĉ, and its error (null, as the fields
+    /// below, when Ĉ does not decay through the fit range in the window).
+    pub rate: f64,
+    pub rate_stderr: f64,
+    /// η(k) = ρλ/k².
+    pub viscosity: f64,
+    pub viscosity_stderr: f64,
+    /// The lags the rate was fitted on.
+    pub fit_from: f64,
+    pub fit_to: f64,
+}
+
+/// `observables.transverse_current`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TransverseCurrentResult {
+    /// η = lim_{k→0} η(k) (Lorentzian through the modes) and its error.
+    pub viscosity: Estimate,
+    /// How η was had: "lorentzian k → 0 over N modes", or "none: the one
+    /// fitted mode, k = …".
+    pub extrapolation: String,
+    /// ρ, the mass density of the counted particles.
+    pub mass_density: f64,
+    /// Every wave vector, in the order of the CSV's `acf_<q>` columns.
+    pub modes: Vec<ModeResult>,
+    pub segments: usize,
+}
+
+/// A wave vector group: the axes of one edge length and n.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Mode {
+    axes: Vec<usize>,
+    n: u64,
+    k: f64,
+}
+
+#[derive(Serialize, Deserialize)]
+pub(super) struct TransverseCurrent {
+    seg: Segments,
+    every: u64,
+    window: u64,
+    levels: usize,
+    dim: usize,
+    modes: Vec<Mode>,
+    /// 2π/L per axis.
+    k1: Vec<f64>,
+    /// Tag-order indices of the counted particles and their masses.
+    members: Vec<usize>,
+    mass: Vec<f64>,
+    mass_density: f64,
+    cur: Option<(u64, Vec<MultiTau>)>,
+    /// Per finished segment, per mode: (lag in samples, C⊥).
+    done: Vec<Vec<Vec<(u64, f64)>>>,
+}
+
+/// The wave-vector groups of a box: axes of equal edge together, n = 1 … modes.
+fn modes_of(edges: &[f64], dim: usize, modes: u64) -> Vec<Mode> {
+    let mut groups: Vec<(f64, Vec<usize>)> = Vec::new();
+    for (a, &l) in edges.iter().enumerate().take(dim) {
+        match groups.iter_mut().find(|g| (g.0 - l).abs() <= 1e-12 * l) {
+            Some(g) => g.1.push(a),
+            None => groups.push((l, vec![a])),
+        }
+    }
+    groups.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut out = Vec::new();
+    for (l, axes) in groups {
+        for n in 1..=modes {
+            out.push(Mode { axes: axes.clone(), n, k: 2.0 * std::f64::consts::PI * n as f64 / l });
+        }
+    }
+    out.sort_by(|a, b| a.k.total_cmp(&b.k));
+    out
+}
+
+impl TransverseCurrent {
+    pub(super) fn new(spec: &ObserveSpec, modes: u64, ctx: &ObserveContext) -> Self {
+        let window = window_lags(spec, ctx.dt);
+        let members: Vec<usize> = ctx.members.iter().flatten().copied().collect();
+        let mass: Vec<f64> = members.iter().map(|&i| ctx.mass[i]).collect();
+        let volume: f64 = ctx.edges.iter().take(ctx.dim).product();
+        TransverseCurrent {
+            seg: ctx.segments(spec.segments()),
+            every: spec.every(),
+            window,
+            levels: multitau_levels(window),
+            dim: ctx.dim,
+            modes: modes_of(&ctx.edges, ctx.dim, modes),
+            k1: ctx.edges.iter().take(ctx.dim).map(|l| 2.0 * std::f64::consts::PI / l).collect(),
+            mass_density: mass.iter().sum::<f64>() / volume,
+            members,
+            mass,
+            cur: None,
+            done: Vec::new(),
+        }
+    }
+
+    pub(super) fn due(&self, step: u64) -> bool {
+        self.seg.due(step, self.every)
+    }
+
+    /// Channels of a mode: per axis α of the group, per β ≠ α, re and im.
+    fn channels(&self, m: &Mode) -> usize {
+        m.axes.len() * (self.dim - 1) * 2
+    }
+
+    pub(super) fn sample(&mut self, step: u64, f: &Frame) {
+        let Some((k, _)) = self.seg.locate(step) else { return };
+        if self.cur.as_ref().is_some_and(|c| c.0 != k) {
+            self.close();
+        }
+        let levels = self.levels;
+        if self.cur.is_none() {
+            let c = self.modes.iter().map(|m| MultiTau::new(self.channels(m), TAU_P, TAU_M, levels)).collect();
+            self.cur = Some((k, c));
+        }
+        let d = self.dim;
+        let mut sums: Vec<Vec<f64>> = self.modes.iter().map(|m| vec![0.0; self.channels(m)]).collect();
+        for (&i, &m) in self.members.iter().zip(&self.mass) {
+            let x = &f.positions[i * d..(i + 1) * d];
+            let v = &f.velocities[i * d..(i + 1) * d];
+            for (q, mode) in self.modes.iter().enumerate() {
+                let mut c = 0;
+                for &a in &mode.axes {
+                    // e^{−i k x}: (cos kx, −sin kx).
+                    let (s, co) = (self.k1[a] * mode.n as f64 * x[a]).sin_cos();
+                    for (b, &vb) in v.iter().enumerate() {
+                        if b == a {
+                            continue;
+                        }
+                        sums[q][c] += m * vb * co;
+                        sums[q][c + 1] -= m * vb * s;
+                        c += 2;
+                    }
+                }
+            }
+        }
+        if let Some(cur) = self.cur.as_mut() {
+            for (c, s) in cur.1.iter_mut().zip(&sums) {
+                c.push(s);
+            }
+        }
+        if step + self.every > self.seg.start + (k + 1) * self.seg.len {
+            self.close();
+        }
+    }
+
+    fn close(&mut self) {
+        if let Some((_, c)) = self.cur.take() {
+            self.done.push(c.into_iter().map(|m| clip(m.result(), self.window)).collect());
+        }
+    }
+
+    pub(super) fn finish(&mut self, ctx: &ObserveContext, res: &mut Results) {
+        self.cur = None;
+        let kseg = self.done.len();
+        if kseg < 2 {
+            res.warnings.push(format!(
+                "transverse-current: {kseg} complete segment(s) sampled; at least 2 are needed for an error"
+            ));
+            return;
+        }
+        let dts = ctx.dt * self.every as f64;
+        let t: Vec<f64> = self.done[0][0].iter().map(|r| r.0 as f64 * dts).collect();
+        let rows = |q: usize, skip: Option<usize>| -> Vec<&Vec<(u64, f64)>> {
+            self.done.iter().enumerate().filter(|(s, _)| Some(*s) != skip).map(|(_, seg)| &seg[q]).collect()
+        };
+        // The full estimate and the K leave-one-out ones.
+        let estimate = |skip: Option<usize>| -> (Vec<Option<Fit>>, Option<f64>) {
+            let fits: Vec<Option<Fit>> = (0..self.modes.len())
+                .map(|q| {
+                    let c = normalised_mean(&rows(q, skip), t.len());
+                    fit_rate(&t, &c).map(|mut f| {
+                        f.eta = self.mass_density * f.rate / (self.modes[q].k * self.modes[q].k);
+                        f
+                    })
+                })
+                .collect();
+            let eta0 = extrapolate(&self.modes, &fits);
+            (fits, eta0)
+        };
+        let (full, eta0) = estimate(None);
+        let jack: Vec<(Vec<Option<Fit>>, Option<f64>)> = (0..kseg).map(|s| estimate(Some(s))).collect();
+        let jk_err = |vals: Vec<Option<f64>>| -> f64 {
+            let v: Vec<f64> = vals.into_iter().flatten().collect();
+            if v.len() < kseg {
+                return f64::NAN;
+            }
+            let n = v.len() as f64;
+            let m = v.iter().sum::<f64>() / n;
+            ((n - 1.0) / n * v.iter().map(|x| (x - m).powi(2)).sum::<f64>()).sqrt()
+        };
+        let mut modes = Vec::new();
+        let mut cols = vec![("time".to_string(), t.clone())];
+        for (q, mode) in self.modes.iter().enumerate() {
+            let per_seg: Vec<Vec<f64>> = self.done.iter().map(|seg| normalised_mean(&[&seg[q]], t.len())).collect();
+            let (c, c_se) = super::common::seg_stats(&per_seg);
+            cols.push((format!("acf_{}", q + 1), c));
+            cols.push((format!("acf_{}_stderr", q + 1), c_se));
+            let axes: String = mode.axes.iter().map(|&a| ["x", "y", "z"][a]).collect();
+            let pick = |g: fn(&Fit) -> f64| full[q].as_ref().map_or(f64::NAN, g);
+            let err = |g: fn(&Fit) -> f64| {
+                if full[q].is_none() {
+                    return f64::NAN;
+                }
+                jk_err(jack.iter().map(|j| j.0[q].as_ref().map(g)).collect())
+            };
+            modes.push(ModeResult {
+                k: mode.k,
+                n: mode.n,
+                axes: axes.clone(),
+                rate: pick(|f| f.rate),
+                rate_stderr: err(|f| f.rate),
+                viscosity: pick(|f| f.eta),
+                viscosity_stderr: err(|f| f.eta),
+                fit_from: pick(|f| f.from),
+                fit_to: pick(|f| f.to),
+            });
+            if full[q].is_none() {
+                res.warnings.push(format!(
+                    "transverse-current: k = {:.4} (n = {} along {axes}): Ĉ(t) does not fall from {FIT_HIGH} to {FIT_LOW} within the window {} on at least 3 lags; a longer window (or more frequent sampling, for a fast decay) is needed; its rate and viscosity are null",
+                    mode.k,
+                    mode.n,
+                    t.last().copied().unwrap_or(0.0)
+                ));
+            }
+        }
+        let fitted = full.iter().filter(|f| f.is_some()).count();
+        if let Some(eta) = eta0 {
+            let err = jk_err(jack.iter().map(|j| j.1).collect());
+            let extrapolation = match full.iter().zip(&self.modes).find(|(f, _)| f.is_some()) {
+                Some((_, m)) if fitted == 1 => format!("none: the one fitted mode, k = {:.4}", m.k),
+                _ => format!("lorentzian k → 0 over {fitted} modes"),
+            };
+            let out = TransverseCurrentResult {
+                viscosity: Estimate { value: eta, stderr: err },
+                extrapolation,
+                mass_density: self.mass_density,
+                modes,
+                segments: kseg,
+            };
+            if let Ok(v) = serde_json::to_value(&out) {
+                res.extra.insert("transverse_current".into(), v);
+            }
+        } else {
+            res.warnings.push("transverse-current: no wave vector could be fitted; no viscosity".into());
+        }
+        res.series.push(Series { name: "transverse_current".into(), columns: cols });
+    }
+}
+
+/// A rate fit: λ, the fitted lags, and η(k) (filled in by the caller).
+#[derive(Clone, Copy, Debug)]
+struct Fit {
+    rate: f64,
+    from: f64,
+    to: f64,
+    eta: f64,
+}
+
+/// The mean over `rows` (segments) of C⊥ on the first `n` lags, over its lag-0 value.
+fn normalised_mean(rows: &[&Vec<(u64, f64)>], n: usize) -> Vec<f64> {
+    let mut c = vec![0.0; n];
+    for r in rows {
+        for (a, b) in c.iter_mut().zip(r.iter()) {
+            *a += b.1;
+        }
+    }
+    let c0 = c.first().copied().unwrap_or(0.0);
+    if c0 > 0.0 {
+        c.iter_mut().for_each(|x| *x /= c0);
+    }
+    c
+}
+
+/// λ from ln Ĉ on the lags where FIT_HIGH ≥ Ĉ ≥ FIT_LOW, before Ĉ first
+/// falls below FIT_LOW (module doc); `None` with fewer than 3 such lags or
+/// if Ĉ never falls below FIT_LOW in the window.
+fn fit_rate(t: &[f64], c: &[f64]) -> Option<Fit> {
+    let end = c.iter().position(|&x| x < FIT_LOW)?;
+    let pts: Vec<(f64, f64, f64)> =
+        (0..end).filter(|&i| c[i] <= FIT_HIGH && c[i] >= FIT_LOW).map(|i| (t[i], c[i].ln(), c[i] * c[i])).collect();
+    if pts.len() < 3 {
+        return None;
+    }
+    let sw: f64 = pts.iter().map(|p| p.2).sum();
+    let mx = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
+    let my = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
+    let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = pts.iter().map(|p| p.2 * (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| Fit { rate: -sxy / sxx, from: pts[0].0, to: pts[pts.len() - 1].0, eta: f64::NAN })
+}
+
+/// η₀ from the modes' η(k): the line 1/η = (1 + a k²)/η₀ through the fitted
+/// modes by least squares in k² (one mode: its η). `None` without a fit or
+/// with a non-positive intercept.
+fn extrapolate(modes: &[Mode], fits: &[Option<Fit>]) -> Option<f64> {
+    let pts: Vec<(f64, f64)> =
+        modes.iter().zip(fits).filter_map(|(m, f)| f.map(|f| (m.k * m.k, 1.0 / f.eta))).collect();
+    match pts.len() {
+        0 => None,
+        1 => Some(1.0 / pts[0].1),
+        _ => {
+            let slope = crate::stats::ls_slope(&pts);
+            let n = pts.len() as f64;
+            let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+            let intercept = my - slope * mx;
+            (intercept > 0.0).then(|| 1.0 / intercept)
+        }
+    }
+}
+
+/// Its `fluctus check` line (after the window) and the numbers it holds.
+pub(super) fn plan(modes: u64, p: &PlanInput) -> (String, f64) {
+    let m = modes_of(&p.edges, p.d, modes);
+    let channels: usize = m.iter().map(|m| m.axes.len() * (p.d - 1) * 2).sum();
+    let ks: Vec<String> = m.iter().map(|m| format!("{:.3}", m.k)).collect();
+    let numbers = (channels * p.levels * (TAU_P + 3)) as f64;
+    let text = format!(
+        " (multiple-tau, {} levels of {TAU_P}, lags to {}); {} wave vectors, k = {}; {channels} current channels, ≈ {:.2} MB",
+        p.levels,
+        p.reach,
+        m.len(),
+        ks.join(", "),
+        mb(numbers)
+    );
+    (text, numbers)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A cubic box gives one group per n, sorted by k; a box with one
+    /// longer edge puts that axis's modes first (an equal k of another
+    /// group stays its own mode, after it).
+    #[test]
+    fn wave_vectors_of_a_box() {
+        let m = modes_of(&[8.0, 8.0, 8.0], 3, 2);
+        assert_eq!(m.len(), 2);
+        assert_eq!(m[0].axes, vec![0, 1, 2]);
+        ::approx::assert_relative_eq!(m[1].k, 2.0 * std::f64::consts::PI / 4.0, max_relative = 1e-15);
+        let m = modes_of(&[8.0, 8.0, 16.0], 3, 2);
+        assert_eq!(
+            m.iter().map(|m| (m.axes.clone(), m.n)).collect::<Vec<_>>(),
+            vec![(vec![2], 1), (vec![2], 2), (vec![0, 1], 1), (vec![0, 1], 2)]
+        );
+    }
+
+    /// An exact A e^{−λt} with A = 0.9 (a fast initial drop) on a
+    /// multiple-tau grid gives λ to rounding, fitted inside the range.
+    #[test]
+    fn the_rate_of_an_exponential_with_a_fast_start() {
+        let t: Vec<f64> = (0..200).map(|i| 0.05 * i as f64).collect();
+        let c: Vec<f64> = t.iter().map(|&t| if t == 0.0 { 1.0 } else { 0.9 * (-0.7 * t).exp() }).collect();
+        let f = fit_rate(&t, &c).expect("a fit");
+        ::approx::assert_relative_eq!(f.rate, 0.7, max_relative = 1e-12);
+        assert!(f.from > 0.0 && 0.9 * (-0.7 * f.to).exp() >= FIT_LOW);
+        // Never below FIT_LOW: no fit.
+        let flat: Vec<f64> = t.iter().map(|_| 0.5).collect();
+        assert!(fit_rate(&t, &flat).is_none());
+    }
+
+    /// η(k) = η₀/(1 + a k²) exactly at three k: η₀ back.
+    #[test]
+    fn lorentzian_extrapolation() {
+        let modes: Vec<Mode> = (1..=3).map(|n| Mode { axes: vec![0], n, k: 0.5 * n as f64 }).collect();
+        let fits: Vec<Option<Fit>> = modes
+            .iter()
+            .map(|m| Some(Fit { rate: 0.0, from: 0.0, to: 0.0, eta: 0.9 / (1.0 + 0.3 * m.k * m.k) }))
+            .collect();
+        ::approx::assert_relative_eq!(extrapolate(&modes, &fits).unwrap(), 0.9, max_relative = 1e-12);
+    }
+}
