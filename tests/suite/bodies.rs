@@ -695,6 +695,39 @@ thermo_every = 0
     }
 }
 
+/// Reverse Poiseuille splits the box at half its edge along `across`: at
+/// kT = 0 on a lattice wider than the cutoff (no pair force), one step from
+/// rest gives every particle u_flow = +g Δt below z = L/2 and −g Δt above,
+/// and nothing along the other axes (Backer et al. 2005; a half edge
+/// misplaced, e.g. L + ½ for L/2, drives the whole box one way).
+#[test]
+fn a_reverse_poiseuille_acceleration_splits_the_box_at_half() {
+    let dir = temp_dir("accel-rp");
+    let text = standard_fluid(6.0, 0.01, 1, 0, 4)
+        .replace("kT = 1.0", "kT = 0.0")
+        .replace("number_density = 3.0", "lattice = \"sc\"\nspacing = 1.5")
+        + "\n[[acceleration]]\nkind = \"reverse-poiseuille\"\ng = 0.01\nflow = \"x\"\nacross = \"z\"\n";
+    let case = case_from(&dir, &text, &[]);
+    let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+    e.advance().expect("stable");
+    let f = e.frame();
+    let n = f.positions.len() / 3;
+    assert_eq!(n, 64);
+    let (mut below, mut above) = (0, 0);
+    for i in 0..n {
+        let z = f.positions[3 * i + 2];
+        let want = if z < 3.0 { 0.01 * 0.01 } else { -0.01 * 0.01 };
+        if z < 3.0 {
+            below += 1
+        } else {
+            above += 1
+        }
+        let v = &f.velocities[3 * i..3 * i + 3];
+        assert!((v[0] - want).abs() < 1e-15 && v[1] == 0.0 && v[2] == 0.0, "particle {i} at z = {z}: v = {v:?}");
+    }
+    assert_eq!((below, above), (32, 32));
+}
+
 #[test]
 fn bad_accelerations_are_refused_by_name() {
     let dir = temp_dir("accel-refuse");

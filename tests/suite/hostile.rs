@@ -722,3 +722,40 @@ fn emitted_cases_check_again_and_run_the_same_bits() {
     }
     assert!(n >= 6, "{n} shipped cases");
 }
+
+/// The step guard: a particle that would move farther than the cutoff in
+/// one step stops the step with its tag, the distance and the limit, and
+/// the state stays at the last good step; just inside the limit the step
+/// is taken. Three atoms far apart at kT = 0 (no force), one at
+/// v_x = 1.5/Δt (a 1.5 step against the cutoff 1), then 0.99/Δt.
+#[test]
+fn a_step_longer_than_the_cutoff_is_refused_naming_the_particle() {
+    use fluctus::integrate::Instability;
+    let dir = temp_dir("step-guard");
+    let data = |vx: f64| {
+        format!(
+            "guard\n\n3 atoms\n1 atom types\n\n0 6 xlo xhi\n0 6 ylo yhi\n0 6 zlo zhi\n\nMasses\n\n1 1.0\n\n\
+             Atoms # atomic\n\n1 1 0.5 0.5 0.5\n2 1 2.5 2.5 2.5\n3 1 4.5 4.5 4.5\n\n\
+             Velocities\n\n1 0 0 0\n2 {vx:?} 0 0\n3 0 0 0\n"
+        )
+    };
+    let text = standard_fluid(6.0, 0.01, 1, 0, 1)
+        .replace("kT = 1.0", "kT = 0.0")
+        .replace("mass = 1.0\nnumber_density = 3.0", "from = \"start.data\"");
+    for (vx, refused) in [(150.0, true), (99.0, false)] {
+        std::fs::write(dir.join("start.data"), data(vx)).unwrap();
+        let case = case_from(&dir, &text, &[]);
+        let mut e = fluctus::setup::build_engine(&case, None).expect("engine");
+        let fast = (0..3).find(|&t| e.frame().velocities[3 * t] != 0.0).expect("the fast atom");
+        match (e.advance(), refused) {
+            (Err(Instability::Displacement { tag, distance, limit }), true) => {
+                assert_eq!(tag as usize, fast);
+                assert!((distance - 1.5).abs() < 1e-12 && limit == 1.0, "{distance} {limit}");
+                assert_eq!(e.step(), 0, "the state left the last good step");
+                assert_eq!(e.frame().positions[3 * fast], 2.5);
+            }
+            (Ok(()), false) => assert!((e.frame().positions[3 * fast] - 3.49).abs() < 1e-12),
+            (r, _) => panic!("v_x = {vx}: {r:?}"),
+        }
+    }
+}
