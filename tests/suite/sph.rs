@@ -202,6 +202,11 @@ fn sine_amplitude(rows: &[Vec<String>], k: f64) -> f64 {
     num / den
 }
 
+/// The transverse-current observable on the deterministic shear wave of
+/// [`sdpd_shear_wave_decays_at_the_input_viscosity`].
+const TC_OBSERVE: &str =
+    "\n[[observe]]\nkind = \"transverse-current\"\nwindow = 0.7\nevery = 5\nsegments = 2\nmodes = 1\n";
+
 /// SDPD viscosity against its input at a resolved state (h = 5 on a unit
 /// lattice, ≈ 520 neighbours; η = 1, kT = 0.03, `general`, summation,
 /// `vv` at Δt = 0.01 — `cases/sdpd-viscosity.toml`'s fluid): a transverse
@@ -284,7 +289,9 @@ steps = 300
 thermo_every = 0
 dump_every = 20
 checkpoint_every = 0
-"#
+{observe}"#,
+            // The cold run also through the transverse-current observable.
+            observe = if kt == 0.0 { TC_OBSERVE } else { "" }
         );
         let case = case_from(&dir, &text, &[]);
         run_on(&case, &dir.join(name), 2, None).expect("run");
@@ -301,6 +308,19 @@ checkpoint_every = 0
     let predicted = shear_wave_rate(1.0, 5.0, k, 1.0, 1.0);
     println!("continuum rate {predicted:.6} (nu k^2 = {:.6})", k * k);
     let cold = fit(&run(0.0, 1.0, "cold"));
+    // The observable's Ĉ(t) at k = 2π/16 (its first mode): the wave decays,
+    // so the origins of lag t (0 … T − t, T = 1.5 per segment) carry more
+    // amplitude than those of lag 0 (0 … T): Ĉ = e^{−Γt} M(T − t)/M(T),
+    // M(s) = (1 − e^{−2Γs})/(2Γs), with Γ the rate just fitted to the dump.
+    // All lags ≤ 0.7 are level 0 of the correlator (exact products):
+    // measured within 6e-7, bound 1e-5; a wrong k, component or
+    // normalisation is off by ≥ 1e-2.
+    let (_, tc) = csv(&dir.join("cold").join("transverse_current.csv"));
+    let m = |s: f64| (1.0 - (-2.0 * cold * s).exp()) / (2.0 * cold * s);
+    for (t, c) in tc["time"].iter().zip(&tc["acf_1"]).skip(1) {
+        let want = (-cold * t).exp() * m(1.5 - t) / m(1.5);
+        assert!((c / want - 1.0).abs() < 1e-5, "transverse current at t = {t}: {c} against {want}");
+    }
     let plus = run(0.03, 1.0, "plus");
     let minus = run(0.03, -1.0, "minus");
     let wave: Vec<f64> = plus.iter().zip(&minus).map(|(p, m)| 0.5 * (p - m)).collect();
