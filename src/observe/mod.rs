@@ -43,10 +43,12 @@
 //! * `src/observe/mod.rs`: `mod <name>;`, a variant of `Observer` and its
 //!   arm in each of `Observer`'s `match`es (`new` is the registration; `rank`
 //!   fixes where it samples and reports), its arm in `plan_of`, and its
-//!   field in `SavedMore` and `SavedMoreRef` (written after `Saved`'s
-//!   layout only when such an observable is present; a checkpoint
-//!   written before has no such field and then restarts its observables
-//!   empty, with a warning). What it needs from the case or the engine that
+//!   field in `SavedNewer` and `SavedNewerRef` (the last of the layouts
+//!   `Saved`, `SavedMore`, `SavedNewer`, each written after the one before
+//!   only when one of its observables is present; a layout is never
+//!   changed once released — a field for a newer observable goes into a
+//!   new struct written after them — and a checkpoint written before an
+//!   observable existed restarts the observables empty, with a warning). What it needs from the case or the engine that
 //!   the context lacks becomes a field of `ObserveContext`; a tally in the
 //!   force sweep, an argument of [`Engine::observe`].
 
