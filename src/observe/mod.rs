@@ -43,12 +43,13 @@
 //! * `src/observe/mod.rs`: `mod <name>;`, a variant of `Observer` and its
 //!   arm in each of `Observer`'s `match`es (`new` is the registration; `rank`
 //!   fixes where it samples and reports), its arm in `plan_of`, and its
-//!   field in `SavedNewer` and `SavedNewerRef` (the last of the layouts
-//!   `Saved`, `SavedMore`, `SavedNewer`, each written after the one before
-//!   only when one of its observables is present; a layout is never
-//!   changed once released — a field for a newer observable goes into a
-//!   new struct written after them — and a checkpoint written before an
-//!   observable existed restarts the observables empty, with a warning). What it needs from the case or the engine that
+//!   state in a new layout struct (and its `…Ref`) written after the last
+//!   one: the layouts `Saved`, `SavedMore` (`body`, `profile`) and
+//!   `SavedNewer` (`transverse-current`) are each written after the one
+//!   before only when one of its observables (or a later one) is present,
+//!   and are never changed once released, so every earlier checkpoint
+//!   reads as it did; a checkpoint written before an observable existed
+//!   restarts the observables empty, with a warning. What it needs from the case or the engine that
 //!   the context lacks becomes a field of `ObserveContext`; a tally in the
 //!   force sweep, an argument of [`Engine::observe`].
 
