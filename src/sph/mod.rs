@@ -329,6 +329,17 @@ mod tests {
     use super::*;
     use crate::kernel::Lucy;
 
+    /// A form prints (in `check` and messages) as the case spells it: its
+    /// name reads back as the same form.
+    #[test]
+    fn viscous_forms_are_named_as_a_case_spells_them() {
+        for f in [ViscousForm::General, ViscousForm::Morris, ViscousForm::Central] {
+            let back: ViscousForm = serde_json::from_value(serde_json::Value::String(f.name().into())).unwrap();
+            assert_eq!(back, f);
+            assert_eq!(f.to_string(), f.name());
+        }
+    }
+
     /// The 3-D general form is the seed's eq. 41, and the incompressible
     /// forms are its eq. 42 (2η and 10η in 3-D).
     #[test]
