@@ -374,6 +374,22 @@ pub fn stream_seed(seed: u64, stream: Stream) -> u64 {
 mod tests {
     use super::*;
 
+    /// A splitting scheme's sub-steps draw their own numbers: the step
+    /// context re-keyed for sub-step s holds StepKey(seed, stream, step, s)
+    /// for every stream, distinct from the other sub-steps' (sharing them
+    /// would correlate the two thermostat sweeps of one step).
+    #[test]
+    fn substeps_are_keyed_apart() {
+        let ctx = crate::pair::StepContext::new(9, 41, 0.01);
+        for s in Stream::ALL {
+            let keys: Vec<StepKey> = (0..3u8).map(|sub| ctx.with_substep(sub).key(s)).collect();
+            for (sub, k) in keys.iter().enumerate() {
+                assert_eq!(*k, StepKey::new(9, s, 41, sub as u8), "{s:?} sub-step {sub}");
+            }
+            assert!(keys[0] != keys[1] && keys[1] != keys[2] && keys[0] != keys[2], "{s:?}");
+        }
+    }
+
     /// The batched first blocks (eight pairs per vector where the CPU has
     /// AVX-512, the rest scalar) equal the scalar blocks word for word, for
     /// every count of pairs up to 41 (whole vectors and tails), extreme
