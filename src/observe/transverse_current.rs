@@ -155,9 +155,8 @@ impl TransverseCurrent {
         self.seg.due(step, self.every)
     }
 
-    /// Channels of a mode: per axis α of the group, per β ≠ α, re and im.
     fn channels(&self, m: &Mode) -> usize {
-        m.axes.len() * (self.dim - 1) * 2
+        channels(m, self.dim)
     }
 
     pub(super) fn sample(&mut self, step: u64, f: &Frame) {
@@ -305,6 +304,11 @@ impl TransverseCurrent {
     }
 }
 
+/// Channels of a mode: per axis α of the group, per β ≠ α, re and im.
+fn channels(m: &Mode, dim: usize) -> usize {
+    m.axes.len() * (dim - 1) * 2
+}
+
 /// A rate fit: λ, the fitted lags, and η(k) (filled in by the caller).
 #[derive(Clone, Copy, Debug)]
 struct Fit {
@@ -369,7 +373,7 @@ fn extrapolate(modes: &[Mode], fits: &[Option<Fit>]) -> Option<f64> {
 /// Its `fluctus check` line (after the window) and the numbers it holds.
 pub(super) fn plan(modes: u64, p: &PlanInput) -> (String, f64) {
     let m = modes_of(&p.edges, p.d, modes);
-    let channels: usize = m.iter().map(|m| m.axes.len() * (p.d - 1) * 2).sum();
+    let channels: usize = m.iter().map(|m| channels(m, p.d)).sum();
     let ks: Vec<String> = m.iter().map(|m| format!("{:.3}", m.k)).collect();
     let numbers = (channels * p.levels * (TAU_P + 3)) as f64;
     let text = format!(
