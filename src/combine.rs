@@ -21,7 +21,7 @@
 
 use crate::error::{Error, Result};
 use crate::io::series::read_csv;
-use crate::observe::{Estimate, PART_NAMES, Series, msd_slope, plateau, seg_stats};
+use crate::observe::{Estimate, PART_NAMES, Series, msd_slope, plateau, rising, seg_stats};
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -202,31 +202,29 @@ fn combine_file(dirs: &[PathBuf], spec: &FileSpec, out: &mut Combined, series: &
     for name in names {
         let rows = rows_of(&name)?;
         let (mean, se) = seg_stats(&rows);
-        let Some((j, tail)) = plateau(&t, &rows) else { continue };
-        if tail.abs() > se[j] {
-            out.warnings.push(format!(
-                "{file} {name}: the running integral still changes by {tail:+.3e} after t* = {} (more than its error {:.3e} over {r} runs)",
-                t[j], se[j]
-            ));
+        let Some(pl) = plateau(&t, &rows) else { continue };
+        if let Some(w) = rising(&format!("{file} {name} over {r} runs"), &t, &pl, "longer windows would move it") {
+            out.warnings.push(w);
         }
         let mut part_estimates = BTreeMap::new();
         cols.push((name.clone(), mean.clone()));
         cols.push((spec.stderr_name(&name), se.clone()));
         for &part in spec.parts {
             let pname = format!("{name}_{part}");
-            let (m, s) = seg_stats(&rows_of(&pname)?);
-            part_estimates.insert(part.to_string(), Estimate { value: m[j], stderr: s[j] });
+            let prows = rows_of(&pname)?;
+            let (m, _) = seg_stats(&prows);
+            part_estimates.insert(part.to_string(), pl.over(&prows));
             cols.push((pname, m));
         }
         let (quantity, species) = spec.label(&name);
         out.estimates.push(CombinedEstimate {
             quantity,
             species,
-            value: mean[j],
-            stderr: se[j],
-            plateau_time: t[j],
-            tail,
-            run_values: rows.iter().map(|x| x[j]).collect(),
+            value: pl.value,
+            stderr: pl.stderr,
+            plateau_time: t[pl.from],
+            tail: pl.tail,
+            run_values: pl.row_values.clone(),
             fit_from: None,
             parts: part_estimates,
         });
@@ -449,8 +447,16 @@ mod tests {
         d
     }
 
+    /// The plateau read of g(t) = 1 − e^{−t} on the lags t ≥ 10 of `t`, each
+    /// weighted by 1/g² (the error over runs of a_r g(t) is ∝ g).
+    fn read_of_g(t: &[f64]) -> f64 {
+        let g: Vec<f64> = t.iter().filter(|&&x| x >= 10.0).map(|&x| 1.0 - (-x).exp()).collect();
+        g.iter().map(|g| 1.0 / g).sum::<f64>() / g.iter().map(|g| 1.0 / (g * g)).sum::<f64>()
+    }
+
     /// Three runs whose running integrals are I_r(t) = a_r (1 − e^{−t}):
-    /// the mean and the sd/√R over runs, at a t* on the plateau.
+    /// the mean and the sd/√R over runs of the plateau read, on the
+    /// window's second half (t* = 10).
     #[test]
     fn means_and_errors_over_runs() {
         let root = tmp("known");
@@ -473,10 +479,9 @@ mod tests {
         assert_eq!(c.estimates.len(), 1);
         let e = &c.estimates[0];
         assert_eq!(e.quantity, "viscosity");
-        // The rule balances the rise still to come against σ(t*), which
-        // here grows with I itself: t* sits where e^{−t*} < σ.
-        assert!(e.tail.abs() < e.stderr && e.plateau_time > 3.0, "t* = {}, tail {}", e.plateau_time, e.tail);
-        let f = 1.0 - (-e.plateau_time).exp();
+        assert_eq!(e.plateau_time, 10.0);
+        assert!(e.tail.abs() < e.stderr, "tail {}", e.tail);
+        let f = read_of_g(&t);
         assert!((e.value - f).abs() < 1e-9, "{} against {f}", e.value);
         // sd of (1, 1.1, 0.9) is 0.1; over √3.
         assert!((e.stderr - 0.1 * f / 3f64.sqrt()).abs() < 1e-9, "{}", e.stderr);
@@ -526,7 +531,8 @@ mod tests {
         assert!(series.iter().any(|s| s.name == "body_msd" && s.column("msd_stderr").is_some()));
         for (e, scale) in c.estimates.iter().zip([1.0, 0.5]) {
             assert!(e.species.is_none());
-            let f = scale * (1.0 - (-e.plateau_time).exp());
+            assert_eq!(e.plateau_time, 10.0);
+            let f = scale * read_of_g(&t);
             assert!((e.value - f).abs() < 1e-9, "{} against {f}", e.value);
             // sd of (1, 1.2, 0.8) is 0.2; over √3.
             assert!((e.stderr - 0.2 * f / 3f64.sqrt()).abs() < 1e-9, "{}", e.stderr);

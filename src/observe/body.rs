@@ -22,7 +22,9 @@
 //! Yeh & Hummer 2004).
 
 use super::ObserveContext;
-use super::common::{DiffusionResult, TAU_M, TAU_P, clip, msd_slope, multitau_levels, plateau, seg_stats, window_lags};
+use super::common::{
+    DiffusionResult, TAU_M, TAU_P, clip, msd_slope, multitau_levels, plateau, rising, seg_stats, window_lags,
+};
 use super::common::{Results, Segments, Series};
 use super::plan::PlanInput;
 use crate::body::{BodyReport, Motion};
@@ -382,22 +384,21 @@ impl BodyObserver {
             let t: Vec<f64> = rows[0].iter().map(|r| r.0 as f64 * dts).collect();
             let c_rows: Vec<Vec<f64>> = rows.iter().map(|s| s.iter().map(|r| r.1).collect()).collect();
             let d_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| running_integral(&t, c)).collect();
-            let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len().saturating_sub(1), f64::NAN));
+            let pl = plateau(&t, &d_rows);
             let (c, c_se) = seg_stats(&c_rows);
             let (dv, d_se) = seg_stats(&d_rows);
-            if tail.abs() > d_se[j] {
-                res.warnings.push(format!(
-                    "body: {name} still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
-                    t[j], d_se[j]
-                ));
+            if let Some(w) =
+                pl.as_ref().and_then(|p| rising(&format!("body: {name}"), &t, p, "a longer window would move it"))
+            {
+                res.warnings.push(w);
             }
             let out = DiffusionResult {
                 method: name.into(),
                 species: "bodies".into(),
-                value: dv[j],
-                stderr: d_se[j],
-                time: t[j],
-                tail: Some(tail),
+                value: pl.as_ref().map_or(f64::NAN, |p| p.value),
+                stderr: pl.as_ref().map_or(f64::NAN, |p| p.stderr),
+                time: pl.as_ref().map_or(f64::NAN, |p| t[p.from]),
+                tail: pl.as_ref().map(|p| p.tail),
                 fit_from: None,
                 segments,
             };

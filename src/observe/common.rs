@@ -124,34 +124,85 @@ pub(crate) fn seg_stats(rows: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
     (mean, se)
 }
 
-/// The plateau index (see the module doc) of running integrals, one row per
-/// segment on the lag grid `t`, and b(t*). `None` for fewer than 2 lags.
-pub(crate) fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<(usize, f64)> {
-    let (mean, se) = seg_stats(rows);
-    let n = mean.len().min(t.len());
-    if n < 2 {
+/// A running integral read on its plateau (see the module doc): the
+/// 1/σ²-weighted mean over the lags of the window's second half.
+#[derive(Clone, Debug)]
+pub(crate) struct Plateau {
+    /// The first lag of the range, t*.
+    pub from: usize,
+    /// R: the weighted mean of the rows' mean, and its error over rows.
+    pub value: f64,
+    pub stderr: f64,
+    /// R − Ī(t*), the rise across the range, and its error over rows.
+    pub tail: f64,
+    pub tail_stderr: f64,
+    /// Each row's own weighted mean; their mean is `value`.
+    pub row_values: Vec<f64>,
+    /// (lag index, weight), the weights summing to 1.
+    weights: Vec<(usize, f64)>,
+}
+
+impl Plateau {
+    /// The same weighted mean of one row.
+    pub(crate) fn read(&self, row: &[f64]) -> f64 {
+        self.weights.iter().map(|&(i, w)| w * row[i]).sum()
+    }
+
+    /// The mean over `rows` of their weighted means, and its error over
+    /// rows (sd/√K): a part read as the whole was.
+    pub(crate) fn over(&self, rows: &[Vec<f64>]) -> Estimate {
+        let v: Vec<Vec<f64>> = rows.iter().map(|r| vec![self.read(r)]).collect();
+        let (m, se) = seg_stats(&v);
+        Estimate { value: m[0], stderr: se[0] }
+    }
+}
+
+/// The plateau read (see the module doc) of running integrals, one row per
+/// segment (or run) on the lag grid `t`. `None` for fewer than 2 lags.
+pub(crate) fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<Plateau> {
+    let (_, se) = seg_stats(rows);
+    let n = se.len().min(t.len());
+    if n < 2 || rows.is_empty() {
         return None;
     }
-    // R: the second half of the window, each lag weighted by 1/σ² (the
-    // noisiest lags at its end count least); plain mean without errors.
+    // The second half of the window, each lag weighted by 1/σ² (the
+    // noisiest lags at its end count least); equal weights without errors.
     let half = 0.5 * t[n - 1];
-    let (mut sw, mut swx) = (0.0, 0.0);
-    for i in (0..n).filter(|&i| t[i] >= half) {
-        let w = if se[i].is_finite() && se[i] > 0.0 { 1.0 / (se[i] * se[i]) } else { 1.0 };
-        sw += w;
-        swx += w * mean[i];
-    }
-    let r = swx / sw;
-    let mut best: Option<(usize, f64, f64)> = None;
-    for j in 1..n {
-        let b = r - mean[j];
-        let s = if se[j].is_finite() { se[j] } else { 0.0 };
-        let cost = b * b + s * s;
-        if best.is_none_or(|x| cost < x.1) {
-            best = Some((j, cost, b));
-        }
-    }
-    best.map(|(j, _, b)| (j, b))
+    let from = (1..n).find(|&i| t[i] >= half).unwrap_or(n - 1);
+    let raw: Vec<(usize, f64)> =
+        (from..n).map(|i| (i, if se[i].is_finite() && se[i] > 0.0 { 1.0 / (se[i] * se[i]) } else { 1.0 })).collect();
+    let sw: f64 = raw.iter().map(|w| w.1).sum();
+    let weights: Vec<(usize, f64)> = raw.into_iter().map(|(i, w)| (i, w / sw)).collect();
+    let mut p = Plateau {
+        from,
+        value: f64::NAN,
+        stderr: f64::NAN,
+        tail: f64::NAN,
+        tail_stderr: f64::NAN,
+        row_values: Vec::new(),
+        weights,
+    };
+    p.row_values = rows.iter().map(|r| p.read(r)).collect();
+    let whole = p.over(rows);
+    let rise: Vec<Vec<f64>> = rows.iter().map(|r| vec![p.read(r) - r[from]]).collect();
+    let (b, b_se) = seg_stats(&rise);
+    (p.value, p.stderr, p.tail, p.tail_stderr) = (whole.value, whole.stderr, b[0], b_se[0]);
+    Some(p)
+}
+
+/// The warning for a running integral that still rises across its plateau
+/// range by more than twice the error of that rise: the window ends before
+/// the plateau, and the value is low by about the rise still to come.
+pub(crate) fn rising(what: &str, t: &[f64], p: &Plateau, fix: &str) -> Option<String> {
+    (p.tail.abs() > 2.0 * p.tail_stderr).then(|| {
+        format!(
+            "{what}: the running integral still changes by {:+.3e} ± {:.3e} across its plateau range t = {} … {} (more than twice its error): the window ends before the plateau, and the value is off by about the change still to come; {fix}",
+            p.tail,
+            p.tail_stderr,
+            t[p.from],
+            t[p.weights.last().map_or(p.from, |w| w.0)]
+        )
+    })
 }
 
 pub(super) fn multitau_levels(window_samples: u64) -> usize {
@@ -220,20 +271,23 @@ mod tests {
         assert_eq!(s.locate(251), None);
     }
 
-    /// Running integrals 1 − e^{−t} plus independent random walks (σ = 0.01
-    /// per √time) in 8 segments, window 20: b(t) ≈ e^{−t} falls and σ(t) =
-    /// 0.01 √(t/8) grows; e^{−2t} + 1.25·10⁻⁵ t is smallest at t = 6.0 and
-    /// flat beyond, so the noisy estimate must put t* in 4 … 20, where the
-    /// value is 1 within 3σ + |b| + e^{−t*}. A slow linear rise that stops
-    /// at t = 5 (SDPD's pressure part, much like) is read on its plateau,
-    /// not at the first lag.
+    /// Running integrals shape(t) plus independent random walks (σ = 0.01
+    /// per √time) in 8 segments, window 20, 400 replicas. The plateau
+    /// range is t = 10 … 20; the read's error is the error over 8 segments,
+    /// so (R − R_true)/stderr is Student-t with 7 dof: E[pull²] = 7/5 = 1.4,
+    /// sd of the mean over 400 replicas 0.14 (from E[t⁴] = 3ν²/((ν−2)(ν−4))),
+    /// asserted within 3 of those. On a levelled integral (1 − e^{−t}; a
+    /// ramp 1 + 0.02 min(t, 5), SDPD's pressure part much like) the rise
+    /// across the range is noise and the warning fires as often as
+    /// P(|t₇| > 2) = 8.56 % (binomial sd 1.40 %, within 3 of those); on
+    /// a ramp 1 + 0.02 t still rising through the window it fires always.
     #[test]
-    fn plateau_balances_the_tail_against_the_noise() {
+    fn plateau_errors_cover_the_scatter_and_the_rise_warns() {
         use rand::SeedableRng;
         use rand_distr::{Distribution, StandardNormal};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(11);
         let dt: f64 = 0.05;
-        let t: Vec<f64> = (0..400).map(|k| k as f64 * dt).collect();
+        let t: Vec<f64> = (0..401).map(|k| k as f64 * dt).collect();
         let mut walks = |shape: &dyn Fn(f64) -> f64| -> Vec<Vec<f64>> {
             (0..8)
                 .map(|_| {
@@ -248,15 +302,29 @@ mod tests {
                 })
                 .collect()
         };
-        let rows = walks(&|t: f64| 1.0 - (-t).exp());
-        let (j, b) = plateau(&t, &rows).expect("a plateau");
-        assert!(t[j] > 4.0, "t* = {}", t[j]);
-        let (m, se) = seg_stats(&rows);
-        assert!((m[j] - 1.0).abs() < 3.0 * se[j] + b.abs() + (-t[j]).exp(), "I(t*) = {} ± {}", m[j], se[j]);
-        let ramp = walks(&|t: f64| 1.0 + 0.02 * t.min(5.0));
-        let (j, _) = plateau(&t, &ramp).unwrap();
-        let (m, se) = seg_stats(&ramp);
-        assert!(t[j] > 3.5, "ramp read at t* = {}", t[j]);
-        assert!((m[j] - 1.1).abs() < 3.0 * se[j] + 0.02 * (5.0 - t[j]).max(0.0), "ramp I(t*) = {} ± {}", m[j], se[j]);
+        let shapes: [(&dyn Fn(f64) -> f64, bool); 3] = [
+            (&|t: f64| 1.0 - (-t).exp(), false),
+            (&|t: f64| 1.0 + 0.02 * t.min(5.0), false),
+            (&|t: f64| 1.0 + 0.02 * t, true),
+        ];
+        for (shape, still_rising) in shapes {
+            let (reps, mut pull2, mut warned) = (400, 0.0, 0);
+            for _ in 0..reps {
+                let rows = walks(shape);
+                let p = plateau(&t, &rows).expect("a plateau");
+                assert_eq!(t[p.from], 10.0);
+                let exact: Vec<f64> = t.iter().map(|&t| shape(t)).collect();
+                pull2 += ((p.value - p.read(&exact)) / p.stderr).powi(2);
+                warned += usize::from(rising("test", &t, &p, "").is_some());
+            }
+            let pull2 = pull2 / reps as f64;
+            assert!((pull2 - 1.4).abs() < 3.0 * 0.14, "mean pull² {pull2}");
+            let rate = warned as f64 / reps as f64;
+            if still_rising {
+                assert_eq!(warned, reps);
+            } else {
+                assert!((rate - 0.0856).abs() < 3.0 * 0.0140, "warning rate {rate}");
+            }
+        }
     }
 }

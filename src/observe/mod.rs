@@ -14,16 +14,24 @@
 //! reported error is the standard error over segments, sd/√K.
 //!
 //! # The plateau
-//! A Green–Kubo integral I(t) = ∫₀^t C is read at the plateau time t*, the
-//! lag that balances the two errors of a truncated integral: the rise still
-//! to come, b(t) = R − Ī(t) with R the mean of the segment-mean Ī over the
-//! second half of the window, weighted by 1/σ² (the plateau, if the window
-//! reaches one), and
-//! the statistical error σ(t) of Ī(t) over segments, which grows with t.
-//! t* minimises b(t)² + σ(t)². The value is Ī(t*), `stderr` is σ(t*), and
-//! b(t*) is reported as `tail`. On a reached plateau b is noise and any
-//! t* there is as good; if the window ends before the plateau, R is too low
-//! and the rise beyond it is missed (the warnings say when |b(t*)| > σ(t*)).
+//! A Green–Kubo integral I(t) = ∫₀^t C is read on its plateau: the value
+//! is R, the mean of the segment-mean Ī(t) over the lags of the window's
+//! second half, t* = window/2 … window (`plateau_time` is t*), each lag
+//! weighted by 1/σ(t)² with σ(t) the error of Ī(t) over segments (so the
+//! noisier late lags count less). Each segment's own integral read with the
+//! same weights gives its own R_s (`segment_values`); `stderr` is their
+//! sd/√K. `tail` is R − Ī(t*), the rise across the range: noise about 0 on a
+//! plateau, and a warning when it exceeds twice its own error over segments
+//! (the window ends before the plateau, and R is low by about the rise still
+//! to come).
+//! Why not the lag t* that balances the rise still to come against σ(t),
+//! the rule before issue 17: in one run both are noisy, and the lag that
+//! minimises them is where that run's integral happens to level, often
+//! early, with a small σ; over 16 seeds of the standard fluid those values
+//! scattered with χ²/dof 43.8/15 about their mean against their own errors,
+//! and sat 3 % below the integral's level. The segments' error of a read at
+//! a fixed lag does cover the seeds' scatter (χ² in its band from t ≈ 1.4 on,
+//! README), and so does this fixed range.
 //! The whole running integral is written out for inspection.
 //!
 //! # Adding an observable
@@ -68,7 +76,7 @@ mod viscosity;
 
 pub use body::BodyResult;
 pub use common::{DiffusionResult, Estimate, Results, Series};
-pub(crate) use common::{msd_slope, plateau, seg_stats};
+pub(crate) use common::{msd_slope, plateau, rising, seg_stats};
 pub use configurational::ConfigurationalResult;
 pub use plan::{buffer_bytes, plan};
 pub use profile::{ProfileResult, ReversePoiseuilleResult};

@@ -19,21 +19,31 @@
 //! equal edge share a k and are averaged), both transverse components, real
 //! and imaginary parts, all correlated by the multiple-tau correlator per
 //! segment. Per k, on the segments' mean Ĉ(t) = C⊥(t)/C⊥(0):
-//! * the decay rate λ(k): the least-squares slope of −ln Ĉ(t), weighted by
-//!   Ĉ² (the noise of Ĉ is about the same at every lag, so that of ln Ĉ
-//!   goes as 1/Ĉ), over the lags where FIT_HIGH ≥ Ĉ ≥ FIT_LOW before Ĉ
-//!   first falls below FIT_LOW: past the fast start (the stress's own
-//!   relaxation, where Ĉ is not yet exponential) and before the noise
-//!   dominates. The intercept is free, so an initial non-exponential part
-//!   does not bias the rate;
-//! * η(k) = ρ λ(k)/k²;
+//! * η(k) from the exact zero-frequency relation of the memory equation
+//!   ∂_t C⊥(k, t) = −(k²/ρ) ∫₀^t G(k, t − s) C⊥(k, s) ds (Hansen & McDonald
+//!   §8.4, eq. 8.4.12 ff.; its Laplace transform at zero frequency):
+//!   ∫₀^∞ Ĉ(k, t) dt = ρ/(k² η(k)), η(k) = ∫₀^∞ G(k, t) dt. The decay of Ĉ is
+//!   not one exponential in DPD (the stress has memory: a rate fitted to
+//!   ln Ĉ rises with the lateness of the fitted lags, by 8 % between
+//!   Ĉ ≈ 0.9 and Ĉ ≈ 0.3 at k = 2π/8 in the standard fluid), so a fitted
+//!   rate depends on where it is fitted; the integral does not;
+//! * the integral: exact for an exponential between neighbouring lags
+//!   (h (c₁ − c₂)/ln(c₁/c₂), the trapezoid where c₁ = c₂), from t = 0 to the
+//!   last lag t_c before Ĉ first falls below CUT, plus the tail past t_c,
+//!   A e^{−λ_L t_c}/λ_L, from the weighted least-squares line of ln Ĉ (weights
+//!   Ĉ², the noise of Ĉ being about the same at every lag) on the lags where
+//!   TAIL_HIGH ≥ Ĉ ≥ CUT before that fall;
+//! * `rate` = 1/∫Ĉ dt, the mean decay rate, so that η(k) = ρ λ(k)/k² as for
+//!   an exponential; `fit_from`/`fit_to` the lags of the tail's line,
+//!   `integral_to` = t_c and `tail_fraction` the tail's share of the integral;
 //! * η: the k → 0 limit of the Lorentzian η(k) = η₀/(1 + a k²), i.e. the
-//!   least-squares line of 1/η(k) against k² through the fitted modes (with
-//!   one fitted mode, its η(k) itself).
+//!   least-squares line of 1/η(k) against k² through the computed modes
+//!   (with one mode, its η(k) itself).
 //!
 //! Every error is the jackknife over segments: the whole estimate (the
-//! normalisation, the fit range, the fit, the extrapolation) redone with
-//! each segment left out, σ² = (K−1)/K Σ (θ_j − θ̄)².
+//! normalisation, the integral, the tail's line, the extrapolation) redone
+//! with each segment left out, σ² = (K−1)/K Σ (θ_j − θ̄)², on the lags (t_c
+//! and the tail's) chosen once on all segments.
 
 use super::ObserveContext;
 use super::common::{Estimate, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, window_lags};
@@ -43,9 +53,10 @@ use crate::correlator::MultiTau;
 use crate::sim::Frame;
 use serde::{Deserialize, Serialize};
 
-/// The fit range of ln Ĉ (module doc).
-pub(crate) const FIT_HIGH: f64 = 0.75;
-pub(crate) const FIT_LOW: f64 = 0.25;
+/// The integral of Ĉ runs to where Ĉ first falls below CUT; its tail's rate
+/// is fitted on TAIL_HIGH ≥ Ĉ ≥ CUT (module doc).
+pub(crate) const CUT: f64 = 0.2;
+pub(crate) const TAIL_HIGH: f64 = 0.5;
 
 /// One wave vector's result in `summary.json`.
 #[derive(Clone, Debug, Serialize)]
@@ -55,16 +66,20 @@ pub struct ModeResult {
     /// n and the axes it runs along ("x", "xyz", …).
     pub n: u64,
     pub axes: String,
-    /// λ(k), the decay rate of Ĉ, and its error (null, as the fields
-    /// below, when Ĉ does not decay through the fit range in the window).
+    /// λ(k) = 1/∫₀^∞ Ĉ dt, the mean decay rate of Ĉ, and its error (null, as
+    /// the fields below, when Ĉ does not fall below CUT in the window).
     pub rate: f64,
     pub rate_stderr: f64,
     /// η(k) = ρλ/k².
     pub viscosity: f64,
     pub viscosity_stderr: f64,
-    /// The lags the rate was fitted on.
+    /// The lags the tail's rate was fitted on.
     pub fit_from: f64,
     pub fit_to: f64,
+    /// t_c, where the integral over the lags stops and the tail starts.
+    pub integral_to: f64,
+    /// The tail's share of ∫Ĉ dt.
+    pub tail_fraction: f64,
 }
 
 /// `observables.transverse_current`.
@@ -220,12 +235,15 @@ impl TransverseCurrent {
         let rows = |q: usize, skip: Option<usize>| -> Vec<&Vec<(u64, f64)>> {
             self.done.iter().enumerate().filter(|(s, _)| Some(*s) != skip).map(|(_, seg)| &seg[q]).collect()
         };
-        // The full estimate and the K leave-one-out ones.
+        // The lags each mode's integral uses, from the full data; then the
+        // full estimate and the K leave-one-out ones on them.
+        let ranges: Vec<Option<Range>> =
+            (0..self.modes.len()).map(|q| range_of(&t, &normalised_mean(&rows(q, None), t.len()))).collect();
         let estimate = |skip: Option<usize>| -> (Vec<Option<Fit>>, Option<f64>) {
             let fits: Vec<Option<Fit>> = (0..self.modes.len())
                 .map(|q| {
                     let c = normalised_mean(&rows(q, skip), t.len());
-                    fit_rate(&t, &c).map(|mut f| {
+                    ranges[q].as_ref().and_then(|r| integral_on(&t, &c, r)).map(|mut f| {
                         f.eta = self.mass_density * f.rate / (self.modes[q].k * self.modes[q].k);
                         f
                     })
@@ -270,13 +288,27 @@ impl TransverseCurrent {
                 viscosity_stderr: err(|f| f.eta),
                 fit_from: pick(|f| f.from),
                 fit_to: pick(|f| f.to),
+                integral_to: pick(|f| f.integral_to),
+                tail_fraction: pick(|f| f.tail),
             });
             if full[q].is_none() {
+                let c = normalised_mean(&rows(q, None), t.len());
+                let reach = t.last().copied().unwrap_or(0.0);
+                // How long Ĉ would take to reach CUT at the rate it has so far.
+                let hint = log_fit(&t, &c, 1.0, f64::NEG_INFINITY)
+                    .filter(|f| f.rate > 0.0)
+                    .map(|f| {
+                        format!(
+                            "; at the rate seen so far ({:.3}) that needs a window of ≈ {:.3}",
+                            f.rate,
+                            1.2 * (1.0 / CUT).ln() / f.rate
+                        )
+                    })
+                    .unwrap_or_default();
                 res.warnings.push(format!(
-                    "transverse-current: k = {:.4} (n = {} along {axes}): Ĉ(t) does not fall from {FIT_HIGH} to {FIT_LOW} within the window {} on at least 3 lags; a longer window (or more frequent sampling, for a fast decay) is needed; its rate and viscosity are null",
+                    "transverse-current: k = {:.4} (n = {} along {axes}): Ĉ(t) does not fall below {CUT} within the window {reach} (with at least 3 lags on {TAIL_HIGH} ≥ Ĉ ≥ {CUT} for its tail){hint}; its rate and viscosity are null",
                     mode.k,
                     mode.n,
-                    t.last().copied().unwrap_or(0.0)
                 ));
             }
         }
@@ -309,12 +341,15 @@ fn channels(m: &Mode, dim: usize) -> usize {
     m.axes.len() * (dim - 1) * 2
 }
 
-/// A rate fit: λ, the fitted lags, and η(k) (filled in by the caller).
+/// One mode's integral estimate: λ = 1/∫Ĉ, the tail's fitted lags, t_c,
+/// the tail's share, and η(k) (filled in by the caller).
 #[derive(Clone, Copy, Debug)]
 struct Fit {
     rate: f64,
     from: f64,
     to: f64,
+    integral_to: f64,
+    tail: f64,
     eta: f64,
 }
 
@@ -333,22 +368,89 @@ fn normalised_mean(rows: &[&Vec<(u64, f64)>], n: usize) -> Vec<f64> {
     c
 }
 
-/// λ from ln Ĉ on the lags where FIT_HIGH ≥ Ĉ ≥ FIT_LOW, before Ĉ first
-/// falls below FIT_LOW (module doc); `None` with fewer than 3 such lags or
-/// if Ĉ never falls below FIT_LOW in the window.
-fn fit_rate(t: &[f64], c: &[f64]) -> Option<Fit> {
-    let end = c.iter().position(|&x| x < FIT_LOW)?;
-    let pts: Vec<(f64, f64, f64)> =
-        (0..end).filter(|&i| c[i] <= FIT_HIGH && c[i] >= FIT_LOW).map(|i| (t[i], c[i].ln(), c[i] * c[i])).collect();
-    if pts.len() < 3 {
+/// A line through ln Ĉ: its rate (minus the slope), intercept and lags.
+#[derive(Clone, Copy, Debug)]
+struct LogLine {
+    rate: f64,
+    intercept: f64,
+    from: f64,
+    to: f64,
+}
+
+/// The lags where high ≥ Ĉ ≥ low, before Ĉ first falls below `low` (all
+/// lags if it never does).
+fn lags_between(c: &[f64], high: f64, low: f64) -> Vec<usize> {
+    let end = c.iter().position(|&x| x < low).unwrap_or(c.len());
+    (0..end).filter(|&i| c[i] <= high && c[i] >= low && c[i] > 0.0).collect()
+}
+
+/// The weighted (Ĉ²) least-squares line of ln Ĉ on the lags `idx`; `None`
+/// with fewer than 3 lags or a non-positive Ĉ among them.
+fn line(t: &[f64], c: &[f64], idx: &[usize]) -> Option<LogLine> {
+    if idx.len() < 3 || idx.iter().any(|&i| c[i] <= 0.0) {
         return None;
     }
+    let pts: Vec<(f64, f64, f64)> = idx.iter().map(|&i| (t[i], c[i].ln(), c[i] * c[i])).collect();
     let sw: f64 = pts.iter().map(|p| p.2).sum();
     let mx = pts.iter().map(|p| p.2 * p.0).sum::<f64>() / sw;
     let my = pts.iter().map(|p| p.2 * p.1).sum::<f64>() / sw;
     let sxx: f64 = pts.iter().map(|p| p.2 * (p.0 - mx).powi(2)).sum();
     let sxy: f64 = pts.iter().map(|p| p.2 * (p.0 - mx) * (p.1 - my)).sum();
-    (sxx > 0.0).then(|| Fit { rate: -sxy / sxx, from: pts[0].0, to: pts[pts.len() - 1].0, eta: f64::NAN })
+    (sxx > 0.0).then(|| {
+        let slope = sxy / sxx;
+        LogLine { rate: -slope, intercept: my - slope * mx, from: pts[0].0, to: pts[pts.len() - 1].0 }
+    })
+}
+
+/// The line of ln Ĉ on the lags where high ≥ Ĉ ≥ low (see [`lags_between`]).
+fn log_fit(t: &[f64], c: &[f64], high: f64, low: f64) -> Option<LogLine> {
+    line(t, c, &lags_between(c, high, low))
+}
+
+/// The lags an integral uses, chosen once on the full data: the jackknife's
+/// leave-one-out estimates reuse them, so that each is a smooth function
+/// of its data (a range re-chosen per sample, where a noisy Ĉ first
+/// crosses CUT, is not, and the jackknife then misses that part of the
+/// error: over 9 seeds of the standard fluid χ² 20.5/8 at k = 4π/8).
+#[derive(Clone, Debug)]
+struct Range {
+    /// t_c's index, the last lag before Ĉ first falls below CUT.
+    last: usize,
+    /// The tail line's lags.
+    tail: Vec<usize>,
+}
+
+/// The full data's range (module doc); `None` if Ĉ does not fall below CUT
+/// in the window, or the late lags do not give a positive rate.
+fn range_of(t: &[f64], c: &[f64]) -> Option<Range> {
+    let end = c.iter().position(|&x| x < CUT)?;
+    let tail = lags_between(c, TAIL_HIGH, CUT);
+    line(t, c, &tail).filter(|l| l.rate > 0.0)?;
+    Some(Range { last: end.checked_sub(1)?, tail })
+}
+
+/// ∫₀^∞ Ĉ dt (module doc) on a range: the lags to t_c, exact for an
+/// exponential between neighbours (the trapezoid where a value is not
+/// positive), plus the exponential tail past t_c at the rate of the tail's
+/// lags. `None` if those lags give no positive rate.
+fn integral_on(t: &[f64], c: &[f64], r: &Range) -> Option<Fit> {
+    let l = line(t, c, &r.tail).filter(|l| l.rate > 0.0)?;
+    let e = r.last;
+    let mut body = 0.0;
+    for i in 0..e {
+        let (h, c1, c2) = (t[i + 1] - t[i], c[i], c[i + 1]);
+        let log_exact = c1 > 0.0 && c2 > 0.0 && (c1 - c2).abs() > 1e-12 * c1;
+        body += if log_exact { h * (c1 - c2) / (c1 / c2).ln() } else { 0.5 * h * (c1 + c2) };
+    }
+    let tail = (l.intercept - l.rate * t[e]).exp() / l.rate;
+    let total = body + tail;
+    Some(Fit { rate: 1.0 / total, from: l.from, to: l.to, integral_to: t[e], tail: tail / total, eta: f64::NAN })
+}
+
+/// ∫₀^∞ Ĉ dt on the range `c` itself gives.
+#[cfg(test)]
+fn integral(t: &[f64], c: &[f64]) -> Option<Fit> {
+    integral_on(t, c, &range_of(t, c)?)
 }
 
 /// η₀ from the modes' η(k): the line 1/η = (1 + a k²)/η₀ through the fitted
@@ -407,18 +509,55 @@ mod tests {
         );
     }
 
-    /// An exact A e^{−λt} with A = 0.9 (a fast initial drop) on a
-    /// multiple-tau grid gives λ to rounding, fitted inside the range.
+    /// A multiple-tau-like grid: 32 lags of 0.05, then 16 per level at
+    /// twice the spacing, to t ≈ 51.
+    fn grid() -> Vec<f64> {
+        let mut t: Vec<f64> = (0..32).map(|i| 0.05 * i as f64).collect();
+        let (mut h, mut x) = (0.05, 31.0 * 0.05);
+        while x < 30.0 {
+            h *= 2.0;
+            for _ in 0..16 {
+                x += h;
+                t.push(x);
+            }
+        }
+        t
+    }
+
+    /// An exact e^{−λt} on a multiple-tau grid: ∫Ĉ = 1/λ to rounding (the
+    /// rule is exact for an exponential between lags and in the tail).
     #[test]
-    fn the_rate_of_an_exponential_with_a_fast_start() {
-        let t: Vec<f64> = (0..200).map(|i| 0.05 * i as f64).collect();
-        let c: Vec<f64> = t.iter().map(|&t| if t == 0.0 { 1.0 } else { 0.9 * (-0.7 * t).exp() }).collect();
-        let f = fit_rate(&t, &c).expect("a fit");
+    fn the_integral_of_an_exponential() {
+        let t = grid();
+        let c: Vec<f64> = t.iter().map(|&t| (-0.7 * t).exp()).collect();
+        let f = integral(&t, &c).expect("an integral");
         ::approx::assert_relative_eq!(f.rate, 0.7, max_relative = 1e-12);
-        assert!(f.from > 0.0 && 0.9 * (-0.7 * f.to).exp() >= FIT_LOW);
-        // Never below FIT_LOW: no fit.
+        assert!((-0.7 * f.integral_to).exp() >= CUT && (-0.7 * f.to).exp() >= CUT && f.from < f.to);
+        ::approx::assert_relative_eq!(f.tail, (-0.7 * f.integral_to).exp(), max_relative = 1e-9);
+        // Never below CUT: no integral.
         let flat: Vec<f64> = t.iter().map(|_| 0.5).collect();
-        assert!(fit_rate(&t, &flat).is_none());
+        assert!(integral(&t, &flat).is_none());
+    }
+
+    /// A transverse current with a Maxwell memory G(t) = (η/τ) e^{−t/τ}:
+    /// Ĉ(s) = (1 + sτ)/(τs² + s + a), a = k²η/ρ, two exponentials (the fast
+    /// one's amplitude negative: Ĉ starts flat, as a current with memory
+    /// does). Exact ∫Ĉ = 1/a. With a = 0.17, τ = 0.5 (about the standard
+    /// DPD fluid at k = 2π/8) the rule gives 1/a within 1.7·10⁻⁵ (what is
+    /// left of the fast part in the tail's line; bound 5·10⁻⁵), where a rate fitted on
+    /// 0.75 ≥ Ĉ ≥ 0.25 would be 10 % high.
+    #[test]
+    fn the_integral_of_a_current_with_memory() {
+        let (a, tau) = (0.17_f64, 0.5_f64);
+        let d = (1.0 - 4.0 * a * tau).sqrt();
+        let (s1, s2) = ((-1.0 + d) / (2.0 * tau), (-1.0 - d) / (2.0 * tau));
+        let (a1, a2) = ((1.0 + s1 * tau) / (tau * (s1 - s2)), (1.0 + s2 * tau) / (tau * (s2 - s1)));
+        let t = grid();
+        let c: Vec<f64> = t.iter().map(|&t| a1 * (s1 * t).exp() + a2 * (s2 * t).exp()).collect();
+        let f = integral(&t, &c).expect("an integral");
+        ::approx::assert_relative_eq!(f.rate, a, max_relative = 5e-5);
+        let mid = log_fit(&t, &c, 0.75, 0.25).expect("a line");
+        assert!(mid.rate / a - 1.0 > 0.09, "the mid-range rate {} against {a}", mid.rate);
     }
 
     /// η(k) = η₀/(1 + a k²) exactly at three k: η₀ back.
@@ -427,7 +566,16 @@ mod tests {
         let modes: Vec<Mode> = (1..=3).map(|n| Mode { axes: vec![0], n, k: 0.5 * n as f64 }).collect();
         let fits: Vec<Option<Fit>> = modes
             .iter()
-            .map(|m| Some(Fit { rate: 0.0, from: 0.0, to: 0.0, eta: 0.9 / (1.0 + 0.3 * m.k * m.k) }))
+            .map(|m| {
+                Some(Fit {
+                    rate: 0.0,
+                    from: 0.0,
+                    to: 0.0,
+                    integral_to: 0.0,
+                    tail: 0.0,
+                    eta: 0.9 / (1.0 + 0.3 * m.k * m.k),
+                })
+            })
             .collect();
         ::approx::assert_relative_eq!(extrapolate(&modes, &fits).unwrap(), 0.9, max_relative = 1e-12);
     }

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use super::ObserveContext;
 use super::common::{
-    DiffusionResult, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, plateau, seg_stats, window_lags,
+    DiffusionResult, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, plateau, rising, seg_stats,
+    window_lags,
 };
 
 /// Velocity autocorrelation per species, ⟨v_α(0) v_α(t)⟩ averaged over
@@ -94,20 +95,22 @@ impl Vacf {
             let d_rows: Vec<Vec<f64>> = c_rows.iter().map(|c| running_integral(&t, c)).collect();
             let (c, c_se) = seg_stats(&c_rows);
             let (d, d_se) = seg_stats(&d_rows);
-            let (j, tail) = plateau(&t, &d_rows).unwrap_or((t.len() - 1, f64::NAN));
-            if tail.abs() > d_se[j] {
-                res.warnings.push(format!(
-                    "vacf: D of species {} still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window would move it",
-                    names[s], t[j], d_se[j]
-                ));
+            let Some(pl) = plateau(&t, &d_rows) else {
+                res.warnings.push(format!("vacf: the window holds fewer than 2 lags; no D of species {}", names[s]));
+                continue;
+            };
+            if let Some(w) =
+                rising(&format!("vacf: D of species {}", names[s]), &t, &pl, "a longer window would move it")
+            {
+                res.warnings.push(w);
             }
             res.diffusion.push(DiffusionResult {
                 method: "vacf".into(),
                 species: names[s].clone(),
-                value: d[j],
-                stderr: d_se[j],
-                time: t[j],
-                tail: Some(tail),
+                value: pl.value,
+                stderr: pl.stderr,
+                time: t[pl.from],
+                tail: Some(pl.tail),
                 fit_from: None,
                 segments: self.done.len(),
             });

@@ -11,29 +11,31 @@ use std::collections::BTreeMap;
 
 use super::ObserveContext;
 use super::common::{
-    Estimate, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, plateau, seg_stats, window_lags,
+    Estimate, Results, Segments, Series, TAU_M, TAU_P, clip, multitau_levels, plateau, rising, seg_stats, window_lags,
 };
 
 #[derive(Clone, Debug, Serialize)]
 pub struct ViscosityResult {
-    /// η = V/kT ∫₀^{t*} C(t) dt, total pressure tensor.
+    /// η: the plateau of I(t) = V/kT ∫₀^t C(s) ds (total pressure tensor),
+    /// R, the 1/σ²-weighted mean of the segments' mean I(t) over the lags
+    /// from `plateau_time` = t* (half the window) to the window (see the
+    /// module doc of [`crate::observe`]); `stderr` over segments.
     pub value: f64,
     pub stderr: f64,
     pub plateau_time: f64,
-    /// b(t*) = R − Ī(t*): the rise still to come, R the 1/σ²-weighted mean
-    /// of the running integral over the second half of the window (see the
-    /// module doc of [`crate::observe`]).
+    /// R − Ī(t*): how much the integral still rises across the range (noise
+    /// about 0 on a plateau; a warning when it exceeds twice its error).
     pub tail: f64,
     /// The contribution of each part (kinetic, conservative, dissipative,
-    /// random): V/kT ∫₀^{t*} ½[⟨P_p(0)P(t)⟩ + ⟨P(0)P_p(t)⟩] dt; they sum to
-    /// the total.
+    /// random), I_p(t) = V/kT ∫₀^t ½[⟨P_p(0)P(s)⟩ + ⟨P(0)P_p(s)⟩] ds read
+    /// with the same weights; they sum to the total.
     pub parts: BTreeMap<String, Estimate>,
     /// The kT in V/kT: the mean kinetic temperature of the production run.
     #[serde(rename = "kT")]
     pub kt: f64,
     pub segments: usize,
-    /// Each segment's own running integral at t*, in segment order; their
-    /// mean is `value` and sd/√K is `stderr`. One stray segment, or a drift
+    /// Each segment's own plateau read (the same weights), in segment
+    /// order; their mean is `value` and sd/√K is `stderr`. One stray segment, or a drift
     /// along the run, shows here.
     pub segment_values: Vec<f64>,
     /// Which pressure-tensor components were correlated:
@@ -206,12 +208,12 @@ impl Viscosity {
             (0..4).map(|q| self.done.iter().map(|d| integral(&d.2[q])).collect()).collect();
         let (c, c_se) = seg_stats(&c_rows);
         let (eta, eta_se) = seg_stats(&eta_rows);
-        let (j, tail) = plateau(&t, &eta_rows).unwrap_or((t.len() - 1, f64::NAN));
-        if tail.abs() > eta_se[j] {
-            res.warnings.push(format!(
-                "viscosity: the Green–Kubo integral still changes by {tail:+.3e} after t* = {} (more than its error {:.3e}); a longer window and run would move it",
-                t[j], eta_se[j]
-            ));
+        let Some(pl) = plateau(&t, &eta_rows) else {
+            res.warnings.push("viscosity: the window holds fewer than 2 lags; no viscosity".into());
+            return;
+        };
+        if let Some(w) = rising("viscosity", &t, &pl, "a longer window (and run) would move it") {
+            res.warnings.push(w);
         }
         let mut parts = BTreeMap::new();
         let mut cols = vec![
@@ -222,19 +224,19 @@ impl Viscosity {
             ("viscosity_stderr".to_string(), eta_se.clone()),
         ];
         for (q, rows) in part_rows.iter().enumerate() {
-            let (m, se) = seg_stats(rows);
-            parts.insert(PART_NAMES[q].to_string(), Estimate { value: m[j], stderr: se[j] });
+            let (m, _) = seg_stats(rows);
+            parts.insert(PART_NAMES[q].to_string(), pl.over(rows));
             cols.push((format!("viscosity_{}", PART_NAMES[q]), m));
         }
         res.viscosity = Some(ViscosityResult {
-            value: eta[j],
-            stderr: eta_se[j],
-            plateau_time: t[j],
-            tail,
+            value: pl.value,
+            stderr: pl.stderr,
+            plateau_time: t[pl.from],
+            tail: pl.tail,
             parts,
             kt,
             segments: self.done.len(),
-            segment_values: eta_rows.iter().map(|r| r[j]).collect(),
+            segment_values: pl.row_values.clone(),
             components: if self.central { "symmetric-traceless" } else { "off-diagonal" }.into(),
         });
         res.series.push(Series { name: "stress_acf".into(), columns: cols });

@@ -229,7 +229,8 @@ fn a_runs_files_have_the_documented_keys_and_columns() {
     let (_, sa) = csv(&o.join("stress_acf.csv"));
     let t_star = visc["plateau_time"].as_f64().unwrap();
     let eta = visc["value"].as_f64().unwrap();
-    assert!((at_time(&sa, "viscosity", t_star) - eta).abs() < 1e-9 * eta.abs());
+    let read = plateau_read(&sa, "viscosity", t_star);
+    assert!((read - eta).abs() < 1e-9 * eta.abs(), "stress_acf.csv read on [t*, window]: {read} against {eta}");
     for k in 0..sa["time"].len() {
         let parts: f64 =
             ["kinetic", "conservative", "dissipative", "random"].iter().map(|p| sa[&format!("viscosity_{p}")][k]).sum();
@@ -241,7 +242,8 @@ fn a_runs_files_have_the_documented_keys_and_columns() {
     let (_, vc) = csv(&o.join("vacf.csv"));
     let v = by("vacf");
     let dv = v["value"].as_f64().unwrap();
-    assert!((at_time(&vc, "diffusion", v["time"].as_f64().unwrap()) - dv).abs() < 1e-9 * dv);
+    let read = plateau_read(&vc, "diffusion", v["time"].as_f64().unwrap());
+    assert!((read - dv).abs() < 1e-9 * dv, "vacf.csv read on [time, window]: {read} against {dv}");
     let (_, ms) = csv(&o.join("msd.csv"));
     let m = by("msd");
     let (lo, hi) = (m["fit_from"].as_f64().unwrap(), m["time"].as_f64().unwrap());

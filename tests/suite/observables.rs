@@ -201,7 +201,7 @@ every = 10
 }
 
 /// [`with_observers`] and the transverse current (in a window of 1, k = 2π/5
-/// and 4π/5 do not decay to Ĉ = 0.25: null with a warning; 6π/5 is fitted).
+/// does not decay to Ĉ = 0.2: null with a warning; the larger k do).
 fn with_all_observers(l: f64, steps: u64, eq: u64, seed: u64) -> String {
     with_observers(l, steps, eq, seed)
         + r#"

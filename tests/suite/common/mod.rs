@@ -5,14 +5,40 @@ use fluctus::case::{self, ResolvedCase};
 use std::path::PathBuf;
 
 /// A fresh temporary folder for one test: unique to this process and this
-/// call (all tests share one binary, so a name may come twice).
-pub fn temp_dir(name: &str) -> PathBuf {
+/// call (all tests share one binary, so a name may come twice). Removed
+/// when the test passes; kept (for a look) when it fails, i.e. when the
+/// guard drops during a panic.
+pub fn temp_dir(name: &str) -> TempDir {
     static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let d = std::env::temp_dir().join(format!("fluctus-test-{}-{k}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("temp dir");
-    d
+    TempDir(d)
+}
+
+/// A test's folder (see [`temp_dir`]); derefs to its path.
+pub struct TempDir(PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = std::path::Path;
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for TempDir {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
 
 /// Writes `text` as a case file in `dir` and resolves it with `sets`.
@@ -203,6 +229,22 @@ pub fn csv(path: &std::path::Path) -> (Vec<String>, std::collections::HashMap<St
 pub fn at_time(cols: &std::collections::HashMap<String, Vec<f64>>, col: &str, t: f64) -> f64 {
     let k = cols["time"].iter().position(|&x| (x - t).abs() < 1e-9).unwrap_or_else(|| panic!("no row at t = {t}"));
     cols[col][k]
+}
+
+/// A running integral's plateau read as the README gives it, from a CSV's
+/// columns: the mean of `col` over the rows with t ≥ `from`, each weighted
+/// by 1/`col`_stderr².
+pub fn plateau_read(cols: &std::collections::HashMap<String, Vec<f64>>, col: &str, from: f64) -> f64 {
+    let se = &cols[&format!("{col}_stderr")];
+    let (mut sw, mut swx) = (0.0, 0.0);
+    for (k, &t) in cols["time"].iter().enumerate() {
+        if t >= from - 1e-9 {
+            let w = 1.0 / (se[k] * se[k]);
+            sw += w;
+            swx += w * cols[col][k];
+        }
+    }
+    swx / sw
 }
 
 /// The frames of a dump: (step, rows of `id type x y z vx vy vz ix iy iz`).
