@@ -183,10 +183,10 @@ pub(crate) fn plateau(t: &[f64], rows: &[Vec<f64>]) -> Option<Plateau> {
         weights,
     };
     p.row_values = rows.iter().map(|r| p.read(r)).collect();
-    let whole = p.over(rows);
+    let (m, m_se) = seg_stats(&p.row_values.iter().map(|&v| vec![v]).collect::<Vec<_>>());
     let rise: Vec<Vec<f64>> = rows.iter().map(|r| vec![p.read(r) - r[from]]).collect();
     let (b, b_se) = seg_stats(&rise);
-    (p.value, p.stderr, p.tail, p.tail_stderr) = (whole.value, whole.stderr, b[0], b_se[0]);
+    (p.value, p.stderr, p.tail, p.tail_stderr) = (m[0], m_se[0], b[0], b_se[0]);
     Some(p)
 }
 

@@ -237,8 +237,9 @@ impl TransverseCurrent {
         };
         // The lags each mode's integral uses, from the full data; then the
         // full estimate and the K leave-one-out ones on them.
-        let ranges: Vec<Option<Range>> =
-            (0..self.modes.len()).map(|q| range_of(&t, &normalised_mean(&rows(q, None), t.len()))).collect();
+        let full_means: Vec<Vec<f64>> =
+            (0..self.modes.len()).map(|q| normalised_mean(&rows(q, None), t.len())).collect();
+        let ranges: Vec<Option<Range>> = full_means.iter().map(|c| range_of(&t, c)).collect();
         let estimate = |skip: Option<usize>| -> (Vec<Option<Fit>>, Option<f64>) {
             let fits: Vec<Option<Fit>> = (0..self.modes.len())
                 .map(|q| {
@@ -292,10 +293,10 @@ impl TransverseCurrent {
                 tail_fraction: pick(|f| f.tail),
             });
             if full[q].is_none() {
-                let c = normalised_mean(&rows(q, None), t.len());
+                let c = &full_means[q];
                 let reach = t.last().copied().unwrap_or(0.0);
                 // How long Ĉ would take to reach CUT at the rate it has so far.
-                let hint = log_fit(&t, &c, 1.0, f64::NEG_INFINITY)
+                let hint = log_fit(&t, c, 1.0, f64::NEG_INFINITY)
                     .filter(|f| f.rate > 0.0)
                     .map(|f| {
                         format!(
