@@ -25,6 +25,80 @@ pub(super) struct PlanInput {
     pub(super) half_edge: f64,
     /// The box edges.
     pub(super) edges: Vec<f64>,
+    /// The window in time units (0 for an observable without one).
+    pub(super) window: f64,
+    /// The fluid's shear viscosity and mass density as far as the case
+    /// tells them ([`ShearScale`]).
+    pub(super) shear: Option<ShearScale>,
+}
+
+/// The time scale of the box's slowest shear mode, for the plan's warnings.
+///
+/// Linearised hydrodynamics: a transverse momentum mode of wave number k
+/// decays as e^{−νk²t}, ν = η/ρ (ρ the mass density; Hansen & McDonald,
+/// *Theory of Simple Liquids*, §8.3). The slowest mode of a periodic box
+/// has k = 2π/L, L its longest edge, and decays in τ_L = ρL²/(4π²η). Its
+/// squared amplitude feeds the kinetic part of the stress autocorrelation
+/// (the mode-coupling tail), so the Green–Kubo running integral keeps rising
+/// until about τ_L: measured in the standard DPD fluid (README, "The box
+/// sets where the Green–Kubo integral levels"), the kinetic part levels at
+/// t ≈ 5 in L = 8 (τ_L ≈ 5) and at t ≈ 15 in L = 16 (τ_L ≈ 20).
+pub(super) struct ShearScale {
+    /// η the estimate uses and where it comes from.
+    pub(super) eta: f64,
+    pub(super) source: &'static str,
+    /// Mass density Σm/V.
+    pub(super) rho: f64,
+}
+
+impl ShearScale {
+    /// η from the case, when it names one or its physics has a kinetic
+    /// estimate: the SPH/SDPD input η when every pair has the same one;
+    /// for 3-D Groot–Warren DPD with standard weights (s = 2) and one
+    /// γ, r_c for every pair, their kinetic theory (Groot & Warren, J. Chem.
+    /// Phys. 107, 4423 (1997), eqs. 40–41 with the number density n):
+    /// D = 45 kT/(2πγ n r_c³), η = ρD/2 + 2πγn²r_c⁵/1575 (0.96 for the
+    /// standard fluid, where Green–Kubo measures ≈ 0.8–0.9: a sanity scale,
+    /// good to ≈ 20 %). None otherwise (LJ, thermostats on other forces,
+    /// 2-D DPD, mixed parameters).
+    fn of(case: &ResolvedCase) -> Option<ShearScale> {
+        use crate::case::PairPhysics;
+        let c = &case.case;
+        let vol: f64 = c.system.box_.iter().product();
+        let counts: Vec<u64> = (0..c.particles.len()).map(|s| case.species_count(s)).collect();
+        let n = counts.iter().sum::<u64>() as f64 / vol;
+        let rho = c.particles.iter().zip(&counts).map(|(p, &k)| p.mass * k as f64).sum::<f64>() / vol;
+        let first = case.pairs.first()?;
+        if !(rho > 0.0 && vol > 0.0) {
+            return None;
+        }
+        let same = |f: &dyn Fn(&PairPhysics) -> Option<[f64; 3]>| -> Option<[f64; 3]> {
+            let v = f(&first.physics)?;
+            case.pairs.iter().all(|p| f(&p.physics) == Some(v)).then_some(v)
+        };
+        if let Some([eta, _, _]) = same(&|p| p.sph().map(|(s, _)| [s.eta, 0.0, 0.0])) {
+            return (eta > 0.0).then_some(ShearScale { eta, source: "the SPH/SDPD input eta", rho });
+        }
+        let dpd = same(&|p| match p {
+            PairPhysics::Dpd(d) if d.s == 2.0 => Some([d.gamma, d.cutoff, 0.0]),
+            _ => None,
+        });
+        if let (Some([gamma, rc, _]), 3) = (dpd, c.system.dimension) {
+            let kt = c.system.kt;
+            let d = 45.0 * kt / (2.0 * std::f64::consts::PI * gamma * n * rc.powi(3));
+            let eta = rho * d / 2.0 + 2.0 * std::f64::consts::PI * gamma * n * n * rc.powi(5) / 1575.0;
+            return (eta.is_finite() && eta > 0.0).then_some(ShearScale {
+                eta,
+                source: "Groot-Warren kinetic theory, good to about 20 %",
+                rho,
+            });
+        }
+        None
+    }
+    /// The decay time 1/(νk²) of the shear mode k.
+    pub(super) fn time(&self, k: f64) -> f64 {
+        self.rho / (self.eta * k * k)
+    }
 }
 
 impl PlanInput {
@@ -44,6 +118,8 @@ impl PlanInput {
             central: central_forces(case),
             half_edge: crate::geom::half_shortest_edge(&c.system.box_),
             edges: c.system.box_.clone(),
+            window: spec.window().unwrap_or(0.0),
+            shear: ShearScale::of(case),
         }
     }
     /// The numbers of N × D values each.

@@ -473,13 +473,40 @@ fn extrapolate(modes: &[Mode], fits: &[Option<Fit>]) -> Option<f64> {
     }
 }
 
+/// The plan's note on which modes the window can fit: mode k decays in
+/// τ_k = ρ/(ηk²) ([`super::plan::ShearScale`]), so Ĉ falls below CUT at
+/// about ln(1/CUT) τ_k = 1.6 τ_k if it decays as one exponential, later as
+/// it does (the stress's memory slows the late decay; at L = 16 the k = 2π/16
+/// mode of the standard fluid, τ_k ≈ 25, needed a window of ≈ 48). A mode
+/// whose 1.6 τ_k passes the window is named: it will not be fitted.
+fn reach(m: &[Mode], p: &PlanInput) -> String {
+    let Some(sh) = &p.shear else { return String::new() };
+    let times: Vec<String> = m.iter().map(|m| format!("{:.2}", sh.time(m.k))).collect();
+    let mut s = format!(
+        "; their decay times rho / (eta k^2) = {} (eta ≈ {:.4} from {}): a mode is fitted once C falls below {CUT}, at about 1.6 to 2 of its decay times",
+        times.join(", "),
+        sh.eta,
+        sh.source
+    );
+    let lost: Vec<String> =
+        m.iter().filter(|m| (1.0 / CUT).ln() * sh.time(m.k) > p.window).map(|m| format!("{:.3}", m.k)).collect();
+    if !lost.is_empty() {
+        s += &format!(
+            "  <- window {} too short for k = {}: not fitted (lengthen the window to about 2 decay times)",
+            p.window,
+            lost.join(", ")
+        );
+    }
+    s
+}
+
 /// Its `fluctus check` line (after the window) and the numbers it holds.
 pub(super) fn plan(modes: u64, p: &PlanInput) -> (String, f64) {
     let m = modes_of(&p.edges, p.d, modes);
     let channels: usize = m.iter().map(|m| channels(m, p.d)).sum();
     let ks: Vec<String> = m.iter().map(|m| format!("{:.3}", m.k)).collect();
     let numbers = (channels * p.levels * (TAU_P + 3)) as f64;
-    let text = format!(
+    let mut text = format!(
         " (multiple-tau, {} levels of {TAU_P}, lags to {}); {} wave vectors, k = {}; {channels} current channels, ≈ {:.2} MB",
         p.levels,
         p.reach,
@@ -487,6 +514,7 @@ pub(super) fn plan(modes: u64, p: &PlanInput) -> (String, f64) {
         ks.join(", "),
         mb(numbers)
     );
+    text += &reach(&m, p);
     (text, numbers)
 }
 

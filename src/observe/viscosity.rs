@@ -243,6 +243,31 @@ impl Viscosity {
     }
 }
 
+/// The plan's note on the box's slowest shear mode ([`super::plan::ShearScale`]): its
+/// decay time τ_L, and a warning when the window is shorter than 2τ_L: the
+/// plateau is read on the window's second half, which then starts before
+/// the kinetic part of the running integral levels (at about τ_L), so the
+/// read comes out low.
+fn slowest_mode(p: &PlanInput) -> String {
+    let Some(sh) = &p.shear else {
+        return "; no estimate of eta for this physics, so the window is not checked against the box's slowest shear mode".into();
+    };
+    let l = p.edges.iter().copied().fold(0.0, f64::max);
+    let tau = sh.time(2.0 * std::f64::consts::PI / l);
+    let mut s = format!(
+        "; the box's slowest shear mode (k = 2 pi / {l}) decays in tau_L = rho L^2 / (4 pi^2 eta) = {tau:.3} time units (rho = {:.4}, eta ≈ {:.4} from {}): the kinetic part of the integral rises until about tau_L",
+        sh.rho, sh.eta, sh.source
+    );
+    if p.window < 2.0 * tau {
+        s += &format!(
+            "  <- window {} < 2 tau_L: the plateau read (the window's second half) starts before the integral levels and eta will read low; use a window of at least {:.1}",
+            p.window,
+            (2.0 * tau).ceil()
+        );
+    }
+    s
+}
+
 /// Its `fluctus check` line (after the window) and the numbers it holds.
 pub(super) fn plan(p: &PlanInput) -> (String, f64) {
     let mut comps = Vec::new();
@@ -252,9 +277,10 @@ pub(super) fn plan(p: &PlanInput) -> (String, f64) {
     } else {
         format!("the {} off-diagonal components, unsymmetrised (non-central SDPD viscous form)", comps.len())
     };
-    let text = format!(
+    let mut text = format!(
         " (multiple-tau, {} levels of {TAU_P}, lags to {}); the force sweep tallies the pressure tensor by part (kinetic, conservative, dissipative, random) every step; correlates {comps}",
         p.levels, p.reach
     );
+    text += &slowest_mode(p);
     (text, 0.0)
 }

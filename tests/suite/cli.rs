@@ -158,6 +158,84 @@ fn check_warns_from_the_measured_stability_limits() {
     assert!(!err.contains("gamma dt / m"), "{err}");
 }
 
+/// `check` gives the box's slowest shear-mode time τ_L = ρL²/(4π²η) with
+/// the viscosity plan and warns when the window is shorter than 2τ_L (the
+/// plateau read, the window's second half, would start while the
+/// Green–Kubo integral still rises). η: Groot–Warren kinetic theory for
+/// the standard fluid, computed here from its eqs. 40–41 (ρ = 3, γ = 4.5,
+/// kT = r_c = 1: D = 45/(2π·4.5·3), η = ρD/2 + 2π·4.5·9/1575 = 0.95735, so
+/// τ_L = 3·25/(4π²η) = 1.984 at L = 5); the SDPD input η otherwise. The
+/// transverse-current plan names the modes whose decay the window cannot
+/// reach (ln 5 · ρ/(ηk²) past it).
+#[test]
+fn check_warns_when_the_window_ends_before_the_slowest_shear_mode() {
+    let dir = temp_dir("cli-tau-l");
+    let eta =
+        3.0 * 45.0 / (2.0 * std::f64::consts::PI * 4.5 * 3.0) / 2.0 + 2.0 * std::f64::consts::PI * 4.5 * 9.0 / 1575.0;
+    let tau = 3.0 * 25.0 / (4.0 * std::f64::consts::PI.powi(2) * eta);
+    assert!((tau - 1.984).abs() < 5e-4, "{tau}");
+    let case = |w: f64| {
+        format!(
+            "{}
+[[observe]]
+kind = \"viscosity\"
+window = {w}
+
+[[observe]]
+kind = \"transverse-current\"
+window = {w}
+",
+            GOOD.replace("steps = 20", "steps = 2000")
+        )
+    };
+    let line = |out: &str, kind: &str| -> String {
+        out.lines()
+            .find(|l| l.contains(&format!(" {kind}: sampled")))
+            .unwrap_or_else(|| panic!("no {kind} line:\n{out}"))
+            .to_string()
+    };
+    std::fs::write(dir.join("long.toml"), case(4.5)).unwrap();
+    let (code, out, err) = fluctus(&["check", "long.toml"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let v = line(&out, "viscosity");
+    assert!(
+        v.contains(&format!("tau_L = rho L^2 / (4 pi^2 eta) = {tau:.3}")) && v.contains(&format!("eta ≈ {eta:.4}")),
+        "{v}"
+    );
+    assert!(!v.contains("<- window"), "{v}");
+    // k = 2π/5 decays in 1.98, k = 4π/5 in 0.50: both within ln 5 · τ of a window of 4.5.
+    let t = line(&out, "transverse-current");
+    assert!(t.contains(&format!("{tau:.2}, {:.2}", tau / 4.0)) && !t.contains("<- window"), "{t}");
+    std::fs::write(dir.join("short.toml"), case(1.5)).unwrap();
+    let (code, out, err) = fluctus(&["check", "short.toml"], &dir);
+    assert_eq!(code, 0, "{err}");
+    let v = line(&out, "viscosity");
+    assert!(v.contains("<- window 1.5 < 2 tau_L") && v.contains("use a window of at least 4.0"), "{v}");
+    let t = line(&out, "transverse-current");
+    assert!(t.contains("<- window 1.5 too short for k = 1.257: not fitted"), "{t}");
+    // SDPD: its input η; LJ has no estimate and says so.
+    let short = GOOD.replace("steps = 20", "steps = 2000") + "\n[[observe]]\nkind = \"viscosity\"\nwindow = 0.1\n";
+    std::fs::write(dir.join("other.toml"), &short).unwrap();
+    let sdpd =
+        ["pair.0.model=\"sdpd-water\"", "pair.0.eta=2.5", "pair.0.h=1.5", "pair.0.rho0=3.0", "integrator.dt=0.001"];
+    let args: Vec<&str> = ["check", "other.toml"].into_iter().chain(sdpd.iter().flat_map(|s| ["--set", s])).collect();
+    let (code, out, err) = fluctus(&args, &dir);
+    assert_eq!(code, 0, "{err}");
+    let v = line(&out, "viscosity");
+    let tau = 3.0 * 25.0 / (4.0 * std::f64::consts::PI.powi(2) * 2.5);
+    assert!(
+        v.contains(&format!("= {tau:.3} time units")) && v.contains("eta ≈ 2.5000 from the SPH/SDPD input eta"),
+        "{v}"
+    );
+    assert!(v.contains("<- window 0.1 < 2 tau_L") && v.contains("at least 2.0"), "{v}");
+    let lj =
+        ["pair.0.model=\"lj\"", "pair.0.epsilon=1.0", "pair.0.sigma=0.5", "pair.0.cutoff=1.0", "integrator.dt=0.001"];
+    let args: Vec<&str> = ["check", "other.toml"].into_iter().chain(lj.iter().flat_map(|s| ["--set", s])).collect();
+    let (code, out, err) = fluctus(&args, &dir);
+    assert_eq!(code, 0, "{err}");
+    assert!(line(&out, "viscosity").contains("no estimate of eta for this physics"), "{out}");
+}
+
 /// Every shipped case passes `fluctus check`, and the ones with observables
 /// print their sampling plan.
 #[test]
