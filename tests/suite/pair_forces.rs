@@ -163,13 +163,15 @@ fn wca_is_shifted_lj_cut_at_the_minimum() {
 
 /// The thermostat as per-pair data ([`PairEvaluator::friction`]) is the
 /// force it applies: −γ w_D (e·v) e and σ w_R θ Δt^{−½} e, θ drawn from the
-/// evaluator's stream; none beyond the cutoff; `Sum` reports its parts.
+/// evaluator's stream; none beyond the cutoff; `Sum` reports its parts. The
+/// cutoff is 1.1 and r = 1.05 is inside it: a range test against 1 instead of
+/// r_c (the mutant `r² < r_c / r_c`) drops that pair.
 #[test]
 fn friction_data_reproduces_the_thermostat_force() {
     use fluctus::pair::PairFriction;
     let ev = dpd(25.0, 4.5, 1.3, 1.1, 1.5);
     let c = ctx(12, 0.02);
-    for (k, r) in [0.2, 0.55, 0.93, 1.2].into_iter().enumerate() {
+    for (k, r) in [0.2, 0.55, 0.93, 1.05, 1.2].into_iter().enumerate() {
         let rij = Vector::<3>::new(r * 0.48, -r * 0.6, r * 0.64);
         let vij = Vector::<3>::new(0.3, -1.1, 0.7);
         let g = geom(rij, vij, 3 + k as u32, 40);
