@@ -148,6 +148,15 @@ impl ResolvedCase {
     pub fn particle_count(&self) -> u64 {
         (0..self.case.particles.len()).map(|s| self.species_count(s)).sum()
     }
+    /// Number density n = N/V and mass density ρ = Σ m_s N_s / V of the
+    /// whole box (V the product of the edges), as the case creates it.
+    pub fn densities(&self) -> (f64, f64) {
+        let vol: f64 = self.case.system.box_.iter().product();
+        let counts = (0..self.case.particles.len()).map(|s| self.species_count(s));
+        let (n, m) =
+            self.case.particles.iter().zip(counts).fold((0u64, 0.0), |(n, m), (p, k)| (n + k, m + p.mass * k as f64));
+        (n as f64 / vol, m / vol)
+    }
     /// Particles of species `s` (index in case order) the case creates.
     /// With bodies, as the scene places them ([`scene::census`]; the
     /// validation has checked that it can).

@@ -65,25 +65,18 @@ impl ShearScale {
         use crate::case::PairPhysics;
         let c = &case.case;
         let vol: f64 = c.system.box_.iter().product();
-        let counts: Vec<u64> = (0..c.particles.len()).map(|s| case.species_count(s)).collect();
-        let n = counts.iter().sum::<u64>() as f64 / vol;
-        let rho = c.particles.iter().zip(&counts).map(|(p, &k)| p.mass * k as f64).sum::<f64>() / vol;
-        let first = case.pairs.first()?;
+        let (n, rho) = case.densities();
         if !(rho > 0.0 && vol > 0.0) {
             return None;
         }
-        let same = |f: &dyn Fn(&PairPhysics) -> Option<[f64; 3]>| -> Option<[f64; 3]> {
-            let v = f(&first.physics)?;
-            case.pairs.iter().all(|p| f(&p.physics) == Some(v)).then_some(v)
-        };
-        if let Some([eta, _, _]) = same(&|p| p.sph().map(|(s, _)| [s.eta, 0.0, 0.0])) {
+        if let Some(eta) = common(&case.pairs, |p| p.sph().map(|(s, _)| s.eta)) {
             return (eta > 0.0).then_some(ShearScale { eta, source: "the SPH/SDPD input eta", rho });
         }
-        let dpd = same(&|p| match p {
-            PairPhysics::Dpd(d) if d.s == 2.0 => Some([d.gamma, d.cutoff, 0.0]),
+        let dpd = common(&case.pairs, |p| match p {
+            PairPhysics::Dpd(d) if d.s == 2.0 => Some((d.gamma, d.cutoff)),
             _ => None,
         });
-        if let (Some([gamma, rc, _]), 3) = (dpd, c.system.dimension) {
+        if let (Some((gamma, rc)), 3) = (dpd, c.system.dimension) {
             let kt = c.system.kt;
             let d = 45.0 * kt / (2.0 * std::f64::consts::PI * gamma * n * rc.powi(3));
             let eta = rho * d / 2.0 + 2.0 * std::f64::consts::PI * gamma * n * n * rc.powi(5) / 1575.0;
@@ -99,6 +92,16 @@ impl ShearScale {
     pub(super) fn time(&self, k: f64) -> f64 {
         self.rho / (self.eta * k * k)
     }
+}
+
+/// `f` of the first pair's physics when every pair gives the same (and
+/// `Some`); `None` for no pairs, a `None` or a disagreement.
+fn common<T: PartialEq>(
+    pairs: &[crate::case::ResolvedPair],
+    f: impl Fn(&crate::case::PairPhysics) -> Option<T>,
+) -> Option<T> {
+    let v = f(&pairs.first()?.physics)?;
+    pairs.iter().all(|p| f(&p.physics).as_ref() == Some(&v)).then_some(v)
 }
 
 impl PlanInput {
