@@ -457,7 +457,7 @@ fn derived(rc: &ResolvedCase) -> String {
     let d = c.system.dimension;
     let vol: f64 = c.system.box_.iter().product();
     let n = rc.particle_count();
-    let (rho, _) = rc.densities();
+    let rho = n as f64 / vol;
     let mut s = String::from("# derived\n");
     s += &format!("particles = {n}\nnumber_density = {rho:.6}\nvolume = {vol}\n");
     let ball = |r: f64| {
