@@ -315,6 +315,18 @@ mod tests {
         }
     }
 
+    /// The support is [0, h): W, W′ and W″ are exactly zero at r = h and
+    /// beyond, as the sweeps' strict r < r_c assumes (the truncated Gaussian
+    /// is not zero just inside h, so a `q ≤ 1` would show there).
+    fn support<K: Kernel, const D: usize>() {
+        for h in [1.0, 0.7, 2.5] {
+            let s = Smoothing::<K, D>::new(h);
+            for r in [h, 1.5 * h, 10.0 * h] {
+                assert_eq!((s.w(r), s.dw(r), s.d2w(r)), (0.0, 0.0, 0.0), "{} {D}-D: at r = {r}, h = {h}", K::NAME);
+            }
+        }
+    }
+
     fn normalisation<K: Kernel, const D: usize>() {
         let k = Smoothing::<K, D>::new(1.7);
         // The spline kernels have kinks inside the support: integrate piecewise
@@ -401,6 +413,9 @@ mod tests {
     }
 
     fn all<K: Kernel>() {
+        support::<K, 1>();
+        support::<K, 2>();
+        support::<K, 3>();
         normalisation::<K, 1>();
         normalisation::<K, 2>();
         normalisation::<K, 3>();

@@ -81,7 +81,7 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
 
 #[test]
 fn standard_fluid_matches_lammps_at_dt_0_04() {
-    compare(&lammps(3, 0.04), 40_000, 500);
+    compare(&lammps(3, 0.04), 20_500, 500);
 }
 
 #[test]

@@ -133,6 +133,14 @@ fn table() -> Vec<Hostile> {
         Hostile { what: "a = 1e10", sets: &["pair.0.a=1e10"], code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "LJ filled at random", text: Some(LJ_RANDOM), code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "dt 100", sets: &["integrator.dt=100"], code: 3, words: &["unstable at step 1"], ..H },
+        // Each model's own cutoff reaches the box check (LJ names it as a key, WCA derives it).
+        Hostile {
+            what: "LJ box under two cutoffs",
+            text: Some(LJ_RANDOM),
+            sets: &["system.box=[4.9,6,6]"],
+            words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
+            ..H
+        },
         // A huge cutoff is shown as 1e300, not as three hundred digits.
         Hostile {
             what: "cutoff 1e300",

@@ -77,6 +77,17 @@ fn ctx0() -> StepContext {
     c
 }
 
+/// U of a pairwise field at `y` in a cubic box L (unit masses, one species,
+/// at rest, no noise).
+fn pair_energy<F: ForceField<3>>(f: &mut F, y: &[Vector<3>], l: f64, nl: &mut NeighbourList<3>) -> f64 {
+    let n = y.len();
+    let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
+    let b = SimBox::new(Vector::<3>::repeat(l));
+    let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1, body: &[] };
+    let mut out = vec![Vector::<3>::zeros(); n];
+    f.forces(&ctx0(), &inp, &vec![1.0; n], nl, nl.builds == 0, &mut out).energy
+}
+
 /// DPD soft repulsion: U = Σ ½ a r_c w² (standard density, 80 particles),
 /// so both sums follow from U alone.
 #[test]
@@ -89,15 +100,49 @@ fn dpd_curvature_sums_are_the_derivatives_of_u() {
     let mut table = PairTable::new(1, SoftParams::default());
     table.set(0, 0, SoftParams::new(25.0, 1.0));
     let mut field = Pairwise::new(SoftRepulsion { table });
-    let energy = |f: &mut Pairwise<3, SoftRepulsion>, y: &[Vector<3>], nl: &mut NeighbourList<3>| -> f64 {
-        let n = y.len();
-        let (zeros, tags, species) = (vec![Vector::<3>::zeros(); n], (0..n as u32).collect::<Vec<_>>(), vec![0u16; n]);
-        let b = SimBox::new(Vector::<3>::repeat(l));
-        let inp = ForceInput { sim_box: &b, x: y, v: &zeros, tag: &tags, species: &species, n_species: 1, body: &[] };
-        let mut out = vec![Vector::<3>::zeros(); n];
-        f.forces(&ctx0(), &inp, &vec![1.0; n], nl, nl.builds == 0, &mut out).energy
-    };
+    let energy =
+        |f: &mut Pairwise<3, SoftRepulsion>, y: &[Vector<3>], nl: &mut NeighbourList<3>| pair_energy(f, y, l, nl);
     check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "DPD");
+}
+
+/// WCA (Lennard-Jones cut at 2^(1/6) σ and shifted, so u and u′ are
+/// continuous there): 216 atoms on a simple-cubic lattice of spacing σ,
+/// each coordinate jittered by up to ±0.05 σ, so the six neighbours sit at
+/// 0.9–1.11 σ, inside r_c = 1.1225 σ, and the next shell beyond it. No pair
+/// lies within 5 finite-difference steps of r_c (the jump of u″ there would
+/// enter the differences of U), checked before the comparison.
+#[test]
+fn wca_curvature_sums_are_the_derivatives_of_u() {
+    use fluctus::pair::lj::{LennardJones, LjParams};
+    let (m, a) = (6usize, 1.0);
+    let l = m as f64 * a;
+    let rc = 2f64.powf(1.0 / 6.0);
+    let h = 1e-4;
+    let sim_box = SimBox::new(Vector::<3>::repeat(l));
+    let mut nl = NeighbourList::new(rc, 0.3, sim_box, m * m * m);
+    nl.keep_list();
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+    let mut x: Vec<Vector<3>> = Vec::new();
+    for i in 0..m * m * m {
+        let site = [i % m, (i / m) % m, i / (m * m)];
+        x.push(Vector::<3>::from_fn(|k, _| (site[k] as f64 + 0.5) * a + 0.1 * (rng.random::<f64>() - 0.5)));
+    }
+    let perm = nl.sort_permutation(&x);
+    let x: Vec<Vector<3>> = perm.iter().map(|&k| x[k as usize]).collect();
+    let mut closest = f64::INFINITY;
+    for i in 0..x.len() {
+        for j in 0..i {
+            let r = sim_box.min_image(x[i] - x[j]).norm();
+            closest = closest.min((r - rc).abs());
+        }
+    }
+    assert!(closest > 5.0 * h, "a pair at {closest} from r_c: pick another seed");
+    let mut table = PairTable::new(1, LjParams::default());
+    table.set(0, 0, LjParams::new(1.0, 1.0, rc, true));
+    let mut field = Pairwise::new(LennardJones { table });
+    let energy =
+        |f: &mut Pairwise<3, LennardJones>, y: &[Vector<3>], nl: &mut NeighbourList<3>| pair_energy(f, y, l, nl);
+    check_curvature(&mut field, energy, &x, l, &mut nl, h, "WCA");
 }
 
 /// SPH with summation density and the Tait EOS: U = Σ m u(ρ_i) (60

@@ -93,17 +93,19 @@ fn momentum_is_conserved() {
 /// Every viscous form holds the temperature in a full run: 3-D SDPD water
 /// (L = 8, N = 512, h = 2.5), summation density, velocity-Verlet
 /// (λ = ½, the scheme with the smallest temperature error, README),
-/// Δt = 0.01, 500 + 12 000 steps (the temperature is correlated over a few
+/// Δt = 0.01, 500 + 7 500 steps (the temperature is correlated over a few
 /// hundred steps; 4000 did not reach a blocking plateau): the kinetic
 /// temperature is 1 within 3σ + 0.5 %, the bias bound being the time-step
-/// error of these forms (measured here: general 0.9989(16), morris
-/// 1.0020(21), central 1.0017(14); at λ = 1 they run 1.1–1.9 % cold at
-/// this Δt, README). A noise amplitude off by 1 % (kT by 2 %) fails.
+/// error of these forms (measured over 12 000 steps: general 0.9989(16),
+/// morris 1.0020(21), central 1.0017(14); over these 7 500: general
+/// 0.9977(20), morris 1.0011(24), central 1.0023(18);
+/// at λ = 1 they run 1.1–1.9 % cold at this Δt, README). The band is then
+/// ≈ 1.1–1.3 %, so a noise amplitude off by 1 % (kT by 2 %) fails.
 #[test]
 fn every_viscous_form_holds_its_temperature() {
     let dir = temp_dir("sph-forms-kt");
     for form in ["general", "morris", "central"] {
-        let text = sdpd_fluid(3, 8, &format!("viscous_form = \"{form}\"\ndensity = \"summation\""), 12_500)
+        let text = sdpd_fluid(3, 8, &format!("viscous_form = \"{form}\"\ndensity = \"summation\""), 8_000)
             .replace("kind = \"gw-vv\"\nlambda = 1.0", "kind = \"vv\"")
             .replace("dt = 0.01", "dt = 0.01\nequilibration = 500");
         let case = case_from(&dir, &text, &[]);
