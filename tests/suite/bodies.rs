@@ -900,7 +900,7 @@ fn poiseuille_flow_between_walls_sticks_at_the_wall_faces() {
     let mut text = wall_case(extra, 24000);
     text = text.replace("steps = 24000", "steps = 24000\nequilibration = 4000");
     let case = case_from(&dir, &text, &[]);
-    let s = run_on(&case, &dir.join("run"), 2, None).expect("run");
+    let s = run_on(&case, &dir.join("run"), LONG_RUN_THREADS, None).expect("run");
     let o = serde_json::to_value(&s.observables).unwrap();
     let ch = &o["profile"]["channel"];
     let v = |x: &serde_json::Value| x.as_f64().unwrap();

@@ -57,10 +57,16 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     };
     let case = case_from(&dir, &text, &[]);
     assert_eq!(case.case.system.dimension, r.dim);
-    let s = with_threads(2, || {
+    let s = with_threads(LONG_RUN_THREADS, || {
         run(
             &case,
-            RunOptions { out_dir: dir.join("out"), threads: 2, restart: None, progress: &mut |_| {}, stop: None },
+            RunOptions {
+                out_dir: dir.join("out"),
+                threads: LONG_RUN_THREADS,
+                restart: None,
+                progress: &mut |_| {},
+                stop: None,
+            },
         )
     })
     .expect("run");
@@ -154,7 +160,7 @@ steps = 0
     // Per species: the scaled components √m v, and each frame's T_s.
     let mut samples: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
     let mut temps: [Vec<f64>; 2] = [Vec::new(), Vec::new()];
-    with_threads(2, || {
+    with_threads(LONG_RUN_THREADS, || {
         let mut e = build_engine(&case, None).expect("engine");
         let species = e.species_by_tag();
         for _ in 0..5 * every {

@@ -350,7 +350,7 @@ kind = "configurational-temperature"
 every = 20
 "#;
     let case = case_from(&dir, &text, &[]);
-    let s = run_on(&case, &dir.join("out"), 2, None).unwrap();
+    let s = run_on(&case, &dir.join("out"), common::LONG_RUN_THREADS, None).unwrap();
     let d = &s.observables.diffusion;
     let (v, m) = (&d[0], &d[1]);
     let sigma = (v.stderr.powi(2) + m.stderr.powi(2)).sqrt();

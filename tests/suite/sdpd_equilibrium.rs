@@ -23,7 +23,7 @@ fn sample(case: &fluctus::case::ResolvedCase) -> (MeanEstimate, MeanEstimate) {
     let c = &case.case;
     let d = c.system.dimension as f64;
     let vol: f64 = c.system.box_.iter().product();
-    with_threads(2, || {
+    with_threads(LONG_RUN_THREADS, || {
         let mut e = build_engine(case, None).expect("engine");
         let (mut kt, mut pc) = (Vec::new(), Vec::new());
         for step in 1..=c.integrator.steps {

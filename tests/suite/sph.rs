@@ -109,7 +109,7 @@ fn every_viscous_form_holds_its_temperature() {
             .replace("kind = \"gw-vv\"\nlambda = 1.0", "kind = \"vv\"")
             .replace("dt = 0.01", "dt = 0.01\nequilibration = 500");
         let case = case_from(&dir, &text, &[]);
-        let s = run_on(&case, &dir.join(form), 2, None).expect("run");
+        let s = run_on(&case, &dir.join(form), LONG_RUN_THREADS, None).expect("run");
         let t = s.observables.temperature;
         eprintln!("{form}: kT {:.4} ± {:.4}", t.mean, t.stderr);
         assert!(t.converged, "{form}: {t:?}");
@@ -139,7 +139,7 @@ fn taylor_green_decay_rate() {
     let mut errs = Vec::new();
     for (k, sets) in [&[][..], &fine[..]].iter().enumerate() {
         let case = case_from(&dir, &text, sets);
-        let s = run_on(&case, &dir.join(format!("r{k}")), 2, None).expect("run");
+        let s = run_on(&case, &dir.join(format!("r{k}")), LONG_RUN_THREADS, None).expect("run");
         let d = s.observables.kinetic_energy_decay_rate.expect("decay rate reported");
         let err = (d.value / d.analytic - 1.0).abs();
         println!(
@@ -296,7 +296,7 @@ checkpoint_every = 0
             observe = if kt == 0.0 { TC_OBSERVE } else { "" }
         );
         let case = case_from(&dir, &text, &[]);
-        run_on(&case, &dir.join(name), 2, None).expect("run");
+        run_on(&case, &dir.join(name), LONG_RUN_THREADS, None).expect("run");
         frames(&dir.join(name).join("trajectory.lammpstrj")).iter().map(|(_, rows)| sine_amplitude(rows, k)).collect()
     };
     let fit = |a: &[f64]| -> f64 {

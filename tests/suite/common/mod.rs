@@ -95,6 +95,14 @@ pub fn digest_after(case: &ResolvedCase, threads: usize) -> (String, u64) {
     })
 }
 
+/// Threads for the long statistical runs. The harness already runs two
+/// tests at once on these 2-core machines, so a long run on a pool of its
+/// own 2 threads puts four busy threads on two cores and every parallel
+/// region of a step waits for a descheduled worker. A trajectory is
+/// bitwise the same for any thread count (the determinism tests), so the
+/// figures these runs print do not depend on this choice, only the time.
+pub const LONG_RUN_THREADS: usize = 1;
+
 /// Runs `f` inside a rayon pool of `n` threads.
 pub fn with_threads<T: Send>(n: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(n).build().expect("pool").install(f)
