@@ -236,4 +236,36 @@ mod tests {
             m(&dss) / exact
         );
     }
+
+    /// The uncertainty the blocking curve gives each s_k, s_k/√(2(m−1)), is
+    /// the scatter of s_k over independent series: 20 000 series of m = 16
+    /// Gaussian numbers. For Gaussian data the sample sd has mean c₄σ and
+    /// sd σ√(1 − c₄²) (c₄ = √(2/(m−1)) Γ(m/2)/Γ((m−1)/2)), so the scatter
+    /// of s_0 over the mean quoted uncertainty is √(1 − c₄²)√(2(m−1))/c₄ =
+    /// 1.0080 at m = 16, to within 3 × its Monte Carlo error (≈ 0.5 %:
+    /// the sd of a sample sd over n series, 1/√(2n)). m + 1 in place of
+    /// m − 1 gives 1.073.
+    #[test]
+    fn blocking_uncertainty_is_the_scatter_of_s() {
+        use statrs::function::gamma::ln_gamma;
+        let (m, n) = (16usize, 20_000usize);
+        let (mut s0, mut quoted) = (Vec::with_capacity(n), 0.0);
+        for k in 0..n {
+            let level = blocking_curve(&ar1(0.0, m, 1000 + k as u64))[0];
+            assert_eq!(level.0, m);
+            s0.push(level.1);
+            quoted += level.2 / n as f64;
+        }
+        let mean = s0.iter().sum::<f64>() / n as f64;
+        let sd = (s0.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0)).sqrt();
+        let mf = m as f64;
+        let c4 = (2.0 / (mf - 1.0)).sqrt() * (ln_gamma(mf / 2.0) - ln_gamma((mf - 1.0) / 2.0)).exp();
+        let expected = (1.0 - c4 * c4).sqrt() * (2.0 * (mf - 1.0)).sqrt() / c4;
+        let ratio = sd / quoted;
+        let err = ratio / (2.0 * n as f64).sqrt();
+        assert!(
+            (ratio - expected).abs() < 3.0 * err,
+            "scatter of s_0 / quoted uncertainty {ratio:.4} against {expected:.4} ± {err:.4}"
+        );
+    }
 }
