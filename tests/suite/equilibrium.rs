@@ -11,7 +11,6 @@
 //! LAMMPS's `press` includes the virial of all three force parts, as ours.
 
 use crate::common::*;
-use fluctus::run::{RunOptions, run};
 use fluctus::setup::build_engine;
 use statrs::distribution::Normal;
 use statrs::stats_tests::NaNPolicy;
@@ -57,19 +56,7 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     };
     let case = case_from(&dir, &text, &[]);
     assert_eq!(case.case.system.dimension, r.dim);
-    let s = with_threads(LONG_RUN_THREADS, || {
-        run(
-            &case,
-            RunOptions {
-                out_dir: dir.join("out"),
-                threads: LONG_RUN_THREADS,
-                restart: None,
-                progress: &mut |_| {},
-                stop: None,
-            },
-        )
-    })
-    .expect("run");
+    let s = run_on(&case, &dir.join("out"), LONG_RUN_THREADS, None).expect("run");
     let t = s.observables.temperature;
     let p = s.observables.pressure;
     eprintln!(

@@ -82,7 +82,8 @@ fit_from = 1.0
 segments = 20
 "#;
     std::fs::write(dir.join("case.toml"), case).unwrap();
-    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o", "--threads", "1"], &dir);
+    let threads = LONG_RUN_THREADS.to_string();
+    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o", "--threads", &threads], &dir);
     assert_eq!(code, 0, "{err}");
     let o = dir.join("o");
     let s: Value = serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
