@@ -353,6 +353,41 @@ mod tests {
         assert_eq!(k.dw(1.0), 0.0);
     }
 
+    /// ∇²W against the Cartesian second differences of W at a point off every
+    /// axis (x = r·(1, 2, 3)/|·| cut to D axes): Σ_a [W(x + εe_a) − 2W(x) +
+    /// W(x − εe_a)]/ε², ε = 1e-4 h, whose truncation error (W‴ jumps at the
+    /// spline kernels' knots) and rounding (1e-16/ε² relative) stay below the
+    /// 1e-5 bound; the (D−1)W′/r term is a fifth to half of ∇²W here.
+    fn laplacian<K: Kernel, const D: usize>() {
+        let k = Smoothing::<K, D>::new(1.3);
+        let dir: Vec<f64> = {
+            let v = &[1.0, 2.0, 3.0][..D];
+            let n = v.iter().map(|a| a * a).sum::<f64>().sqrt();
+            v.iter().map(|a| a / n).collect()
+        };
+        let eps = 1e-4 * k.h;
+        let w_at = |x: &[f64]| k.w(x.iter().map(|a| a * a).sum::<f64>().sqrt());
+        for i in 1..40 {
+            let r = k.h * (i as f64 / 40.0 + 0.003);
+            let x: Vec<f64> = dir.iter().map(|a| a * r).collect();
+            let w0 = w_at(&x);
+            let mut fd = 0.0;
+            for a in 0..D {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[a] += eps;
+                xm[a] -= eps;
+                fd += (w_at(&xp) - 2.0 * w0 + w_at(&xm)) / (eps * eps);
+            }
+            let scale = k.laplacian(r).abs().max(k.w(0.0) / (k.h * k.h));
+            assert!(
+                (fd - k.laplacian(r)).abs() < 1e-5 * scale,
+                "{} {D}-D r = {r}: laplacian {} vs second differences {fd}",
+                K::NAME,
+                k.laplacian(r)
+            );
+        }
+    }
+
     /// First moment ∫ (r − r₀) W(|r − r₀|) dV by a Cartesian midpoint sum
     /// around an off-grid centre: zero to the quadrature's accuracy, which a
     /// kernel depending on anything but |r| would miss.
@@ -422,6 +457,9 @@ mod tests {
         gradient::<K, 1>();
         gradient::<K, 2>();
         gradient::<K, 3>();
+        laplacian::<K, 1>();
+        laplacian::<K, 2>();
+        laplacian::<K, 3>();
         first_moment::<K, 1>();
         first_moment::<K, 2>();
         first_moment::<K, 3>();
