@@ -355,9 +355,9 @@ mod tests {
 
     /// ∇²W against the Cartesian second differences of W at a point off every
     /// axis (x = r·(1, 2, 3)/|·| cut to D axes): Σ_a [W(x + εe_a) − 2W(x) +
-    /// W(x − εe_a)]/ε², ε = 1e-4 h, whose truncation error (W‴ jumps at the
-    /// spline kernels' knots) and rounding (1e-16/ε² relative) stay below the
-    /// 1e-5 bound; the (D−1)W′/r term is a fifth to half of ∇²W here.
+    /// W(x − εe_a)]/ε², ε = 1e-4 h (every radius ≥ 3e-3 h = 30ε from a spline
+    /// knot, so the stencil never straddles one): truncation ≈ ε²W⁗/12 and
+    /// rounding ≈ 1e-16/ε² relative stay far below the 1e-5 bound.
     fn laplacian<K: Kernel, const D: usize>() {
         let k = Smoothing::<K, D>::new(1.3);
         let dir: Vec<f64> = {
