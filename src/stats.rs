@@ -127,6 +127,16 @@ mod tests {
     }
 
     /// A stationary AR(1) series x_t = φ x_{t−1} + z_t (σ² = 1/(1−φ²)).
+    fn mean(v: &[f64]) -> f64 {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+
+    /// The sample standard deviation (n − 1 in the denominator).
+    fn sample_sd(v: &[f64]) -> f64 {
+        let mu = mean(v);
+        (v.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+    }
+
     fn ar1(phi: f64, n: usize, seed: u64) -> Vec<f64> {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let z0: f64 = StandardNormal.sample(&mut rng);
@@ -218,11 +228,7 @@ mod tests {
             pulls.push(est.mean / est.stderr);
             errs.push(est.stderr);
         }
-        let m = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-        let sd = |v: &[f64]| {
-            let mu = m(v);
-            (v.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-        };
+        let (m, sd) = (mean, sample_sd);
         let (me, se) = (m(&errs), sd(&errs) / (seeds as f64).sqrt());
         let level = m(&biased);
         assert!((me - exact).abs() < 3.0 * se, "mean block error {me} ± {se} vs exact {exact} (E s_k {level})");
@@ -256,8 +262,7 @@ mod tests {
             s0.push(level.1);
             quoted += level.2 / n as f64;
         }
-        let mean = s0.iter().sum::<f64>() / n as f64;
-        let sd = (s0.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n as f64 - 1.0)).sqrt();
+        let sd = sample_sd(&s0);
         let mf = m as f64;
         let c4 = (2.0 / (mf - 1.0)).sqrt() * (ln_gamma(mf / 2.0) - ln_gamma((mf - 1.0) / 2.0)).exp();
         let expected = (1.0 - c4 * c4).sqrt() * (2.0 * (mf - 1.0)).sqrt() / c4;
