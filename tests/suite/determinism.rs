@@ -253,11 +253,12 @@ fn brute_force<E: fluctus::pair::PairEvaluator<3>>(
     ev: &E,
     ctx: &fluctus::pair::StepContext,
 ) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
-    brute_force_species(f, l, ev, ctx, &vec![0; f.positions.len() / 3], 1)
+    brute_force_species(f, l, ev, ctx, &vec![0; f.positions.len() / 3], 1, 1.0)
 }
 
-/// [`brute_force`] for several species: the pair kind of (i, j) is
-/// s_i × n_species + s_j, `species` in tag order.
+/// [`brute_force`] for several species and a cutoff `rc` (no pair at or
+/// beyond it is evaluated): the pair kind of (i, j) is s_i × n_species +
+/// s_j, `species` in tag order.
 fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
     f: &fluctus::sim::Frame,
     l: f64,
@@ -265,6 +266,7 @@ fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
     ctx: &fluctus::pair::StepContext,
     species: &[i32],
     n_species: usize,
+    rc: f64,
 ) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
     use fluctus::pair::{PairGeom, Vector};
     let n = f.positions.len() / 3;
@@ -279,7 +281,7 @@ fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
                 d[k] -= l * (d[k] / l).round();
             }
             let r2 = d.norm_squared();
-            if r2 >= 1.0 {
+            if r2 >= rc * rc {
                 continue;
             }
             let g = PairGeom {
@@ -338,7 +340,41 @@ fn two_species_forces_match_a_brute_force_sum() {
     let t = PairTable::new(2, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
     let ev = Sum(SoftRepulsion { table: soft }, DpdThermostat::new(t, PairTable::new(2, NoiseKind::Gaussian)));
     let ctx = StepContext::new(5, 0, 0.04);
-    let (force, w) = brute_force_species(&f, 5.0, &ev, &ctx, &species, 2);
+    let (force, w) = brute_force_species(&f, 5.0, &ev, &ctx, &species, 2, 1.0);
+    assert_matches_brute_force(&th, &ck, &force, &w);
+}
+
+/// Lennard-Jones cut at 2.5σ (ε = σ = 1, the other brute-force tests'
+/// cutoffs are 1): 216 atoms from a simple-cubic lattice of spacing 1.1
+/// (box 6.6), after 10 steps of vv at Δt = 0.005 from kT = 1 (off the
+/// lattice, where the forces no longer cancel by symmetry): the force on
+/// every particle and the conservative virial equal the brute-force sum
+/// over all pairs within 2.5, for 1e-10 — the list must reach the LJ
+/// cutoff, five lattice shells.
+#[test]
+fn lennard_jones_forces_match_a_brute_force_sum() {
+    use fluctus::pair::lj::{LennardJones, LjParams};
+    use fluctus::pair::{PairTable, StepContext};
+    let dir = temp_dir("brute-lj");
+    let (l, rc) = (6.6, 2.5);
+    let text = format!(
+        "[system]\ndimension = 3\nbox = [{l:?}, {l:?}, {l:?}]\nkT = 1.0\nseed = 9\n\n\
+         [[particles]]\nspecies = \"a\"\nmass = 1.0\nlattice = \"sc\"\nspacing = 1.1\n\n\
+         [[pair]]\nbetween = [\"a\", \"a\"]\nmodel = \"lj\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = {rc:?}\n\n\
+         [integrator]\nkind = \"vv\"\ndt = 0.005\nsteps = 10\n\n[output]\nthermo_every = 0\n"
+    );
+    let case = case_from(&dir, &text, &[]);
+    let mut e = build_engine(&case, None).expect("engine");
+    assert_eq!(e.particles(), 216);
+    for _ in 0..10 {
+        e.advance().expect("stable");
+    }
+    let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
+    let mut table = PairTable::new(1, LjParams::default());
+    table.set(0, 0, LjParams::new(1.0, 1.0, rc, false));
+    let ctx = StepContext::new(9, 10, 0.005);
+    let (force, w) = brute_force_species(&f, l, &LennardJones { table }, &ctx, &vec![0; 216], 1, rc);
+    assert!(force.iter().map(|f| f.norm()).fold(0.0, f64::max) > 1.0, "the forces should not cancel");
     assert_matches_brute_force(&th, &ck, &force, &w);
 }
 
@@ -477,4 +513,92 @@ fn gw_vv_with_half_lambda_is_vv() {
     assert!(scale > 0.1, "nothing moved");
     assert!(diff(&frames[0], &frames[1]) < 1e-9 * scale, "λ = ½: {}", diff(&frames[0], &frames[1]));
     assert!(diff(&frames[0], &frames[2]) > 1e-6 * scale, "λ = 0.65 should differ");
+}
+
+/// `baoab`'s O step finds its pairs at the half-step positions x½, where the
+/// list built at the start of the step is stale: two particles (masses 1
+/// and 2, momentum zero) 1.39 apart, beyond r_c + skin = 1.3, approach at
+/// 60, so that at x½ = x + ½Δt v they are 0.79 apart. With the thermostat
+/// alone (no conservative force) and kT = 0, the step is exact on paper:
+/// B and the closing B kick by zero, and O is the isolated pair's exact
+/// Ornstein–Uhlenbeck flow over Δt ([`fluctus::integrate::pairs`]): u′ =
+/// u e^{−kΔt}, k = γ w_D(r½)/μ, u = e·v_ij at x½, Δp = μ(u′ − u) along e.
+/// Checked in a box of 2.9 (two cells per side: the list is rebuilt at x½
+/// before the sweep) and of 6 (the sweep finds the pair from the cell grid).
+/// A sweep over the stale list misses the pair and leaves the velocities
+/// as they were.
+#[test]
+fn baoab_finds_the_pairs_at_the_half_step_positions() {
+    use fluctus::field::Pairwise;
+    use fluctus::geom::Vector;
+    use fluctus::integrate::pairs::sweep_grid;
+    use fluctus::neighbour::NeighbourList;
+    use fluctus::noise::NoiseKind;
+    use fluctus::pair::dpd::{DpdThermostat, ThermostatParams};
+    use fluctus::pair::{FrictionOnly, PairTable};
+    use fluctus::sim::{Engine, Params, Simulation};
+    use fluctus::system::{Particles, SimBox};
+    let (gamma, rc, skin, dt) = (4.5, 1.0, 0.3, 0.02);
+    let mass = [1.0, 2.0];
+    let x0 = Vector::<3>::new(0.3, 0.4, 0.5);
+    let d = Vector::<3>::new(1.35, 0.3, 0.1);
+    assert!(d.norm() > rc + skin, "the pair must start outside the list");
+    let e0 = d.normalize();
+    // Toward each other: Δx½ = 0.4 and 0.2, within the half-step limits.
+    let v0 = [e0 * 40.0, -e0 * 20.0];
+    for l in [2.9, 6.0] {
+        let sim_box = SimBox::new(Vector::<3>::repeat(l));
+        let grid = sweep_grid(&NeighbourList::new(rc, skin, sim_box, 2)).is_some();
+        assert_eq!(grid, l > 3.0 * (rc + skin), "box {l}: the branch this box is meant to take");
+        let p = Particles {
+            x: vec![x0, x0 + d],
+            v: v0.to_vec(),
+            f: vec![Vector::<3>::zeros(); 2],
+            img: vec![[0; 3]; 2],
+            tag: vec![0, 1],
+            species: vec![0, 0],
+            mass: mass.to_vec(),
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            body: Vec::new(),
+        };
+        let params = Params {
+            box_edges: vec![l; 3],
+            dt,
+            integrator: Integrator::Baoab,
+            seed: 3,
+            n_species: 1,
+            skin,
+            external: Default::default(),
+            contact: None,
+        };
+        let tstat = DpdThermostat::new(
+            PairTable::new(1, ThermostatParams::new(gamma, 0.0, rc, 2.0)),
+            PairTable::new(1, NoiseKind::Gaussian),
+        );
+        let mut s = Simulation::create(Pairwise::new(FrictionOnly(tstat)), &params, p, vec![]).expect("a fresh start");
+        s.advance().expect("stable");
+        // On paper: the pair at x½, its OU factor, the kicks.
+        let r_half = d + (v0[1] - v0[0]) * (0.5 * dt);
+        let (r, e) = (r_half.norm(), r_half.normalize());
+        assert!(r < rc, "the pair must be inside r_c at x½");
+        let mu = mass[0] * mass[1] / (mass[0] + mass[1]);
+        let k = gamma * (1.0 - r / rc).powi(2) / mu;
+        // i = tag 1, j = tag 0: e points from 0 to 1, u = e·(v1 − v0).
+        let u = e.dot(&(v0[1] - v0[0]));
+        let dp = mu * u * (-k * dt).exp_m1();
+        let want = [v0[0] - e * (dp / mass[0]), v0[1] + e * (dp / mass[1])];
+        let got = s.frame().velocities;
+        let scale = 40.0;
+        for (t, w) in want.iter().enumerate() {
+            for a in 0..3 {
+                let g = got[3 * t + a];
+                assert!(
+                    (g - w[a]).abs() < 1e-12 * scale,
+                    "box {l}: tag {t} v[{a}] = {g}, the exact OU map gives {} (the pair's kick is {:e})",
+                    w[a],
+                    dp / mass[t]
+                );
+            }
+        }
+    }
 }

@@ -54,6 +54,7 @@ gamma_perpendicular = 4.55
 s_parallel = 0.52
 s_perpendicular = 0.55
 cutoff = 1.22
+noise = "uniform"
 
 [integrator]
 kind = "vv"
@@ -148,7 +149,11 @@ fn pair_forces_are_exactly_antisymmetric() {
 /// ⟨F^R F^Rᵀ⟩ Δt = 2 kT (γ∥ w∥² e eᵀ + γ⊥ w⊥² (I − e eᵀ)), w_α = w^{s_α},
 /// over 200 000 steps of one pair at an oblique r; every element within 4
 /// standard errors (the error of a sample covariance of Gaussians,
-/// √((C_aa C_bb + C_ab²)/n)); mean zero within 4 σ.
+/// √((C_aa C_bb + C_ab²)/n)); mean zero within 4 σ. The aa pair draws
+/// Gaussian increments, the bb pair uniform ones (`noise = "uniform"`,
+/// √3(2u − 1)): their fourth moment is below the Gaussian's, so the
+/// Gaussian standard error bounds theirs; a shifted uniform of the right
+/// variance fails the mean.
 #[test]
 fn random_force_covariance_is_twice_kt_times_the_friction_tensor() {
     let kt = 1.3;

@@ -105,6 +105,37 @@ dt = 0.005
 steps = 100
 "#;
 
+/// WCA with a DPD thermostat reaching further (r_c 2.5 against WCA's
+/// 1.12): the thermostat's cutoff is the case's.
+const WCA_WIDE_TSTAT: &str = r#"
+[system]
+dimension = 3
+box = [6.0, 6.0, 6.0]
+kT = 1.0
+seed = 3
+
+[[particles]]
+species = "a"
+number_density = 0.8
+
+[[pair]]
+between = ["a", "a"]
+model = "wca"
+epsilon = 1.0
+sigma = 1.0
+
+[[pair]]
+between = ["a", "a"]
+model = "dpd-tstat"
+gamma = 4.5
+cutoff = 2.5
+
+[integrator]
+kind = "vv"
+dt = 0.005
+steps = 100
+"#;
+
 /// One hostile input: the case text (None: GOOD), `--set`s, further
 /// arguments, the command, the exit code, words the message must hold, and
 /// words it must not (Rust type names, the other key spelling).
@@ -133,10 +164,18 @@ fn table() -> Vec<Hostile> {
         Hostile { what: "a = 1e10", sets: &["pair.0.a=1e10"], code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "LJ filled at random", text: Some(LJ_RANDOM), code: 3, words: &["unstable at step"], ..H },
         Hostile { what: "dt 100", sets: &["integrator.dt=100"], code: 3, words: &["unstable at step 1"], ..H },
-        // Each model's own cutoff reaches the box check (LJ names it as a key, WCA derives it).
+        // Each model's own cutoff reaches the box check (LJ names it as a key, WCA derives
+        // it, a thermostat on WCA may reach further than the force).
         Hostile {
             what: "LJ box under two cutoffs",
             text: Some(LJ_RANDOM),
+            sets: &["system.box=[4.9,6,6]"],
+            words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
+            ..H
+        },
+        Hostile {
+            what: "thermostat box under two cutoffs",
+            text: Some(WCA_WIDE_TSTAT),
             sets: &["system.box=[4.9,6,6]"],
             words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
             ..H

@@ -105,27 +105,20 @@ fn dpd_curvature_sums_are_the_derivatives_of_u() {
     check_curvature(&mut field, energy, &x, l, &mut nl, 1e-4, "DPD");
 }
 
-/// WCA (Lennard-Jones cut at 2^(1/6) σ and shifted, so u and u′ are
-/// continuous there): 216 atoms on a simple-cubic lattice of spacing σ,
-/// each coordinate jittered by up to ±0.05 σ, so the six neighbours sit at
-/// 0.9–1.11 σ, inside r_c = 1.1225 σ, and the next shell beyond it. No pair
-/// lies within 5 finite-difference steps of r_c (the jump of u″ there would
-/// enter the differences of U), checked before the comparison.
-#[test]
-fn wca_curvature_sums_are_the_derivatives_of_u() {
-    use fluctus::pair::lj::{LennardJones, LjParams};
-    let (m, a) = (6usize, 1.0);
-    let l = m as f64 * a;
-    let rc = 2f64.powf(1.0 / 6.0);
-    let h = 1e-4;
-    let sim_box = SimBox::new(Vector::<3>::repeat(l));
-    let mut nl = NeighbourList::new(rc, 0.3, sim_box, m * m * m);
-    nl.keep_list();
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+/// 216 atoms on a simple-cubic lattice of spacing 1 (box 6), each
+/// coordinate jittered by up to ±0.05, sorted into the list's cell order:
+/// the six neighbours sit at 0.9–1.11, the next shell at 1.27 or beyond.
+/// Refused (pick another seed) if a pair lies within 5 finite-difference
+/// steps `h` of one of `cutoffs` (the jump of u″ there would enter the
+/// differences of U).
+fn jittered_lattice(nl: &mut NeighbourList<3>, seed: u64, cutoffs: &[f64], h: f64) -> Vec<Vector<3>> {
+    let m = 6usize;
+    let sim_box = SimBox::new(Vector::<3>::repeat(m as f64));
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let mut x: Vec<Vector<3>> = Vec::new();
     for i in 0..m * m * m {
         let site = [i % m, (i / m) % m, i / (m * m)];
-        x.push(Vector::<3>::from_fn(|k, _| (site[k] as f64 + 0.5) * a + 0.1 * (rng.random::<f64>() - 0.5)));
+        x.push(Vector::<3>::from_fn(|k, _| site[k] as f64 + 0.5 + 0.1 * (rng.random::<f64>() - 0.5)));
     }
     let perm = nl.sort_permutation(&x);
     let x: Vec<Vector<3>> = perm.iter().map(|&k| x[k as usize]).collect();
@@ -133,16 +126,58 @@ fn wca_curvature_sums_are_the_derivatives_of_u() {
     for i in 0..x.len() {
         for j in 0..i {
             let r = sim_box.min_image(x[i] - x[j]).norm();
-            closest = closest.min((r - rc).abs());
+            for rc in cutoffs {
+                closest = closest.min((r - rc).abs());
+            }
         }
     }
-    assert!(closest > 5.0 * h, "a pair at {closest} from r_c: pick another seed");
+    assert!(closest > 5.0 * h, "a pair at {closest} from a cutoff: pick another seed");
+    x
+}
+
+/// WCA (Lennard-Jones cut at 2^(1/6) σ and shifted, so u and u′ are
+/// continuous there) on [`jittered_lattice`] with σ = 1: the six neighbours
+/// inside r_c = 1.1225, the next shell beyond it.
+#[test]
+fn wca_curvature_sums_are_the_derivatives_of_u() {
+    use fluctus::pair::lj::{LennardJones, LjParams};
+    let l = 6.0;
+    let rc = 2f64.powf(1.0 / 6.0);
+    let h = 1e-4;
+    let mut nl = NeighbourList::new(rc, 0.3, SimBox::new(Vector::<3>::repeat(l)), 216);
+    nl.keep_list();
+    let x = jittered_lattice(&mut nl, 5, &[rc], h);
     let mut table = PairTable::new(1, LjParams::default());
     table.set(0, 0, LjParams::new(1.0, 1.0, rc, true));
     let mut field = Pairwise::new(LennardJones { table });
     let energy =
         |f: &mut Pairwise<3, LennardJones>, y: &[Vector<3>], nl: &mut NeighbourList<3>| pair_energy(f, y, l, nl);
     check_curvature(&mut field, energy, &x, l, &mut nl, h, "WCA");
+}
+
+/// Two physics on the same pairs ([`fluctus::pair::Sum`]): WCA plus a DPD
+/// soft repulsion (a = 25, r_c = 1.2, so its pairs are the six neighbours
+/// too, and none within reach of either cutoff) on [`jittered_lattice`].
+/// U is the sum of the two, and so are its gradient and Laplacian: Σ|∇U|²
+/// holds the cross terms 2∇U_WCA·∇U_soft, which neither part's test sees.
+#[test]
+fn summed_physics_curvature_sums_are_the_derivatives_of_u() {
+    use fluctus::pair::Sum;
+    use fluctus::pair::lj::{LennardJones, LjParams};
+    let l = 6.0;
+    let (rc_wca, rc_soft) = (2f64.powf(1.0 / 6.0), 1.2);
+    let h = 1e-4;
+    let mut nl = NeighbourList::new(rc_soft, 0.3, SimBox::new(Vector::<3>::repeat(l)), 216);
+    nl.keep_list();
+    let x = jittered_lattice(&mut nl, 5, &[rc_wca, rc_soft], h);
+    let mut lj = PairTable::new(1, LjParams::default());
+    lj.set(0, 0, LjParams::new(1.0, 1.0, rc_wca, true));
+    let mut soft = PairTable::new(1, SoftParams::default());
+    soft.set(0, 0, SoftParams::new(25.0, rc_soft));
+    let mut field = Pairwise::new(Sum(LennardJones { table: lj }, SoftRepulsion { table: soft }));
+    type Both = Pairwise<3, Sum<LennardJones, SoftRepulsion>>;
+    let energy = |f: &mut Both, y: &[Vector<3>], nl: &mut NeighbourList<3>| pair_energy(f, y, l, nl);
+    check_curvature(&mut field, energy, &x, l, &mut nl, h, "WCA + soft");
 }
 
 /// SPH with summation density and the Tait EOS: U = Σ m u(ρ_i) (60

@@ -98,9 +98,14 @@ fn forces_at_zero_temperature_are_the_equations() {
 /// (f_D = −Γ v_ij, its columns probed with unit relative velocities — not
 /// the code's own coefficients), for every form, 2-D and 3-D, Gaussian and
 /// uniform increments alternating over the forms: each of the D² entries
-/// within 4 standard errors of its estimator (n = 200 000 steps of one
-/// pair). (The coefficients themselves are pinned to the closed forms of
-/// Español & Revenga 2003 in `src/sph`'s unit tests.)
+/// within 4 standard errors (n = 200 000 steps of one pair). The standard
+/// error is the one the expected covariance C = 2kTΓ implies, not the
+/// sample's own (which a heavy-tailed noise would widen with its mean):
+/// for f = Aξ, Var(f_x f_y) = C_xx C_yy + C_xy² + κ₄ Σ_k A_xk² A_yk², with
+/// ξ's excess kurtosis κ₄ zero for Gaussian and −6/5 for uniform
+/// increments, so √((C_xx C_yy + C_xy²)/n) is exact for the first and an
+/// upper bound for the second. (The coefficients themselves are pinned to
+/// the closed forms of Español & Revenga 2003 in `src/sph`'s unit tests.)
 fn fdt<const D: usize>() {
     let (kt, eta, dt, n) = (0.7, 1.1, 0.01, 200_000u64);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
@@ -120,21 +125,20 @@ fn fdt<const D: usize>() {
         }
         assert!(gamma[0][0] > 0.0, "{form:?}: no friction");
         let mut sum = [[0.0; D]; D];
-        let mut sum2 = [[0.0; D]; D];
         for step in 0..n {
             let f = s.eval(&geom(rij, vij, 11, 4), &pi, &pj, &ctx(step, dt)).force.random * dt.sqrt();
             for x in 0..D {
                 for y in 0..D {
                     sum[x][y] += f[x] * f[y];
-                    sum2[x][y] += (f[x] * f[y]).powi(2);
                 }
             }
         }
+        let c = |x: usize, y: usize| 2.0 * kt * gamma[x][y];
         for x in 0..D {
             for y in 0..D {
                 let mean = sum[x][y] / n as f64;
-                let se = ((sum2[x][y] / n as f64 - mean * mean) / n as f64).sqrt();
-                let want = 2.0 * kt * gamma[x][y];
+                let se = ((c(x, x) * c(y, y) + c(x, y) * c(y, x)) / n as f64).sqrt();
+                let want = c(x, y);
                 assert!(
                     (mean - want).abs() < 4.0 * se,
                     "{D}-D {form:?} zeta {zeta} {noise:?}: <f{x} f{y}> dt = {mean:.5} ± {se:.5}, want {want:.5}"
