@@ -121,6 +121,10 @@ mod tests {
             "{json}"
         );
         assert!(!block_average(&[1.0]).converged);
+        // Two samples give the plain standard error s/√n = |a − b|/2, flagged
+        // as not converged (fewer than MIN_BLOCKS blocks).
+        let two = block_average(&[1.0, 4.0]);
+        assert_eq!((two.mean, two.stderr, two.samples, two.converged), (2.5, 1.5, 2, false));
         // A slow drift never plateaus.
         let drift: Vec<f64> = (0..4096).map(|k| (k as f64 / 4096.0 * 3.0).sin()).collect();
         assert!(!block_average(&drift).converged);

@@ -225,8 +225,37 @@ fn forces_and_virials_match_a_brute_force_sum() {
     assert_matches_brute_force(&th, &ck, &force, &w);
 }
 
-/// The engine's virial of each part and the force on every particle (by
-/// tag) equal a brute-force sum's, for 1e-10 relative.
+/// 216 atoms of one species on a simple-cubic lattice of `spacing` in a cubic
+/// box `l` (6 × spacing), kT = 1, the `[[pair]]` body `pair` between them,
+/// after 10 vv steps of `dt` (off the lattice, where the forces no longer
+/// cancel by symmetry): the frame, checkpoint and thermo there.
+fn sc_lattice_after_ten_steps(
+    name: &str,
+    l: f64,
+    spacing: f64,
+    seed: u64,
+    pair: &str,
+    dt: f64,
+) -> (fluctus::sim::Frame, fluctus::checkpoint::Checkpoint, fluctus::sim::Thermo) {
+    let dir = temp_dir(name);
+    let text = format!(
+        "[system]\ndimension = 3\nbox = [{l:?}, {l:?}, {l:?}]\nkT = 1.0\nseed = {seed}\n\n\
+         [[particles]]\nspecies = \"a\"\nmass = 1.0\nlattice = \"sc\"\nspacing = {spacing:?}\n\n\
+         [[pair]]\nbetween = [\"a\", \"a\"]\n{pair}\n\n\
+         [integrator]\nkind = \"vv\"\ndt = {dt:?}\nsteps = 10\n\n[output]\nthermo_every = 0\n"
+    );
+    let case = case_from(&dir, &text, &[]);
+    let mut e = build_engine(&case, None).expect("engine");
+    assert_eq!(e.particles(), 216);
+    for _ in 0..10 {
+        e.advance().expect("stable");
+    }
+    (e.frame(), e.checkpoint(), e.thermo())
+}
+
+/// The engine's virial of each part, the force on every particle (by tag)
+/// and the pressure P = (Σ m v² + Σ_parts W) / (3V) equal a brute-force
+/// sum's, for 1e-10 relative.
 fn assert_matches_brute_force(
     th: &fluctus::sim::Thermo,
     ck: &fluctus::checkpoint::Checkpoint,
@@ -238,6 +267,11 @@ fn assert_matches_brute_force(
         let scale = w[k].abs().max(1.0);
         assert!((th.virial[k] - w[k]).abs() < 1e-10 * scale, "virial part {k}: {} vs {}", th.virial[k], w[k]);
     }
+    let mv2: f64 = ck.v.chunks_exact(3).zip(&ck.mass).map(|(v, m)| m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2])).sum();
+    let volume: f64 = ck.box_edges.iter().product();
+    let p = (mv2 + w.iter().sum::<f64>()) / (3.0 * volume);
+    let scale = (mv2 + w.iter().map(|x| x.abs()).sum::<f64>()) / (3.0 * volume);
+    assert!((th.pressure - p).abs() < 1e-10 * scale, "pressure {} vs (Σmv² + ΣW)/3V = {p}", th.pressure);
     for (s, &tag) in ck.tag.iter().enumerate() {
         let got = Vector::<3>::from_column_slice(&ck.f[3 * s..3 * s + 3]);
         assert!((got - force[tag as usize]).norm() < 1e-10 * (1.0 + force[tag as usize].norm()), "force on {tag}");
@@ -269,11 +303,41 @@ fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
     rc: f64,
 ) -> (Vec<fluctus::pair::Vector<3>>, [f64; 3]) {
     use fluctus::pair::{PairGeom, Vector};
-    let n = f.positions.len() / 3;
-    let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
     let vel = |i: usize| Vector::<3>::from_column_slice(&f.velocities[3 * i..3 * i + 3]);
     let mut w = [0.0; 3];
-    let mut force = vec![Vector::<3>::zeros(); n];
+    let mut force = vec![Vector::<3>::zeros(); f.positions.len() / 3];
+    for_each_pair_within(f, l, rc, |i, j, d, r2| {
+        let g = PairGeom {
+            rij: d,
+            r2,
+            r: r2.sqrt(),
+            inv_r: 1.0 / r2.sqrt(),
+            vij: vel(i) - vel(j),
+            tag_i: i as u32,
+            tag_j: j as u32,
+            kind: species[i] as usize * n_species + species[j] as usize,
+        };
+        let pf = ev.eval(&g, ctx);
+        w[0] += d.dot(&pf.conservative);
+        w[1] += d.dot(&pf.dissipative);
+        w[2] += d.dot(&pf.random);
+        force[i] += pf.total();
+        force[j] -= pf.total();
+    });
+    (force, w)
+}
+
+/// Calls `visit(i, j, r_ij, r²)` for every pair i < j (tags = frame
+/// indices) closer than `rc` in the minimum image of a cubic box `l`.
+fn for_each_pair_within(
+    f: &fluctus::sim::Frame,
+    l: f64,
+    rc: f64,
+    mut visit: impl FnMut(usize, usize, fluctus::pair::Vector<3>, f64),
+) {
+    use fluctus::pair::Vector;
+    let n = f.positions.len() / 3;
+    let pos = |i: usize| Vector::<3>::from_column_slice(&f.positions[3 * i..3 * i + 3]);
     for i in 0..n {
         for j in i + 1..n {
             let mut d = pos(i) - pos(j);
@@ -281,28 +345,11 @@ fn brute_force_species<E: fluctus::pair::PairEvaluator<3>>(
                 d[k] -= l * (d[k] / l).round();
             }
             let r2 = d.norm_squared();
-            if r2 >= rc * rc {
-                continue;
+            if r2 < rc * rc {
+                visit(i, j, d, r2);
             }
-            let g = PairGeom {
-                rij: d,
-                r2,
-                r: r2.sqrt(),
-                inv_r: 1.0 / r2.sqrt(),
-                vij: vel(i) - vel(j),
-                tag_i: i as u32,
-                tag_j: j as u32,
-                kind: species[i] as usize * n_species + species[j] as usize,
-            };
-            let pf = ev.eval(&g, ctx);
-            w[0] += d.dot(&pf.conservative);
-            w[1] += d.dot(&pf.dissipative);
-            w[2] += d.dot(&pf.random);
-            force[i] += pf.total();
-            force[j] -= pf.total();
         }
     }
-    (force, w)
 }
 
 /// Two species with their own soft repulsion (a_AA 25, a_AB 40, a_BB 15;
@@ -344,6 +391,38 @@ fn two_species_forces_match_a_brute_force_sum() {
     assert_matches_brute_force(&th, &ck, &force, &w);
 }
 
+/// `model = "wca"` read from a case is Lennard-Jones cut at its minimum
+/// r_c = 2^{1/6} σ and shifted by ε (Weeks, Chandler & Andersen 1971),
+/// written out here, not through the library's evaluator:
+/// u = 4ε[(σ/r)¹² − (σ/r)⁶] + ε and F = 24ε[2(σ/r)¹² − (σ/r)⁶] r_ij/r² for
+/// r < r_c, nothing beyond. ε = 1.5, σ = 0.9 (r_c = 1.0102), 216 atoms of a
+/// simple-cubic lattice of spacing 0.95 after 10 vv steps from kT = 1: the
+/// nearest shell is inside r_c, the next (1.34) inside 2σ, so a cutoff at
+/// the wrong place adds its pairs. Forces, virials, pressure and energy for
+/// 1e-10.
+#[test]
+fn wca_from_a_case_is_lennard_jones_cut_at_its_minimum() {
+    use fluctus::pair::Vector;
+    let (l, eps, sigma) = (5.7, 1.5, 0.9);
+    let pair = format!("model = \"wca\"\nepsilon = {eps:?}\nsigma = {sigma:?}");
+    let (f, ck, th) = sc_lattice_after_ten_steps("brute-wca", l, 0.95, 4, &pair, 0.002);
+    let rc = 2f64.powf(1.0 / 6.0) * sigma;
+    let (mut force, mut w, mut u) = (vec![Vector::<3>::zeros(); 216], 0.0, 0.0);
+    let mut inside = 0;
+    for_each_pair_within(&f, l, rc, |i, j, d, r2| {
+        inside += 1;
+        let s6 = (sigma * sigma / r2).powi(3);
+        u += 4.0 * eps * (s6 * s6 - s6) + eps;
+        let fij = d * (24.0 * eps * (2.0 * s6 * s6 - s6) / r2);
+        force[i] += fij;
+        force[j] -= fij;
+        w += d.dot(&fij);
+    });
+    assert!(inside > 300, "the nearest shell should be inside r_c ({inside} pairs)");
+    assert_matches_brute_force(&th, &ck, &force, &[w, 0.0, 0.0]);
+    assert!((th.potential_energy - u).abs() < 1e-10 * u.abs().max(1.0), "U {} vs {u}", th.potential_energy);
+}
+
 /// Lennard-Jones cut at 2.5σ (ε = σ = 1, the other brute-force tests'
 /// cutoffs are 1): 216 atoms from a simple-cubic lattice of spacing 1.1
 /// (box 6.6), after 10 steps of vv at Δt = 0.005 from kT = 1 (off the
@@ -355,21 +434,9 @@ fn two_species_forces_match_a_brute_force_sum() {
 fn lennard_jones_forces_match_a_brute_force_sum() {
     use fluctus::pair::lj::{LennardJones, LjParams};
     use fluctus::pair::{PairTable, StepContext};
-    let dir = temp_dir("brute-lj");
     let (l, rc) = (6.6, 2.5);
-    let text = format!(
-        "[system]\ndimension = 3\nbox = [{l:?}, {l:?}, {l:?}]\nkT = 1.0\nseed = 9\n\n\
-         [[particles]]\nspecies = \"a\"\nmass = 1.0\nlattice = \"sc\"\nspacing = 1.1\n\n\
-         [[pair]]\nbetween = [\"a\", \"a\"]\nmodel = \"lj\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = {rc:?}\n\n\
-         [integrator]\nkind = \"vv\"\ndt = 0.005\nsteps = 10\n\n[output]\nthermo_every = 0\n"
-    );
-    let case = case_from(&dir, &text, &[]);
-    let mut e = build_engine(&case, None).expect("engine");
-    assert_eq!(e.particles(), 216);
-    for _ in 0..10 {
-        e.advance().expect("stable");
-    }
-    let (f, ck, th) = (e.frame(), e.checkpoint(), e.thermo());
+    let pair = format!("model = \"lj\"\nepsilon = 1.0\nsigma = 1.0\ncutoff = {rc:?}");
+    let (f, ck, th) = sc_lattice_after_ten_steps("brute-lj", l, 1.1, 9, &pair, 0.005);
     let mut table = PairTable::new(1, LjParams::default());
     table.set(0, 0, LjParams::new(1.0, 1.0, rc, false));
     let ctx = StepContext::new(9, 10, 0.005);
