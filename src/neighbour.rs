@@ -534,10 +534,11 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    fn check<const D: usize>(l: f64, npart: usize, skin: f64) {
-        let b = SimBox::<D>::new(Vector::<D>::repeat(l));
+    fn check<const D: usize>(l: [f64; D], npart: usize, skin: f64) {
+        let b = SimBox::<D>::new(Vector::<D>::from(l));
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
-        let mut x: Vec<Vector<D>> = (0..npart).map(|_| Vector::<D>::from_fn(|_, _| rng.random::<f64>() * l)).collect();
+        let mut x: Vec<Vector<D>> =
+            (0..npart).map(|_| Vector::<D>::from_fn(|k, _| rng.random::<f64>() * l[k])).collect();
         let mut nl = NeighbourList::new(1.0, skin, b, npart);
         let perm = nl.sort_permutation(&x);
         x = perm.iter().map(|&p| x[p as usize]).collect();
@@ -561,21 +562,49 @@ mod tests {
                 }
             }
         }
-        assert_eq!(got, want, "D = {D}, L = {l}, skin = {skin}");
+        assert_eq!(got, want, "D = {D}, L = {l:?}, skin = {skin}");
     }
 
     /// The half list holds exactly the pairs within range, once each, and the
     /// slab-buffer indices point at the right particles — in every grid mode.
     #[test]
     fn half_list_matches_brute_force() {
-        check::<3>(2.5, 300, 0.2); // min-image mode
-        check::<3>(3.7, 300, 0.2); // full cells, shifted
-        check::<3>(7.0, 1200, 0.2); // half cells
-        check::<3>(13.0, 3000, 0.3);
-        check::<3>(9.0, 2000, 0.01); // (no skin stores no list: the brute-force force test covers it)
-        check::<2>(2.5, 100, 0.2);
-        check::<2>(11.0, 2000, 0.3);
-        check::<3>(60.0, 50, 0.2); // dilute: coarsened grid
+        check::<3>([2.5; 3], 300, 0.2); // min-image mode
+        check::<3>([3.7; 3], 300, 0.2); // full cells, shifted
+        check::<3>([7.0; 3], 1200, 0.2); // half cells
+        check::<3>([13.0; 3], 3000, 0.3);
+        check::<3>([9.0; 3], 2000, 0.01); // (no skin stores no list: the brute-force force test covers it)
+        check::<2>([2.5; 2], 100, 0.2);
+        check::<2>([11.0; 2], 2000, 0.3);
+        check::<3>([60.0; 3], 50, 0.2); // dilute: coarsened grid
+        // A slab or a channel: two cells across (min-image mode) and many
+        // along the other axes, where the stencil must still be ±1 cell.
+        check::<3>([2.5, 2.5, 8.0], 800, 0.2);
+        check::<3>([8.0, 2.5, 6.0], 1000, 0.2);
+        check::<3>([6.0, 8.0, 1.5], 600, 0.2);
+        check::<2>([2.5, 8.0], 300, 0.2);
+        check::<2>([8.0, 1.5], 200, 0.2);
+    }
+
+    /// The cell layout is offered only in the shifted mode and after a build
+    /// (`cells`' contract): a schedule built from it assumes each stored pair
+    /// joins adjacent cells of a grid with at least three cells per axis.
+    #[test]
+    fn cells_only_in_the_shifted_mode_after_a_build() {
+        let lattice: Vec<Vector<3>> =
+            (0..64).map(|i| Vector::<3>::new((i % 4) as f64, (i / 4 % 4) as f64, (i / 16) as f64) * 0.6).collect();
+        let mut shifted = NeighbourList::new(1.0, 0.2, SimBox::<3>::new(Vector::<3>::repeat(3.7)), lattice.len());
+        assert!(shifted.cells().is_none(), "no cells before a build");
+        let x: Vec<Vector<3>> = shifted.sort_permutation(&lattice).iter().map(|&p| lattice[p as usize]).collect();
+        shifted.build(&x);
+        let (ncell, start) = shifted.cells().expect("3 cells per axis: shifted mode");
+        assert_eq!(ncell, [3; 3]);
+        assert_eq!((start.len(), start[27]), (28, 64));
+        assert_eq!(shifted.cell_grid(), Some([3; 3]));
+        let mut slab = NeighbourList::new(1.0, 0.2, SimBox::<3>::new(Vector::<3>::new(3.7, 3.7, 2.5)), lattice.len());
+        let x: Vec<Vector<3>> = slab.sort_permutation(&lattice).iter().map(|&p| lattice[p as usize]).collect();
+        slab.build(&x);
+        assert!(slab.cells().is_none() && slab.cell_grid().is_none(), "two cells along z: min-image mode");
     }
 
     /// The rebuild trigger is "some particle moved more than skin/2 since

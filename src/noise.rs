@@ -493,4 +493,18 @@ mod tests {
         assert!(ids.windows(2).all(|w| w[0] < w[1]), "ids in order, each once: {ids:?}");
         assert_eq!(ids.last().map(|i| i + 1), Some(Stream::SLOTS));
     }
+
+    /// The non-pair generators of different seeds or streams start apart:
+    /// independent seeds (a multi-seed study) must not share their initial
+    /// positions or velocities, nor one stream another's numbers.
+    #[test]
+    fn every_seed_and_stream_seeds_its_own_generator() {
+        let seeds = [0u64, 1, 2, 3, 7, 42, 777, 12345, 1 << 40, u64::MAX];
+        let mut all = std::collections::BTreeSet::new();
+        for &seed in &seeds {
+            for s in Stream::ALL {
+                assert!(all.insert(stream_seed(seed, s)), "seed {seed}, stream {s:?} repeats a generator seed");
+            }
+        }
+    }
 }

@@ -108,6 +108,31 @@ mod tests {
     use rand::SeedableRng;
     use rand_distr::{Distribution, StandardNormal};
 
+    /// A constant offset (a total energy, a pressure far from zero) moves
+    /// the mean and leaves the error and every blocking level as they were:
+    /// the variances are sums of squares about the mean, which keep the
+    /// digits of a small spread at a large mean (⟨x²⟩ − ⟨x⟩² would not).
+    /// Bound: each shifted sample is rounded by ≤ 1e9·2⁻⁵³ ≈ 1.1e-7 against a
+    /// spread of 1.15, so the errors agree to ≈ 1e-7; 1e-5 is the tolerance.
+    #[test]
+    fn a_constant_offset_moves_the_mean_only() {
+        let data = ar1(0.5, 4096, 21);
+        let shifted: Vec<f64> = data.iter().map(|x| x + 1e9).collect();
+        let (a, b) = (block_average(&data), block_average(&shifted));
+        assert!((b.mean - 1e9 - a.mean).abs() < 1e-6, "{} against {}", b.mean - 1e9, a.mean);
+        assert!((b.stderr / a.stderr - 1.0).abs() < 1e-5, "error {} with the offset, {} without", b.stderr, a.stderr);
+        for (la, lb) in blocking_curve(&data).iter().zip(blocking_curve(&shifted)) {
+            assert_eq!(la.0, lb.0);
+            assert!(
+                (lb.1 / la.1 - 1.0).abs() < 1e-5,
+                "{} blocks: s = {} with the offset, {} without",
+                la.0,
+                lb.1,
+                la.1
+            );
+        }
+    }
+
     /// Input that cannot give an error is flagged, never a made-up 0 ± 0.
     #[test]
     fn short_or_strongly_correlated_series_are_flagged() {

@@ -239,3 +239,25 @@ impl PairSpec for TstatSpec {
         c.positive("s", self.s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The neighbour list's range is the evaluator's `max_cutoff`: the
+    /// largest cutoff of any species pair, here the unlike pair's 1.3 in a
+    /// table whose like pairs reach 1.0 (each part on its own, as the
+    /// driver may hold either without the other).
+    #[test]
+    fn max_cutoff_is_the_largest_pair_cutoff() {
+        let mut soft = PairTable::new(2, SoftParams::new(25.0, 1.0));
+        soft.set(0, 1, SoftParams::new(30.0, 1.3));
+        let mut tstat = PairTable::new(2, ThermostatParams::new(4.5, 1.0, 1.0, 2.0));
+        tstat.set(1, 0, ThermostatParams::new(4.5, 1.0, 1.3, 2.0));
+        let soft = SoftRepulsion { table: soft };
+        let tstat = DpdThermostat::new(tstat, PairTable::new(2, NoiseKind::Gaussian));
+        assert_eq!(PairEvaluator::<3>::max_cutoff(&soft), 1.3);
+        assert_eq!(PairEvaluator::<3>::max_cutoff(&tstat), 1.3);
+        assert_eq!(PairEvaluator::<2>::max_cutoff(&soft), 1.3);
+    }
+}

@@ -238,11 +238,6 @@ impl<K: Kernel, const D: usize> Sdpd<K, D> {
         self
     }
 
-    /// The viscous coefficients (a, b).
-    pub fn coefficients(&self) -> (f64, f64) {
-        (self.a, self.b)
-    }
-
     /// The force on i from j (r < h) and the pair's density rates. Pure:
     /// swapping i and j negates every force part and swaps the rates.
     #[inline(always)]

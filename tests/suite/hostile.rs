@@ -180,6 +180,31 @@ fn table() -> Vec<Hostile> {
             words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
             ..H
         },
+        Hostile {
+            what: "transverse thermostat box under two cutoffs",
+            text: Some(WCA_WIDE_TSTAT),
+            sets: &[
+                "system.box=[4.9,6,6]",
+                "pair=[{between=[\"a\",\"a\"], model=\"wca\", epsilon=1.0, sigma=1.0}, {between=[\"a\",\"a\"], model=\"dpd-ext-tstat\", gamma_parallel=4.5, gamma_perpendicular=1.0, cutoff=2.5}]",
+            ],
+            words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
+            ..H
+        },
+        // WCA's own parameters are checked (its cutoff 2^(1/6) σ is derived from them).
+        Hostile {
+            what: "WCA sigma 0",
+            text: Some(WCA_WIDE_TSTAT),
+            sets: &["pair.0.sigma=0"],
+            words: &["pair.0.sigma", "must be > 0"],
+            ..H
+        },
+        Hostile {
+            what: "WCA epsilon < 0",
+            text: Some(WCA_WIDE_TSTAT),
+            sets: &["pair.0.epsilon=-1"],
+            words: &["pair.0.epsilon", "must be ≥ 0"],
+            ..H
+        },
         // A huge cutoff is shown as 1e300, not as three hundred digits.
         Hostile {
             what: "cutoff 1e300",
