@@ -246,8 +246,9 @@ mod tests {
 
     /// The neighbour list's range is the evaluator's `max_cutoff`: the
     /// largest cutoff of any species pair, here the unlike pair's 1.3 in a
-    /// table whose like pairs reach 1.0 (each part on its own, as the
-    /// driver may hold either without the other).
+    /// table whose like pairs reach 1.0 — each part on its own (a case
+    /// always pairs them with equal cutoffs, which would mask a wrong one;
+    /// a library user may hold either alone).
     #[test]
     fn max_cutoff_is_the_largest_pair_cutoff() {
         let mut soft = PairTable::new(2, SoftParams::new(25.0, 1.0));
