@@ -150,9 +150,16 @@ mod tests {
         // as not converged (fewer than MIN_BLOCKS blocks).
         let two = block_average(&[1.0, 4.0]);
         assert_eq!((two.mean, two.stderr, two.samples, two.converged), (2.5, 1.5, 2, false));
-        // A slow drift never plateaus.
+        // A slow drift never plateaus: flagged, and the error reported is the
+        // largest of the usable levels (the least optimistic; a drift's curve
+        // rises with the block length, so its first level would understate).
         let drift: Vec<f64> = (0..4096).map(|k| (k as f64 / 4096.0 * 3.0).sin()).collect();
-        assert!(!block_average(&drift).converged);
+        let est = block_average(&drift);
+        assert!(!est.converged);
+        let usable: Vec<_> = blocking_curve(&drift).into_iter().filter(|l| l.0 >= MIN_BLOCKS).collect();
+        let (k, top) = usable.iter().enumerate().max_by(|a, b| a.1.1.total_cmp(&b.1.1)).unwrap();
+        assert!(top.1 > 10.0 * usable[0].1, "the drift's curve rises: {usable:?}");
+        assert_eq!((est.stderr, est.block_level), (top.1, k as u32), "{usable:?}");
     }
 
     /// A stationary AR(1) series x_t = φ x_{t−1} + z_t (σ² = 1/(1−φ²)).

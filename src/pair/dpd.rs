@@ -261,4 +261,38 @@ mod tests {
         assert_eq!(PairEvaluator::<3>::max_cutoff(&tstat), 1.3);
         assert_eq!(PairEvaluator::<2>::max_cutoff(&soft), 1.3);
     }
+
+    /// The soft repulsion ends at r_c in its curvature as in its force: a
+    /// pair exactly at r_c (and beyond) gives zero force, energy, and
+    /// Laplacian term. Inside, u″ = a/r_c ≠ 0, so a range test that let r_c
+    /// itself in would add a/r_c for every pair at the cutoff.
+    #[test]
+    fn curvature_ends_where_the_force_ends() {
+        let soft = SoftRepulsion { table: PairTable::new(1, SoftParams::new(25.0, 1.0)) };
+        let ctx = StepContext::new(1, 0, 0.01);
+        let geom = |rij: Vector<3>| {
+            let r = rij.norm();
+            PairGeom { rij, r2: r * r, r, inv_r: 1.0 / r, vij: Vector::zeros(), tag_i: 0, tag_j: 1, kind: 0 }
+        };
+        for r in [1.0, 1.0 + 1e-12, 1.5] {
+            let g = geom(Vector::<3>::new(r, 0.0, 0.0));
+            assert_eq!(g.r2, r * r);
+            let f = soft.eval(&g, &ctx);
+            assert_eq!((f.conservative, f.energy), (Vector::zeros(), 0.0), "r = {r}");
+            assert_eq!(soft.curvature(&g), (Vector::zeros(), 0.0), "r = {r}");
+        }
+        // Just inside: the closed form a/r_c − (D−1) a w/r → a/r_c.
+        let lap = soft.curvature(&geom(Vector::<3>::new(0.0, 1.0 - 1e-9, 0.0))).1;
+        assert!((lap - 25.0).abs() < 1e-6, "{lap}");
+    }
+
+    /// A `dpd` or `dpd-tstat` table without `s` has the standard weights
+    /// (s = 2: w_D = (1 − r/r_c)², Groot & Warren 1997) and Gaussian θ.
+    #[test]
+    fn the_weight_exponent_defaults_to_the_standard_two() {
+        let d: DpdSpec = toml::from_str("a = 25.0\ngamma = 4.5\ncutoff = 1.0\n").unwrap();
+        assert_eq!((d.s, d.noise), (2.0, NoiseKind::Gaussian));
+        let t: TstatSpec = toml::from_str("gamma = 4.5\ncutoff = 1.0\n").unwrap();
+        assert_eq!((t.s, t.noise), (2.0, NoiseKind::Gaussian));
+    }
 }

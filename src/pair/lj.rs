@@ -95,10 +95,6 @@ impl WcaSpec {
     pub fn lj(&self) -> LjSpec {
         LjSpec { epsilon: self.epsilon, sigma: self.sigma, cutoff: 2f64.powf(1.0 / 6.0) * self.sigma, shift: true }
     }
-    /// r_c = 2^{1/6} σ.
-    pub fn cutoff(&self) -> f64 {
-        self.lj().cutoff
-    }
 }
 
 impl PairSpec for LjSpec {
@@ -122,6 +118,7 @@ impl PairSpec for LjSpec {
 
 impl PairSpec for WcaSpec {
     const KEYS: &'static [&'static str] = &["epsilon", "sigma"];
+    /// r_c = 2^{1/6} σ.
     fn cutoff(&self) -> f64 {
         self.lj().cutoff
     }

@@ -257,3 +257,49 @@ impl<P: Clone> PairTable<P> {
         &self.entries[kind]
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::dpd::{SoftParams, SoftRepulsion};
+    use super::*;
+
+    /// A physics without a curvature (the trait's default).
+    struct Flat;
+    impl<const D: usize> PairEvaluator<D> for Flat {
+        fn max_cutoff(&self) -> f64 {
+            1.0
+        }
+        fn eval(&self, _g: &PairGeom<D>, _ctx: &StepContext) -> PairForce<D> {
+            PairForce::zero()
+        }
+    }
+
+    /// A sum has a curvature only when both parts have one: the
+    /// configurational temperature of a sum with a part that has none is
+    /// refused (`Pairwise::configurational`), never computed from the other
+    /// part alone. (Every shipped evaluator has one, so only a part like
+    /// `Flat` can tell `&&` from `||`.)
+    #[test]
+    fn a_sum_has_a_curvature_only_when_both_parts_have_one() {
+        // Compared at run time (a `const` assertion would make a wrong rule
+        // a build failure, which mutation testing cannot tell from a typo).
+        let has = [
+            <SoftRepulsion as PairEvaluator<3>>::CURVATURE,
+            <Flat as PairEvaluator<3>>::CURVATURE,
+            <Sum<SoftRepulsion, SoftRepulsion> as PairEvaluator<3>>::CURVATURE,
+            <Sum<Flat, SoftRepulsion> as PairEvaluator<3>>::CURVATURE,
+            <Sum<SoftRepulsion, Flat> as PairEvaluator<2>>::CURVATURE,
+            <Sum<Flat, Flat> as PairEvaluator<3>>::CURVATURE,
+        ];
+        assert_eq!(has, [true, false, true, false, false, false]);
+        // …and the sum's curvature is the parts' sum.
+        let soft = SoftRepulsion { table: PairTable::new(1, SoftParams::new(25.0, 1.0)) };
+        let rij = Vector::<3>::new(0.3, -0.2, 0.4);
+        let r = rij.norm();
+        let g = PairGeom { rij, r2: r * r, r, inv_r: 1.0 / r, vij: Vector::zeros(), tag_i: 3, tag_j: 9, kind: 0 };
+        let (f1, l1) = soft.curvature(&g);
+        let (f2, l2) = Sum(soft.clone(), soft.clone()).curvature(&g);
+        assert_eq!((f2, l2), (f1 + f1, l1 + l1));
+        assert!(l1 != 0.0 && f1 != Vector::<3>::zeros());
+    }
+}

@@ -73,7 +73,8 @@ pub fn build_parts(case: &ResolvedCase) -> Parts {
                 has_lj = true;
             }
             PairPhysics::Wca(d) => {
-                lj.set(a, b, LjParams::new(d.epsilon, d.sigma, d.cutoff(), true));
+                let w = d.lj();
+                lj.set(a, b, LjParams::new(w.epsilon, w.sigma, w.cutoff, w.shift));
                 has_lj = true;
             }
             // Built by `sph_engine`.

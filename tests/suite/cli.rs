@@ -158,6 +158,42 @@ fn check_warns_from_the_measured_stability_limits() {
     assert!(!err.contains("gamma dt / m"), "{err}");
 }
 
+/// `check` warns when one step at the fastest speed crosses the cutoff. The
+/// speed is the largest of the thermal √(kT/m) and each conservative
+/// force's own scale: √(a/m) for `dpd` and `dpd-ext`, √(ε/m) for `lj` and
+/// `wca` (`crossing_time`). Here kT = m = r_c = 1, so the thermal speed
+/// alone crosses in 1.0; a = 100 or ε = 100 crosses in 0.1 (Groot–Warren's
+/// a = 25 in 0.2). Δt = 0.3 must warn for every force; Δt = 0.05 for none.
+#[test]
+fn check_warns_when_one_step_crosses_the_cutoff() {
+    let dir = temp_dir("cli-crossing");
+    let sigma = 2f64.powf(-1.0 / 6.0);
+    let pairs = [
+        ("groot-warren", String::new(), "2.0000e-1"),
+        (
+            "dpd-ext",
+            "a = 100.0\ngamma_parallel = 4.5\ngamma_perpendicular = 1.0\ns_parallel = 1.0\ns_perpendicular = 1.0\ncutoff = 1.0\n".into(),
+            "1.0000e-1",
+        ),
+        ("lj", "epsilon = 100.0\nsigma = 0.4\ncutoff = 1.0\n".into(), "1.0000e-1"),
+        ("wca", format!("epsilon = 100.0\nsigma = {sigma}\n"), "1.0000e-1"),
+    ];
+    for (model, keys, tau) in &pairs {
+        let case = GOOD.replace("model = \"groot-warren\"\n", &format!("model = \"{model}\"\n{keys}"));
+        std::fs::write(dir.join("case.toml"), &case).unwrap();
+        let (code, _, err) = fluctus(&["check", "case.toml", "--set", "integrator.dt=0.3"], &dir);
+        assert_eq!(code, 0, "{model}: {err}");
+        assert!(
+            err.contains("lets the fastest particles cross the cutoff in one step")
+                && err.contains(&format!("(crossing time {tau})")),
+            "{model}: {err}"
+        );
+        let (code, _, err) = fluctus(&["check", "case.toml", "--set", "integrator.dt=0.05"], &dir);
+        assert_eq!(code, 0, "{model}: {err}");
+        assert!(!err.contains("cross the cutoff in one step"), "{model}: {err}");
+    }
+}
+
 /// `check` gives the box's slowest shear-mode time τ_L = ρL²/(4π²η) with
 /// the viscosity plan and warns when the window is shorter than 2τ_L (the
 /// plateau read, the window's second half, would start while the

@@ -78,11 +78,14 @@ fn standard_fluid_matches_lammps_at_dt_0_04() {
 }
 
 /// 2000 + 22 000 steps. The tighter Δt = 0.01 parity of kT and P is the
-/// transport test's (L = 8, 1000 time units, kT ± 0.0007, P ± 0.0024);
-/// this run checks the same state in LAMMPS's L = 10 box at about 1.5 × its
-/// errors (measured: kT 1.00399(103), P 23.6889(36); 64 000 steps gave
-/// 1.00429(57), 23.6892(20)): a 2 % noise amplitude error moves kT by 4 %.
+/// transport test's (L = 8, 1000 time units, kT ± 0.0007, P ± 0.0024), which
+/// runs in CI; this run checks the same state in LAMMPS's L = 10 box at about
+/// 1.5 × its errors (measured: kT 1.00399(103), P 23.6889(36); 64 000 steps
+/// gave 1.00429(57), 23.6892(20)): a 2 % noise amplitude error moves kT by
+/// 4 %. A validation run (`cargo test --release -- --ignored`): it adds no
+/// check the transport test does not make more tightly, and costs ≈ 85 s.
 #[test]
+#[ignore = "validation (cargo test --release -- --ignored): the transport test checks this state in CI"]
 fn standard_fluid_matches_lammps_at_dt_0_01() {
     compare(&lammps(3, 0.01), 24_000, 2000);
 }

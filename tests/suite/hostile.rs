@@ -190,6 +190,14 @@ fn table() -> Vec<Hostile> {
             words: &["`system.box`", "edge 0 is 4.9", "2 × 2.5"],
             ..H
         },
+        // WCA alone: its derived cutoff 2^(1/6) σ (3.37 at σ = 3) is the case's.
+        Hostile {
+            what: "WCA box under two cutoffs",
+            text: Some(WCA_WIDE_TSTAT),
+            sets: &["pair=[{between=[\"a\",\"a\"], model=\"wca\", epsilon=1.0, sigma=3.0}]"],
+            words: &["`system.box`", "edge 0 is 6", "2 × 3.367"],
+            ..H
+        },
         // WCA's own parameters are checked (its cutoff 2^(1/6) σ is derived from them).
         Hostile {
             what: "WCA sigma 0",

@@ -155,6 +155,35 @@ fn taylor_green_decay_rate() {
     assert!(errs[1] < 0.003, "64²: {:.3} %", 100.0 * errs[1]);
 }
 
+/// Summation density sweeps the pairs twice per step (density, then
+/// forces), the second time from the list the first stored — kept even
+/// without a skin. The 32² Taylor–Green flow with summation density decays
+/// at the same rate with `neighbour.skin = 0` as with the default skin
+/// (0.2 h): only the pair order differs, so the rates agree to round-off
+/// (bound 1e-9 relative; the runs are laminar, 100 steps), and the rate is
+/// the viscous one (within 5 % of 4νk²: the flow decays, forces act).
+#[test]
+fn summation_density_without_a_skin_is_the_same_flow() {
+    let dir = temp_dir("sph-tg-skin0");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/taylor-green-2d.toml");
+    let text = std::fs::read_to_string(path).expect("case");
+    let rate = |skin: Option<&str>| {
+        let mut sets = vec!["pair.0.density=\"summation\""];
+        sets.extend(skin);
+        let case = case_from(&dir, &text, &sets);
+        assert_eq!(case.case.neighbour.skin.is_some(), skin.is_some());
+        let s = run_on(&case, &dir.join(format!("r{}", skin.is_some())), 1, None).expect("run");
+        s.observables.kinetic_energy_decay_rate.expect("decay rate reported")
+    };
+    let (with, without) = (rate(None), rate(Some("neighbour.skin=0")));
+    eprintln!(
+        "summation: rate {} with the default skin, {} without (analytic {})",
+        with.value, without.value, with.analytic
+    );
+    assert!((without.value / with.value - 1.0).abs() < 1e-9, "{} against {}", without.value, with.value);
+    assert!((with.value / with.analytic - 1.0).abs() < 0.05, "{} against {}", with.value, with.analytic);
+}
+
 /// The continuum decay rate of a transverse shear wave u_x = U sin(kz)
 /// under the `general` SDPD viscous force with ζ = 0 and number density n,
 /// mass m (sph/mod.rs: f_D = −F′[a v_ij + b (e·v_ij) e], F′ = F/(d_i d_j),
