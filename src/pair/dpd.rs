@@ -270,10 +270,7 @@ mod tests {
     fn curvature_ends_where_the_force_ends() {
         let soft = SoftRepulsion { table: PairTable::new(1, SoftParams::new(25.0, 1.0)) };
         let ctx = StepContext::new(1, 0, 0.01);
-        let geom = |rij: Vector<3>| {
-            let r = rij.norm();
-            PairGeom { rij, r2: r * r, r, inv_r: 1.0 / r, vij: Vector::zeros(), tag_i: 0, tag_j: 1, kind: 0 }
-        };
+        let geom = |rij: Vector<3>| PairGeom::of(rij, Vector::zeros(), 0, 1);
         for r in [1.0, 1.0 + 1e-12, 1.5] {
             let g = geom(Vector::<3>::new(r, 0.0, 0.0));
             assert_eq!(g.r2, r * r);

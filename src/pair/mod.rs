@@ -49,6 +49,17 @@ pub struct PairGeom<const D: usize> {
     pub kind: usize,
 }
 
+#[cfg(test)]
+impl<const D: usize> PairGeom<D> {
+    /// A pair as the driver hands it over (`ForceInput::geom`): r² first,
+    /// then r = √r², 1/r; species pair 0. For unit tests of evaluators.
+    pub(crate) fn of(rij: Vector<D>, vij: Vector<D>, tag_i: u32, tag_j: u32) -> Self {
+        let r2 = rij.norm_squared();
+        let r = r2.sqrt();
+        PairGeom { rij, r2, r, inv_r: 1.0 / r, vij, tag_i, tag_j, kind: 0 }
+    }
+}
+
 /// The force on i from j, by part, and the pair's potential energy.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PairForce<const D: usize> {
@@ -294,9 +305,7 @@ mod tests {
         assert_eq!(has, [true, false, true, false, false, false]);
         // …and the sum's curvature is the parts' sum.
         let soft = SoftRepulsion { table: PairTable::new(1, SoftParams::new(25.0, 1.0)) };
-        let rij = Vector::<3>::new(0.3, -0.2, 0.4);
-        let r = rij.norm();
-        let g = PairGeom { rij, r2: r * r, r, inv_r: 1.0 / r, vij: Vector::zeros(), tag_i: 3, tag_j: 9, kind: 0 };
+        let g = PairGeom::of(Vector::<3>::new(0.3, -0.2, 0.4), Vector::zeros(), 3, 9);
         let (f1, l1) = soft.curvature(&g);
         let (f2, l2) = Sum(soft.clone(), soft.clone()).curvature(&g);
         assert_eq!((f2, l2), (f1 + f1, l1 + l1));

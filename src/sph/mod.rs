@@ -357,16 +357,7 @@ mod tests {
         let s = Sdpd::<Lucy, 3>::new(2.5, ViscousForm::General, 1.0, 0.0, 0.0);
         assert_eq!(s.noise, Noise::Off);
         let rij = Vector::<3>::new(0.7, -0.3, 1.1);
-        let g = PairGeom {
-            rij,
-            r2: rij.norm_squared(),
-            r: rij.norm(),
-            inv_r: 1.0 / rij.norm(),
-            vij: Vector::<3>::new(0.1, 0.2, -0.4),
-            tag_i: 1,
-            tag_j: 2,
-            kind: 0,
-        };
+        let g = PairGeom::of(rij, Vector::<3>::new(0.1, 0.2, -0.4), 1, 2);
         let p = SphPoint::new(1.0, 0.3, 1.0);
         let ctx = StepContext::new(1, 1, 0.01);
         assert_eq!(s.eval(&g, &p, &p, &ctx).force.random, Vector::<3>::zeros());
