@@ -93,11 +93,24 @@ impl MultiTau {
             self.filled[k] = (self.filled[k] + 1).min(p);
             let base = k * p * c;
             self.shift[base + h * c..base + (h + 1) * c].copy_from_slice(&self.scratch);
-            for j in 0..self.filled[k] {
+            let shift = &self.shift[base..base + p * c];
+            let row = |j: usize| {
                 let slot = (h + p - j) % p;
-                let old = &self.shift[base + slot * c..base + (slot + 1) * c];
-                self.corr[k * p + j] += old.iter().zip(&self.scratch_b).map(|(a, b)| a * b).sum::<f64>();
-                self.count[k * p + j] += 1;
+                &shift[slot * c..(slot + 1) * c]
+            };
+            let (filled, b) = (self.filled[k], &self.scratch_b);
+            let (corr, count) = (&mut self.corr[k * p..(k + 1) * p], &mut self.count[k * p..(k + 1) * p]);
+            let mut j = 0;
+            while j < filled {
+                let n = if filled - j >= LAGS { LAGS } else { 1 };
+                if n == LAGS {
+                    let s = dots::<LAGS>(std::array::from_fn(|l| row(j + l)), b);
+                    corr[j..j + LAGS].iter_mut().zip(s).for_each(|(x, s)| *x += s);
+                } else {
+                    corr[j] += dots::<1>([row(j)], b)[0];
+                }
+                count[j..j + n].iter_mut().for_each(|x| *x += 1);
+                j += n;
             }
             // Feed the next level with the means of m samples.
             let acc = &mut self.acc[k * c..(k + 1) * c];
@@ -140,6 +153,25 @@ impl MultiTau {
         }
         out
     }
+}
+
+/// Lags whose channel sums [`dots`] forms together.
+const LAGS: usize = 8;
+
+/// Σ_ch rows[l][ch] · b[ch] for each of `G` rows, every sum in channel order
+/// from −0.0 — the order and start of `Iterator::sum` over the products, so
+/// each is bitwise the one-row sum — but `G` independent chains at a time:
+/// one row's sum is a chain of dependent additions, latency-bound, and the
+/// velocity correlator's rows hold thousands of channels.
+fn dots<const G: usize>(rows: [&[f64]; G], b: &[f64]) -> [f64; G] {
+    let rows = rows.map(|r| &r[..b.len()]);
+    let mut s = [-0.0; G];
+    for (ch, &y) in b.iter().enumerate() {
+        for l in 0..G {
+            s[l] += rows[l][ch] * y;
+        }
+    }
+    s
 }
 
 /// The running integral ∫₀^t C(s) ds of a correlation on a (non-uniform,
@@ -209,6 +241,51 @@ mod tests {
             x = phi * x + s * Distribution::<f64>::sample(&StandardNormal, rng);
             v
         })
+    }
+
+    /// Each lag's channel sum is the plain `Iterator::sum` of its products,
+    /// bit for bit, eight lags at a time or one (signed zeros included: all
+    /// products −0.0 sum to −0.0 in both).
+    #[test]
+    fn lag_sums_are_the_plain_sums() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let c = 37;
+        let rows: Vec<Vec<f64>> =
+            (0..8).map(|_| (0..c).map(|_| Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect()).collect();
+        let b: Vec<f64> = (0..c).map(|_| Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect();
+        let plain = |r: &[f64], b: &[f64]| r.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let eight = dots::<8>(std::array::from_fn(|l| &rows[l][..]), &b);
+        for l in 0..8 {
+            assert_eq!(eight[l].to_bits(), plain(&rows[l], &b).to_bits());
+            assert_eq!(dots::<1>([&rows[l][..]], &b)[0].to_bits(), eight[l].to_bits());
+        }
+        let (z, one) = ([-0.0; 3], [1.0; 3]);
+        assert_eq!(dots::<1>([&z[..]], &one)[0].to_bits(), plain(&z, &one).to_bits());
+        assert_eq!(dots::<1>([&z[..]], &one)[0].to_bits(), (-0.0f64).to_bits());
+    }
+
+    /// Level 0 of the correlator against the direct double sum: lag j of
+    /// sample n adds Σ_ch x_{n−j} x_n (in channel order) — the same bits,
+    /// through the warm-up (fewer than p samples: lag groups of one) and after.
+    #[test]
+    fn level_zero_is_the_direct_sum() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        let (c, p, n) = (13, 16, 60);
+        let xs: Vec<Vec<f64>> =
+            (0..n).map(|_| (0..c).map(|_| Distribution::<f64>::sample(&StandardNormal, &mut rng)).collect()).collect();
+        let mut m = MultiTau::new(c, p, 2, 3);
+        xs.iter().for_each(|x| m.push(x));
+        let got = m.result();
+        for j in 0..p {
+            let (mut sum, mut cnt) = (0.0, 0u64);
+            for i in j..n {
+                sum += xs[i - j].iter().zip(&xs[i]).map(|(a, b)| a * b).sum::<f64>();
+                cnt += 1;
+            }
+            let want = sum / (cnt as f64 * c as f64);
+            assert_eq!(got[j].0, j as u64);
+            assert_eq!(got[j].1.to_bits(), want.to_bits(), "lag {j}");
+        }
     }
 
     /// A white-noise flux, as the random stress of DPD: J_n = −γ v_n +
