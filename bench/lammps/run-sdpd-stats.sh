@@ -19,3 +19,6 @@ for s in 4928459 76782 34387 91173; do run 2 32 0.01 40000 $s; done
 for s in 4928459 76782 34387 91173; do run 3 16 0.01 20000 $s; done
 # 2: 3-D, L = 16, dt = 0.005, 2 seeds x 10000 (cut from 20000 to stay within ~45 min)
 for s in 4928459 76782; do run 3 16 0.005 10000 $s; done
+# 4: 3-D, L = 12 (N = 1728), dt = 0.01, 8 seeds x 5000: the 3-D test protocol
+# (1000 + 5000 steps) in a smaller box ("Run 4"; not used in CI)
+for s in 4928459 76782 34387 91173 5551 6662 7773 8884; do run 3 12 0.01 5000 $s; done

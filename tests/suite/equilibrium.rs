@@ -72,9 +72,15 @@ fn compare(r: &Reference, steps: u64, equilibration: u64) {
     assert!(t.stderr < 0.002 && p.stderr < 0.01, "error bars too wide: {} {}", t.stderr, p.stderr);
 }
 
+/// 500 + 10 000 steps (L = 10, 400 time units; the kinetic temperature is
+/// correlated over ≈ 100 steps here). At 20 000 production steps λ = 0.55 in
+/// `vv` gave kT 1.01946(53), P 23.8070(19), −14.5 σ and −17 σ from LAMMPS
+/// (README "The parity tests fail on broken physics"); this run's errors are
+/// kT ± 0.00088, P ± 0.0032 (measured), which still puts that breakage
+/// −9.5 σ and −10.7 σ out.
 #[test]
 fn standard_fluid_matches_lammps_at_dt_0_04() {
-    compare(&lammps(3, 0.04), 20_500, 500);
+    compare(&lammps(3, 0.04), 10_500, 500);
 }
 
 /// 2000 + 22 000 steps. The tighter Δt = 0.01 parity of kT and P is the

@@ -2,6 +2,10 @@
 //! `cargo test --release` runs them all; one module or test by its path,
 //! e.g. `cargo test --release --test suite -- equilibrium::`.
 
+// libtest starts tests in name order, two at a time on two cores: the suite's
+// two longest tests (`absolute_transport::`) go first so that they do not
+// end the run alone on one core.
+mod absolute_transport;
 mod bodies;
 mod cli;
 mod common;
@@ -20,4 +24,3 @@ mod sdpd_equilibrium;
 mod sph;
 mod sph_forces;
 mod sweep;
-mod transport;

@@ -310,7 +310,7 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
     assert_eq!(j(&b1), j(&b2), "observables differ between 1 and 2 threads");
     let o = &b2.observables;
     let v = o.viscosity.as_ref().expect("viscosity");
-    // (Its value against LAMMPS's is checked in `transport.rs`; here the
+    // (Its value against LAMMPS's is checked in `absolute_transport.rs`; here the
     // bookkeeping.)
     assert!(v.value > 0.0 && v.stderr > 0.0 && v.plateau_time > 0.0, "{v:?}");
     let parts: f64 = v.parts.values().map(|p| p.value).sum();
@@ -361,7 +361,7 @@ fn observables_are_free_of_side_effects_and_write_their_outputs() {
 /// MSD slope on 1.25 … 5 averages D(t) around t ≈ 3, and the VACF window 6
 /// lets its plateau rule (t* ≤ window/2) reach t ≈ 3; the 1 % bounds what
 /// the different weighting of D(t) leaves (D itself is checked against
-/// LAMMPS in `transport.rs`). The configurational temperature is kT within
+/// LAMMPS in `absolute_transport.rs`). The configurational temperature is kT within
 /// 3σ + 0.5 %: the bias bound is the README's claim for Δt = 0.01, where
 /// the long run measures +0.35 ± 0.05 % (the time-step error of the
 /// sampled configurations).

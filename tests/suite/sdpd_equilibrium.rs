@@ -67,7 +67,11 @@ fn shipped(name: &str) -> String {
 }
 
 /// 3-D, L = 16 (N = 4096), Δt = 0.01 (the recommended step of
-/// cases/sdpd-equilibrium.toml): kT within 1 % of 1, and kT and P_cons as LAMMPS.
+/// cases/sdpd-equilibrium.toml): kT within 1 % of 1, and kT and P_cons as
+/// LAMMPS. (An L = 12 reference of exactly this protocol, 8 LAMMPS seeds, is
+/// "Run 4" of bench/lammps/sdpd-reference.md; fluctus's mean over 5 seeds
+/// sits 2.4 σ below it in kT and 2.9 σ in P_cons while agreeing with L = 16:
+/// open, so the cheaper box is not the CI test.)
 #[test]
 fn sdpd_3d_matches_lammps_and_holds_its_temperature() {
     let dir = temp_dir("sdpd-3d");

@@ -82,10 +82,9 @@ fit_from = 1.0
 segments = 20
 "#;
     std::fs::write(dir.join("case.toml"), case).unwrap();
-    // Two threads (the bits do not depend on it): the suite's longest test
-    // starts late in the harness's name order and would otherwise run alone
-    // on one core at the end.
-    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o", "--threads", "2"], &dir);
+    // One thread: the suite's longest test starts first (main.rs), and the
+    // rest of the suite keeps the other core busy meanwhile.
+    let (code, _, err) = fluctus(&["run", "case.toml", "--out", "o", "--threads", "1"], &dir);
     assert_eq!(code, 0, "{err}");
     let o = dir.join("o");
     let s: Value = serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
