@@ -101,17 +101,15 @@ impl MultiTau {
             let (filled, b) = (self.filled[k], &self.scratch_b);
             let (corr, count) = (&mut self.corr[k * p..(k + 1) * p], &mut self.count[k * p..(k + 1) * p]);
             let mut j = 0;
-            while j < filled {
-                let n = if filled - j >= LAGS { LAGS } else { 1 };
-                if n == LAGS {
-                    let s = dots::<LAGS>(std::array::from_fn(|l| row(j + l)), b);
-                    corr[j..j + LAGS].iter_mut().zip(s).for_each(|(x, s)| *x += s);
-                } else {
-                    corr[j] += dots::<1>([row(j)], b)[0];
-                }
-                count[j..j + n].iter_mut().for_each(|x| *x += 1);
-                j += n;
+            while j + LAGS <= filled {
+                let s = dots::<LAGS>(std::array::from_fn(|l| row(j + l)), b);
+                corr[j..j + LAGS].iter_mut().zip(s).for_each(|(x, s)| *x += s);
+                j += LAGS;
             }
+            for j in j..filled {
+                corr[j] += dots::<1>([row(j)], b)[0];
+            }
+            count[..filled].iter_mut().for_each(|x| *x += 1);
             // Feed the next level with the means of m samples.
             let acc = &mut self.acc[k * c..(k + 1) * c];
             let acc_b = &mut self.acc_b[k * c..(k + 1) * c];
